@@ -1,0 +1,20 @@
+# The suite's commands. Each sets up what is missing first (.venv, colcon build).
+.PHONY: run test bench lint setup clean
+
+run:    ## the main job: plan, impact, record, reproduce the paper's figures
+	@scripts/in-env impact-main $(ARGS)
+
+test:   ## the whole test suite
+	@scripts/in-env python -m pytest $(PYTEST_ARGS)
+
+bench:  ## the benchmark suite (prints a table, writes bench-results/*.json)
+	@scripts/in-env python -m impact_bench $(ARGS)
+
+lint:
+	@scripts/in-env ruff check .
+
+setup:
+	@scripts/setup.sh
+
+clean:
+	rm -rf build install log

@@ -1,0 +1,21 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>impact_control</name>
+  <version>0.1.0</version>
+  <description>Impact controller: net/null-scaled damping torque at 1 kHz (paper Section 3).</description>
+  <maintainer email="dev@impact-suite.invalid">Impact suite developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>impact_common</exec_depend>
+  <exec_depend>impact_dynamics</exec_depend>
+  <exec_depend>impact_interfaces</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,63 @@
+"""Mathematics of "Exploiting Redundancy to Reduce Impact Force" (Gertz, Kim, Khosla) on Pinocchio.
+
+No ROS import anywhere in this package. All functions take and return numpy arrays in SI units
+and radians. Modules:
+
+- :mod:`.arm`: the URDF arm (H, Cθ̇, J, J̇, tip position, forward dynamics);
+- :mod:`.operational`: task-space mass M and the inertia-weighted pseudoinverse J_H⁺ (eqs. 6–8, 15);
+- :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
+- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37);
+- :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35);
+- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle.
+"""
+
+from .arm import ArmModel, Kinematics, default_urdf_path
+from .damping import TorqueSplit, damping_torque, scaled_damping_torque, split_net_null
+from .impact_1d import ImpactPrediction, predict_impact
+from .indices import (
+    cartesian_damping,
+    damping_map,
+    damping_to_mass_ratio,
+    effective_damping,
+    effective_stiffness_ratio,
+    task_space_damping,
+)
+from .operational import (
+    OperationalInertia,
+    SingularConfigurationError,
+    effective_mass_free,
+    effective_mass_locked,
+    inverse_task_mass,
+    operational_inertia,
+    unit_direction,
+)
+from .planar_ik import Planar3R, UnreachableError, planar_3r_from_arm, wrap_angle
+
+__all__ = [
+    "ArmModel",
+    "ImpactPrediction",
+    "Kinematics",
+    "OperationalInertia",
+    "Planar3R",
+    "SingularConfigurationError",
+    "TorqueSplit",
+    "UnreachableError",
+    "cartesian_damping",
+    "damping_map",
+    "damping_to_mass_ratio",
+    "damping_torque",
+    "default_urdf_path",
+    "effective_damping",
+    "effective_mass_free",
+    "effective_mass_locked",
+    "effective_stiffness_ratio",
+    "inverse_task_mass",
+    "operational_inertia",
+    "planar_3r_from_arm",
+    "predict_impact",
+    "scaled_damping_torque",
+    "split_net_null",
+    "task_space_damping",
+    "unit_direction",
+    "wrap_angle",
+]

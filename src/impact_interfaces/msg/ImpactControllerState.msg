@@ -1,0 +1,28 @@
+# Diagnostics of the impact controller (paper Section 3), published once per control cycle.
+std_msgs/Header header          # stamp = stamp of the joint state answered
+
+bool active                     # impact control is applied (else zero torque)
+bool in_contact                 # the measured wall force is above contact_force_threshold
+
+float64[] tau_net               # h1-scaled net damping torque (eq. 18) after saturation [N m]
+float64[] tau_null              # h2-scaled null damping torque (eq. 19) after saturation [N m]
+float64[] tau_command           # the published torque (eq. 20, saturated) [N m]
+
+bool saturated                  # some joint torque had to be limited
+bool[] clamped                  # per joint: its limit was reached
+float64 null_scale              # factor in [0, 1] saturation applied to the null part
+float64 net_scale               # factor in [0, 1] saturation applied to the net part
+bool damped_pseudoinverse       # J H^-1 J^T was ill-conditioned: damped inverse used
+
+geometry_msgs/Vector3 contact_normal  # wall normal used for a_x (from the wrench, else last known)
+float64 a_x                     # effective damping along u = -n (eqs. 33-35), h1 included [1/s]
+float64 effective_mass          # 1 / (u^T M^-1 u): mass the frictionless wall feels [kg]
+float64 effective_mass_locked   # u^T M u (eq. 15): tangential motion locked [kg]
+
+float64 compute_time            # control-law compute time of this cycle [s]
+float64 latency                 # receive time minus the state's stamp (same clock) [s]
+
+uint64 commands_sent
+uint64 dropped_states           # joint states rejected (non-finite, wrong size, unknown names)
+uint64 dropped_wrenches         # wrenches rejected (non-finite)
+string status

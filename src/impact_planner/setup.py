@@ -1,0 +1,29 @@
+"""Install impact_planner: its Python package, its executables under lib/impact_planner, its config."""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "impact_planner"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", [str(Path("..", "..", "config", "planner.yaml"))]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Impact suite developers",
+    maintainer_email="dev@impact-suite.invalid",
+    description=Path("package.xml").read_text().split("<description>")[1].split("</description>")[0],
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "impact_planner = impact_planner.planner_node:main",
+        ],
+    },
+)
