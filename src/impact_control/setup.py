@@ -1,4 +1,4 @@
-"""Install impact_control: its Python package, its executables under lib/impact_control, its config."""
+"""Install impact_control: its Python package, its executables and its config."""
 
 from pathlib import Path
 
@@ -19,7 +19,10 @@ setup(
     zip_safe=True,
     maintainer="Impact suite developers",
     maintainer_email="dev@impact-suite.invalid",
-    description=Path("package.xml").read_text().split("<description>")[1].split("</description>")[0],
+    description=Path("package.xml")
+    .read_text()
+    .split("<description>")[1]
+    .split("</description>")[0],
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

@@ -10,8 +10,9 @@ changes with a reason and keeps the old value.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
@@ -65,7 +66,7 @@ def _as_list(value: Any) -> list:
 def finite(value: Any) -> str | None:
     """All numbers finite."""
     bad = [v for v in _as_list(value) if not math.isfinite(float(v))]
-    return f"must be finite, got {list(value) if len(_as_list(value)) > 1 else value!r}" if bad else None
+    return f"must be finite, got {value!r}" if bad else None
 
 
 def non_negative(value: Any) -> str | None:

@@ -10,9 +10,9 @@ paper's planar arm uses x and y, m = 2, n = 3).
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 import pinocchio as pin

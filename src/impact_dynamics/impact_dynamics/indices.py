@@ -37,7 +37,7 @@ def effective_damping(A: np.ndarray, u: np.ndarray) -> float:
 
 
 def effective_stiffness_ratio(M_inv: np.ndarray, wall_stiffness: float, u: np.ndarray) -> float:
-    """c_x = uᵀ M⁻¹ K_e u = K_e uᵀ M⁻¹ u [1/s²] (eq. 35) for an isotropic wall stiffness K_e [N/m]."""
+    """c_x = uᵀ M⁻¹ K_e u = K_e uᵀ M⁻¹ u [1/s²] (eq. 35), isotropic wall stiffness K_e [N/m]."""
     u = unit_direction(u, M_inv.shape[0])
     return float(wall_stiffness) * float(u @ M_inv @ u)
 

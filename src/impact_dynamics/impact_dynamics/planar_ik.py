@@ -94,7 +94,7 @@ class Planar3R:
         return np.array([wrap_angle(q1), q2, wrap_angle(q3)])
 
     def link_angle_range(self, point: np.ndarray) -> list[tuple[float, float]]:
-        """Intervals of φ [rad] (unwrapped, centred on the point's bearing) where ``point`` is reachable.
+        """Intervals of φ [rad] (unwrapped, about the point's bearing) where ``point`` is reachable.
 
         The wrist w(φ) = p − l₃ e(φ) lies on a circle about p; it must stay in the annulus
         r_min ≤ |w| ≤ r_max. |w|² = |p|² + l₃² − 2 l₃ |p| cos(φ − ψ), ψ = atan2(p).
