@@ -1,10 +1,22 @@
 # Parameters of `ros2 run impact_sim simulator --ros-args --params-file config/simulator.yaml`.
-# SI units and radians; *_deg keys are in degrees.
+# SI units and radians; *_deg keys are in degrees. Invalid values stop the node at start (exit 2).
 impact_sim:
   ros__parameters:
     initial_position_deg: [60.0, -60.0, -60.0]   # the paper's test configuration (Figure 4)
-    approach_speed: 0.1                          # [m/s] tip speed along -n at reset, net motion only
+    approach_speed: 0.1                          # [m/s] tip speed along -n at start, net motion only
     wall_point: [2.0, 0.0]                       # [m] a point on the wall (the tip at the paper's configuration)
     wall_normal: [-1.0, 0.0]                     # outward unit normal (toward the arm)
     wall_stiffness: 100000.0                     # K_e [N/m] (Figure 3)
     contact_model: ideal_spring                  # ideal_spring | kelvin_voigt | hunt_crossley
+    wall_damping: 0.0                            # [N s/m] kelvin_voigt: f = max(K x + D x_dot, 0)
+    hunt_crossley_damping: 0.0                   # [s/m] hunt_crossley: f = max(K x (1 + d x_dot), 0)
+    gravity: [0.0, 0.0, 0.0]                     # [m/s^2] zero, as in the paper (Section 5.2)
+    publish_period: 0.001                        # [s] one step: 1 kHz
+    substep: 0.0001                              # [s] RK4 step; must divide publish_period
+    mode: realtime                               # realtime | lockstep
+    real_time_factor: 1.0                        # realtime: sim seconds per wall second
+    command_timeout: 0.005                       # [s sim time] realtime: older command -> zero torque
+    lockstep_timeout: 0.05                       # [s wall] lockstep: no command -> step with zero torque
+    max_penetration: 0.05                        # [m] divergence guard
+    urdf_path: ""                                # empty: the installed config/arm.urdf
+    rate_report_period: 5.0                      # [s wall] realtime: how often the achieved rate is logged

@@ -1,27 +1,419 @@
-"""ROS 2 node `impact_sim` (skeleton: declares its parameters, logs them, spins)."""
+"""ROS 2 node `impact_sim`: the paper's ROBSIM, the 3-DOF arm hitting a spring wall at 1 kHz.
+
+Thin plumbing around :class:`impact_sim.stepper.Stepper`: parameters, topics, the reset service
+and the two stepping modes.
+
+Topics (published every step, QoS reliable, depth 1): ``/joint_states`` (position [rad],
+velocity [rad/s], effort = applied torque [N m]), ``/wall/wrench`` (the wall's force on the tip,
+frame ``world``), ``/impact_sim/contact`` (ContactState), ``/clock`` (sim time from 0).
+Subscribes ``/joint_commands`` (torques in effort, stamp = stamp of the state answered).
+Service ``/impact_sim/reset`` (ResetSimulation).
+
+Modes:
+
+- ``realtime``: a wall-clock timer keeps ``steps = elapsed × real_time_factor / period``,
+  catching up missed steps (each counted as late when run more than a period after it was due);
+  the latest command is held while its stamp is younger than ``command_timeout`` (sim time).
+- ``lockstep``: state k is published, the command stamped with state k triggers the step; with
+  no such command within ``lockstep_timeout`` (wall clock) the step is taken with zero torque.
+"""
 
 from __future__ import annotations
 
+import math
 import sys
+import time
+from array import array
+from collections.abc import Sequence
+from typing import Any
 
-from impact_common.params import ParamSpec, declare_parameters
-from impact_common.spin import run_node
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
-PARAMETERS: tuple[ParamSpec, ...] = ()
+from impact_common.joint_state import InvalidMessage, JointStateReader
+from impact_common.params import (
+    ParameterConfigError,
+    ParamSpec,
+    declare_parameters,
+    finite,
+    length,
+    non_negative,
+    one_of,
+    positive,
+)
+from impact_common.spin import run_node
+from impact_dynamics import ArmModel
+from impact_interfaces.msg import ContactState
+from impact_interfaces.srv import ResetSimulation
+
+from .contact import CONTACT_MODELS, Wall
+from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
+
+MODES = ("realtime", "lockstep")
+
+#: Most steps the realtime timer runs in one tick to catch up; beyond that the schedule slips.
+MAX_CATCH_UP_STEPS = 20
+
+
+def _nonzero_vector(value: Any) -> str | None:
+    return None if math.hypot(*(float(v) for v in value)) > 1e-9 else "must be non-zero"
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "initial_position_deg",
+        [60.0, -60.0, -60.0],
+        "joint angles at start and for resets without a position [deg]",
+        checks=(length(3), finite),
+    ),
+    ParamSpec(
+        "approach_speed",
+        0.1,
+        "tip speed along -n at start [m/s], net motion only (theta_dot = J_H+ v u)",
+        checks=(non_negative,),
+    ),
+    ParamSpec("wall_point", [2.0, 0.0], "a point on the wall [m]", checks=(length(2), finite)),
+    ParamSpec(
+        "wall_normal",
+        [-1.0, 0.0],
+        "outward normal of the wall, toward the arm (normalised)",
+        checks=(length(2), finite, _nonzero_vector),
+    ),
+    ParamSpec("wall_stiffness", 1e5, "K_e [N/m]", checks=(positive,)),
+    ParamSpec(
+        "contact_model",
+        "ideal_spring",
+        "ideal_spring | kelvin_voigt | hunt_crossley",
+        checks=(one_of(*CONTACT_MODELS),),
+    ),
+    ParamSpec("wall_damping", 0.0, "kelvin_voigt damper D [N s/m]", checks=(non_negative,)),
+    ParamSpec(
+        "hunt_crossley_damping",
+        0.0,
+        "hunt_crossley d [s/m]: f = K x (1 + d x_dot)",
+        checks=(non_negative,),
+    ),
+    ParamSpec("gravity", [0.0, 0.0, 0.0], "gravity in world [m/s^2]", checks=(length(3), finite)),
+    ParamSpec("publish_period", 1e-3, "publish period [s] (sim time)", checks=(positive,)),
+    ParamSpec("substep", 1e-4, "RK4 step [s]; divides publish_period", checks=(positive,)),
+    ParamSpec("mode", "realtime", "realtime | lockstep", checks=(one_of(*MODES),)),
+    ParamSpec("real_time_factor", 1.0, "realtime: sim seconds per wall second", checks=(positive,)),
+    ParamSpec(
+        "command_timeout",
+        5e-3,
+        "realtime: zero torque when the command is older [s sim time]",
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "lockstep_timeout",
+        0.05,
+        "lockstep: step with zero torque when no command came within this wall time [s]",
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "max_penetration",
+        0.05,
+        "divergence guard: deepest accepted penetration [m]",
+        checks=(positive,),
+    ),
+    ParamSpec("urdf_path", "", "URDF of the arm (empty: the installed config/arm.urdf)"),
+    ParamSpec(
+        "rate_report_period",
+        5.0,
+        "realtime: log the achieved rate every this many wall s",
+        checks=(positive,),
+    ),
+)
+
+
+def _stamp(total_ns: int, msg: Time) -> Time:
+    msg.sec, msg.nanosec = divmod(total_ns, 1_000_000_000)
+    return msg
 
 
 class SimulatorNode(Node):
-    """The `impact_sim` node."""
+    """The `impact_sim` node (see the module docstring for its interface).
 
-    def __init__(self) -> None:
-        super().__init__("impact_sim")
-        values = declare_parameters(self, PARAMETERS)
-        self.get_logger().info(f"started with parameters {values}")
+    Args:
+        node_kwargs: forwarded to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``).
+
+    Raises:
+        ParameterConfigError: invalid start parameters.
+    """
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("impact_sim", **node_kwargs)
+        p = declare_parameters(self, PARAMETERS)
+        try:
+            substeps_per_period(p["publish_period"], p["substep"])
+            self._arm = ArmModel(p["urdf_path"] or None, gravity=p["gravity"])
+            wall = Wall(
+                point=tuple(p["wall_point"]),
+                normal=tuple(p["wall_normal"]),
+                stiffness=p["wall_stiffness"],
+                model=p["contact_model"],
+                damping=p["wall_damping"],
+                hunt_crossley_damping=p["hunt_crossley_damping"],
+            )
+            self._stepper = Stepper(
+                self._arm,
+                wall,
+                period=p["publish_period"],
+                substep=p["substep"],
+                max_penetration=p["max_penetration"],
+            )
+            self._initial_q = np.radians(p["initial_position_deg"])
+            q, dq = validate_reset(self._arm, wall, self._initial_q, None, p["approach_speed"])
+        except (ValueError, FileNotFoundError) as exc:
+            raise ParameterConfigError(f"invalid parameters: {exc}") from exc
+        self._stepper.set_state(q, dq)
+        self._mode: str = p["mode"]
+        self._period_ns = round(p["publish_period"] * 1e9)
+        self._command_timeout_ns = round(p["command_timeout"] * 1e9)
+        self._lockstep_timeout = float(p["lockstep_timeout"])
+        self._reader = JointStateReader(self._arm.joint_names)
+        self._zero = np.zeros(self._arm.n)
+
+        # counters and command state
+        self.dropped_commands = 0
+        self.timeout_steps = 0
+        self.late_steps = 0
+        self.steps_published = 0
+        self._command = self._zero
+        self._command_stamp_ns = -1
+        self._last_drop_reason = ""
+
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_joints = self.create_publisher(JointState, "/joint_states", qos)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", qos)
+        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", qos)
+        self._pub_clock = self.create_publisher(Clock, "/clock", qos)
+        self.create_subscription(JointState, "/joint_commands", self._on_command, qos)
+        self.create_service(ResetSimulation, "/impact_sim/reset", self._on_reset)
+        self._init_messages()
+
+        self._publish()
+        if self._mode == "realtime":
+            self._wall_period = p["publish_period"] / p["real_time_factor"]
+            self._t0 = time.monotonic()
+            self._scheduled = 0  # steps run by the realtime schedule since _t0
+            self._rate_window = (self._t0, 0)
+            self._rate_report_period = float(p["rate_report_period"])
+            self.achieved_rate = 0.0
+            self.create_timer(self._wall_period, self._on_realtime_timer)
+        else:
+            self._published_at = time.monotonic()
+            self.create_timer(self._lockstep_timeout / 4.0, self._on_lockstep_timer)
+        self.get_logger().info(
+            f"{self._mode} simulation, {self._stepper.n_substeps} RK4 substeps of "
+            f"{self._stepper.substep * 1e3:.3g} ms per {p['publish_period'] * 1e3:.3g} ms step, "
+            f"wall {wall.model} K_e = {wall.stiffness:g} N/m at {list(wall.point)} "
+            f"normal {list(wall.normal)}; parameters {p}"
+        )
+
+    # --- public read-only view (tests, benchmarks) -----------------------------------------
+    @property
+    def stepper(self) -> Stepper:
+        """The integrator and its state (do not step it from outside the node's executor)."""
+        return self._stepper
+
+    @property
+    def stamp_ns(self) -> int:
+        """Sim time of the last published state [ns]."""
+        return self._stepper.steps * self._period_ns
+
+    # --- messages ------------------------------------------------------------------------
+    def _init_messages(self) -> None:
+        self._msg_joints = JointState()
+        self._msg_joints.name = list(self._arm.joint_names)
+        self._msg_wrench = WrenchStamped()
+        self._msg_wrench.header.frame_id = "world"
+        self._msg_contact = ContactState()
+        self._msg_contact.header.frame_id = "world"
+        self._msg_clock = Clock()
+
+    def _publish(self) -> None:
+        """Publish the current state on every output topic, stamped with the sim time."""
+        s = self._stepper
+        stamp = _stamp(self.stamp_ns, Time())
+        r = s.reading()
+        joints = self._msg_joints
+        joints.header.stamp = stamp
+        joints.position = array("d", s.q.tolist())
+        joints.velocity = array("d", s.dq.tolist())
+        joints.effort = array("d", s.tau.tolist())
+        wrench = self._msg_wrench
+        wrench.header.stamp = stamp
+        wrench.wrench.force.x, wrench.wrench.force.y = r.force
+        contact = self._msg_contact
+        contact.header.stamp = stamp
+        contact.in_contact = r.in_contact
+        contact.penetration = r.penetration
+        contact.normal_velocity = r.normal_velocity
+        contact.normal_force = r.normal_force
+        contact.tip.x, contact.tip.y = r.tip
+        wall = s.wall
+        contact.wall_point.x, contact.wall_point.y = wall.point
+        contact.wall_normal.x, contact.wall_normal.y = wall.normal
+        contact.wall_stiffness = wall.stiffness
+        contact.diverged = s.diverged
+        contact.status = s.status
+        contact.dropped_commands = self.dropped_commands
+        contact.timeout_steps = self.timeout_steps
+        contact.late_steps = self.late_steps
+        self._msg_clock.clock = stamp
+        self._pub_clock.publish(self._msg_clock)
+        self._pub_joints.publish(joints)
+        self._pub_wrench.publish(wrench)
+        self._pub_contact.publish(contact)
+        self.steps_published += 1
+
+    # --- stepping ------------------------------------------------------------------------
+    def _advance(self, tau: np.ndarray) -> None:
+        """One step with torque τ [N m], then publish."""
+        try:
+            self._stepper.step(tau)
+        except DivergenceError as exc:
+            self.get_logger().error(str(exc))
+        self._publish()
+
+    def _held_command(self) -> np.ndarray:
+        """Realtime: the latest command while younger than command_timeout, else zero."""
+        if (
+            self._command_stamp_ns < 0
+            or self.stamp_ns - self._command_stamp_ns > self._command_timeout_ns
+        ):
+            self.timeout_steps += 1
+            return self._zero
+        return self._command
+
+    def _on_realtime_timer(self) -> None:
+        now = time.monotonic()
+        due = int((now - self._t0) / self._wall_period)
+        behind = due - self._scheduled
+        if behind > MAX_CATCH_UP_STEPS:  # the schedule slips: those steps are lost, not run
+            self.late_steps += behind - MAX_CATCH_UP_STEPS
+            self._scheduled += behind - MAX_CATCH_UP_STEPS
+            behind = MAX_CATCH_UP_STEPS
+        for _ in range(max(behind, 0)):
+            self._scheduled += 1
+            if now - (self._t0 + self._scheduled * self._wall_period) > self._wall_period:
+                self.late_steps += 1
+            self._advance(self._held_command())
+        start, count = self._rate_window
+        if now - start >= self._rate_report_period:
+            self.achieved_rate = (self._scheduled - count) / (now - start)
+            self._rate_window = (now, self._scheduled)
+            self.get_logger().info(
+                f"achieved {self.achieved_rate:.1f} steps/s (target "
+                f"{1.0 / self._wall_period:.1f}), late steps {self.late_steps}, "
+                f"timeout steps {self.timeout_steps}, dropped commands {self.dropped_commands}"
+            )
+
+    def _on_lockstep_timer(self) -> None:
+        if time.monotonic() - self._published_at > self._lockstep_timeout:
+            self.timeout_steps += 1
+            self._lockstep_advance(self._zero)
+
+    def _lockstep_advance(self, tau: np.ndarray) -> None:
+        self._advance(tau)
+        self._published_at = time.monotonic()
+
+    # --- commands ------------------------------------------------------------------------
+    def _drop(self, reason: str) -> None:
+        self.dropped_commands += 1
+        self._last_drop_reason = reason
+        self.get_logger().warning(
+            f"dropped command ({self.dropped_commands} so far): {reason}",
+            throttle_duration_sec=1.0,
+        )
+
+    def _on_command(self, msg: JointState) -> None:
+        try:
+            tau = self._reader.read(msg, "effort")
+        except InvalidMessage as exc:
+            self._drop(str(exc))
+            return
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if stamp_ns > self.stamp_ns:
+            self._drop(
+                f"stamp {stamp_ns * 1e-9:.6f} s is in the future (state at "
+                f"{self.stamp_ns * 1e-9:.6f} s)"
+            )
+            return
+        if self._mode == "lockstep":
+            if stamp_ns == self.stamp_ns:
+                self._lockstep_advance(tau)
+            return  # an answer to an older state: its step was already taken
+        if stamp_ns >= self._command_stamp_ns:
+            self._command = tau
+            self._command_stamp_ns = stamp_ns
+
+    # --- reset ---------------------------------------------------------------------------
+    def _on_reset(
+        self, request: ResetSimulation.Request, response: ResetSimulation.Response
+    ) -> ResetSimulation.Response:
+        s = self._stepper
+        response.was_diverged = s.diverged
+        response.previous_status = s.status
+        try:
+            wall = s.wall
+            if request.move_wall:
+                normal = request.wall_normal
+                values = [
+                    request.wall_point.x,
+                    request.wall_point.y,
+                    request.wall_point.z,
+                    normal.x,
+                    normal.y,
+                    normal.z,
+                ]
+                if not all(math.isfinite(v) for v in values):
+                    raise ValueError(f"wall point and normal must be finite, got {values}")
+                if abs(normal.z) > 1e-9 * max(1.0, math.hypot(normal.x, normal.y)):
+                    raise ValueError(f"wall normal must lie in the arm's plane (z = {normal.z})")
+                wall = wall.moved(
+                    (request.wall_point.x, request.wall_point.y), (normal.x, normal.y)
+                )
+            state = request.state
+            q = (
+                self._initial_q
+                if len(state.position) == 0
+                else self._reader.read(state, "position")
+            )
+            dq = self._reader.read(state, "velocity", allow_empty=True)
+            q, dq = validate_reset(self._arm, wall, q, dq, request.approach_speed)
+        except (ValueError, InvalidMessage) as exc:
+            response.success = False
+            response.message = f"reset refused, nothing changed: {exc}"
+            self.get_logger().warning(response.message)
+            return response
+        s.wall = wall
+        s.set_state(q, dq)
+        self._command = self._zero
+        self._command_stamp_ns = -1
+        # The reset state gets a stamp of its own: each stamp names exactly one state.
+        s.steps += 1
+        if self._mode == "realtime":
+            self._scheduled += 1  # this step used one slot of the wall-clock schedule
+        self._publish()
+        self._published_at = time.monotonic()
+        response.success = True
+        response.message = (
+            f"reset at t = {self.stamp_ns * 1e-9:.6f} s: q = {q.tolist()} rad, "
+            f"dq = {dq.tolist()} rad/s"
+        )
+        self.get_logger().info(response.message)
+        return response
 
 
-def main(args: list[str] | None = None) -> int:
-    """Entry point of the executable."""
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of the executable (exit code 2 on invalid parameters)."""
     return run_node(SimulatorNode, args)
 
 

@@ -1,0 +1,112 @@
+"""Contact models of the spring wall (paper Section 3.2: the environment is a spring).
+
+The wall is a line in the arm's plane through ``point`` with outward unit normal n (toward the
+arm). With the tip at p, the penetration is x = (p_wall − p)·n [m], positive inside the wall, and
+its rate ẋ = −n·ṗ [m/s] is positive moving into the wall. The wall pushes the tip with F = f n,
+f ≥ 0 [N] (unilateral, frictionless):
+
+- ``ideal_spring`` (the paper's wall): f = K_e x for x > 0, else 0;
+- ``kelvin_voigt``: f = max(K_e x + D ẋ, 0) for x > 0 (spring and damper, never pulling);
+- ``hunt_crossley``: f = max(K_e x (1 + d ẋ), 0) for x > 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+CONTACT_MODELS: tuple[str, ...] = ("ideal_spring", "kelvin_voigt", "hunt_crossley")
+
+
+def _unit_normal(normal: Sequence[float]) -> tuple[float, float]:
+    n = np.asarray(normal, dtype=float)
+    if n.shape != (2,) or not np.all(np.isfinite(n)):
+        raise ValueError(f"wall normal must be 2 finite numbers, got {list(normal)!r}")
+    norm = float(math.hypot(n[0], n[1]))
+    if norm < 1e-9:
+        raise ValueError(f"wall normal must be non-zero, got {n.tolist()}")
+    return float(n[0] / norm), float(n[1] / norm)
+
+
+@dataclass(frozen=True)
+class Wall:
+    """A spring wall in the task plane.
+
+    Attributes:
+        point: a point on the wall surface (x, y) [m].
+        normal: outward unit normal (toward the arm); normalised on construction.
+        stiffness: K_e [N/m], > 0.
+        model: one of :data:`CONTACT_MODELS`.
+        damping: D [N s/m] of ``kelvin_voigt``, ≥ 0.
+        hunt_crossley_damping: d [s/m] of ``hunt_crossley``, ≥ 0.
+
+    Raises:
+        ValueError: any value out of range or non-finite.
+    """
+
+    point: tuple[float, float]
+    normal: tuple[float, float]
+    stiffness: float = 1e5
+    model: str = "ideal_spring"
+    damping: float = 0.0
+    hunt_crossley_damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        point = tuple(float(v) for v in self.point)
+        if len(point) != 2 or not all(math.isfinite(v) for v in point):
+            raise ValueError(f"wall point must be 2 finite numbers, got {list(self.point)!r}")
+        object.__setattr__(self, "point", point)
+        object.__setattr__(self, "normal", _unit_normal(self.normal))
+        if not (math.isfinite(self.stiffness) and self.stiffness > 0):
+            raise ValueError(f"wall stiffness must be finite and > 0, got {self.stiffness!r}")
+        if self.model not in CONTACT_MODELS:
+            raise ValueError(
+                f"contact model must be one of {', '.join(CONTACT_MODELS)}; got {self.model!r}"
+            )
+        for name in ("damping", "hunt_crossley_damping"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"wall {name} must be finite and >= 0, got {value!r}")
+
+    @property
+    def uses_rate(self) -> bool:
+        """True when the force depends on the penetration rate ẋ."""
+        return self.model != "ideal_spring"
+
+    def penetration(self, tip: Sequence[float]) -> float:
+        """x = (p_wall − p_tip)·n [m], > 0 inside the wall."""
+        n0, n1 = self.normal
+        return n0 * (self.point[0] - tip[0]) + n1 * (self.point[1] - tip[1])
+
+    def penetration_rate(self, tip_velocity: Sequence[float]) -> float:
+        """ẋ = −n·ṗ_tip [m/s], > 0 moving into the wall."""
+        return -(self.normal[0] * tip_velocity[0] + self.normal[1] * tip_velocity[1])
+
+    def force(self, x: float, x_rate: float = 0.0) -> float:
+        """Magnitude f ≥ 0 [N] of the push along n for penetration x [m] and rate ẋ [m/s]."""
+        if not x > 0.0:
+            return 0.0
+        k = self.stiffness
+        if self.model == "ideal_spring":
+            return k * x
+        if self.model == "kelvin_voigt":
+            return max(k * x + self.damping * x_rate, 0.0)
+        return max(k * x * (1.0 + self.hunt_crossley_damping * x_rate), 0.0)
+
+    def potential_energy(self, x: float) -> float:
+        """½ K_e x² [J] stored in the spring (x > 0), the conservative part of every model."""
+        return 0.5 * self.stiffness * x * x if x > 0.0 else 0.0
+
+    def moved(self, point: Sequence[float], normal: Sequence[float]) -> Wall:
+        """The same wall at a new point and normal."""
+        return Wall(
+            point=tuple(point),
+            normal=tuple(normal),
+            stiffness=self.stiffness,
+            model=self.model,
+            damping=self.damping,
+            hunt_crossley_damping=self.hunt_crossley_damping,
+        )
