@@ -13,6 +13,7 @@ bool[] clamped                  # per joint: its limit was reached
 float64 null_scale              # factor in [0, 1] saturation applied to the null part
 float64 net_scale               # factor in [0, 1] saturation applied to the net part
 bool damped_pseudoinverse       # J H^-1 J^T was ill-conditioned: damped inverse used
+float64 condition               # condition number of J H^-1 J^T (added by the controller)
 
 geometry_msgs/Vector3 contact_normal  # wall normal used for a_x (from the wrench, else last known)
 float64 a_x                     # effective damping along u = -n (eqs. 33-35), h1 included [1/s]
@@ -20,7 +21,11 @@ float64 effective_mass          # 1 / (u^T M^-1 u): mass the frictionless wall f
 float64 effective_mass_locked   # u^T M u (eq. 15): tangential motion locked [kg]
 
 float64 compute_time            # control-law compute time of this cycle [s]
-float64 latency                 # receive time minus the state's stamp (same clock) [s]
+float64 latency                 # state callback entry -> command published, in this process
+                                # (steady clock) [s]. The state's stamp is simulated time in
+                                # lockstep, so "now - stamp" would compare two clocks; the
+                                # cross-process state->command latency is measured by an observer
+                                # of both topics (bench/bench_control.py).
 
 uint64 commands_sent
 uint64 dropped_states           # joint states rejected (non-finite, wrong size, unknown names)

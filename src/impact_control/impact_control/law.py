@@ -1,0 +1,265 @@
+"""The impact control law of the paper's Section 3 as a pure object (no rclpy).
+
+One call of :meth:`ImpactControlLaw.compute` is one 1 kHz control cycle:
+
+1. H⁻¹(θ) from Pinocchio's ``computeMinverse`` and the tip Jacobian J(θ) from
+   ``computeFrameJacobian`` (H itself is never needed: every quantity uses H⁻¹);
+2. τ_D = −K_D θ̇ (eq. 16), split into net and null parts with J_H⁺ (eq. 17) and scaled by h1, h2
+   (eqs. 18–20), with a damped pseudoinverse near a singularity
+   (:func:`impact_dynamics.closed_form_2d.damping_cycle_2d`);
+3. saturation that scales the null part down before the net part
+   (:func:`impact_dynamics.saturation.saturate_net_first`);
+4. diagnostics: a_x and the effective masses along the impact direction u = −n.
+
+:class:`ContactGate` decides when the law is applied (``activation`` = ``on_contact`` or
+``always``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from impact_dynamics import ArmModel
+from impact_dynamics.closed_form_2d import damping_cycle_2d
+from impact_dynamics.operational import SINGULAR_CONDITION
+from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
+
+#: The wall normal assumed before any contact was seen: a wall facing −x (paper Figure 3).
+DEFAULT_NORMAL: tuple[float, float] = (-1.0, 0.0)
+
+ACTIVATIONS = ("on_contact", "always")
+
+
+@dataclass(frozen=True, slots=True)
+class ControlOutput:
+    """One control cycle's result.
+
+    Attributes:
+        tau_net: applied net damping torque α h1 τ_Dp [N m].
+        tau_null: applied null damping torque β h2 τ_Dh [N m].
+        tau_command: tau_net + tau_null, within the torque limits [N m].
+        saturation: the full saturation result (scales, clamped joints).
+        normal: wall normal n used for the indices (unit, task axes).
+        a_x: effective damping along u = −n, h1 included [1/s] (eq. 35).
+        effective_mass: 1/(uᵀ M⁻¹ u) [kg], the mass a frictionless wall feels.
+        effective_mass_locked: uᵀ M u [kg] (eq. 15).
+        condition: cond(J H⁻¹ Jᵀ).
+        damped: a damped pseudoinverse was used (near a singularity).
+        compute_time: wall time of this cycle's computation [s].
+    """
+
+    tau_net: tuple[float, ...]
+    tau_null: tuple[float, ...]
+    tau_command: tuple[float, ...]
+    saturation: SaturatedTorque
+    normal: tuple[float, float]
+    a_x: float
+    effective_mass: float
+    effective_mass_locked: float
+    condition: float
+    damped: bool
+    compute_time: float
+
+
+def check_gains(
+    n: int,
+    *,
+    kd: Sequence[float] | None = None,
+    h1: float | None = None,
+    h2: float | None = None,
+    torque_limit: Sequence[float] | None = None,
+) -> str | None:
+    """The reason the given gains are invalid for an n-joint arm, or None when they are valid.
+
+    kd: n finite values > 0 [N m s/rad]; h1, h2: finite ≥ 0; torque_limit: n finite values > 0
+    [N m]. Arguments left None are not checked.
+    """
+    for name, values in (("kd", kd), ("torque_limit", torque_limit)):
+        if values is None:
+            continue
+        values = list(values)
+        if len(values) != n:
+            return f"{name} must have {n} values, got {len(values)}"
+        if not all(math.isfinite(float(v)) and float(v) > 0.0 for v in values):
+            return f"{name} must be finite and > 0, got {values}"
+    for name, value in (("h1", h1), ("h2", h2)):
+        if value is None:
+            continue
+        if not (math.isfinite(float(value)) and float(value) >= 0.0):
+            return f"{name} must be finite and >= 0, got {value!r}"
+    return None
+
+
+class ImpactControlLaw:
+    """Net/null-scaled joint damping with net-first saturation (eqs. 16–20).
+
+    Not thread-safe (it owns the arm's Pinocchio scratch data). The arm's task must be 2-D
+    (the paper's planar arm).
+
+    Args:
+        arm: the arm model; its ``data`` is used as scratch.
+        kd: diagonal of K_D [N m s/rad] (paper: 200, 150, 100).
+        h1, h2: net and null scales.
+        torque_limit: per-joint limits [N m].
+        max_condition: cond(J H⁻¹ Jᵀ) above which the damped pseudoinverse is used.
+
+    Raises:
+        ValueError: invalid gains or an arm whose task is not 2-D.
+    """
+
+    def __init__(
+        self,
+        arm: ArmModel,
+        *,
+        kd: Sequence[float] = (200.0, 150.0, 100.0),
+        h1: float = 1.0,
+        h2: float = 1.0,
+        torque_limit: Sequence[float] | None = None,
+        max_condition: float = SINGULAR_CONDITION,
+    ) -> None:
+        if arm.m != 2:
+            raise ValueError(f"the closed-form law needs a 2-D task, the arm has {arm.m} axes")
+        self.arm = arm
+        self.n = arm.n
+        self.max_condition = float(max_condition)
+        self._model = arm.model
+        self._data = arm.data
+        self._frame = arm.tip_frame_id
+        self._rows = arm.task_axes
+        limits = arm.effort_limits if torque_limit is None else torque_limit
+        self.kd: tuple[float, ...] = ()
+        self.h1 = self.h2 = 0.0
+        self.torque_limit: tuple[float, ...] = ()
+        self.set_gains(kd=kd, h1=h1, h2=h2, torque_limit=limits)
+
+    def set_gains(
+        self,
+        *,
+        kd: Sequence[float] | None = None,
+        h1: float | None = None,
+        h2: float | None = None,
+        torque_limit: Sequence[float] | None = None,
+    ) -> None:
+        """Change some gains at once; on any invalid value nothing changes.
+
+        Raises:
+            ValueError: with the reason (see :func:`check_gains`).
+        """
+        reason = check_gains(self.n, kd=kd, h1=h1, h2=h2, torque_limit=torque_limit)
+        if reason:
+            raise ValueError(reason)
+        if kd is not None:
+            self.kd = tuple(float(v) for v in kd)
+        if h1 is not None:
+            self.h1 = float(h1)
+        if h2 is not None:
+            self.h2 = float(h2)
+        if torque_limit is not None:
+            self.torque_limit = tuple(float(v) for v in torque_limit)
+
+    def compute(
+        self,
+        q: np.ndarray,
+        dq: Sequence[float],
+        normal: tuple[float, float] = DEFAULT_NORMAL,
+    ) -> ControlOutput:
+        """One control cycle at θ = ``q`` [rad], θ̇ = ``dq`` [rad/s].
+
+        Args:
+            q: joint angles, float64 array of n values [rad] (finite: the caller checks).
+            dq: joint rates, n values [rad/s] (finite).
+            normal: the wall's outward unit normal n in the task axes; the indices use u = −n.
+
+        Returns:
+            the saturated command and diagnostics; never NaN for finite inputs.
+        """
+        start = time.perf_counter()
+        H_inv = pin.computeMinverse(self._model, self._data, q).tolist()
+        J6 = pin.computeFrameJacobian(
+            self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
+        ).tolist()
+        J = (J6[self._rows[0]], J6[self._rows[1]])
+        u = (-normal[0], -normal[1])
+        cycle = damping_cycle_2d(
+            J, H_inv, self.kd, dq, self.h1, self.h2, u, max_condition=self.max_condition
+        )
+        sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
+        return ControlOutput(
+            tau_net=sat.net,
+            tau_null=sat.null,
+            tau_command=sat.command,
+            saturation=sat,
+            normal=normal,
+            a_x=cycle.a_x,
+            effective_mass=cycle.effective_mass,
+            effective_mass_locked=cycle.effective_mass_locked,
+            condition=cycle.condition,
+            damped=cycle.damped,
+            compute_time=time.perf_counter() - start,
+        )
+
+
+class ContactGate:
+    """When impact control is applied.
+
+    ``always``: from the first state on. ``on_contact``: zero torque until the wall force exceeds
+    the threshold, then active until the tip has been out of contact for ``release_time``.
+    Times are the joint states' stamps [s], so the gate follows simulated time in lockstep; a
+    stamp earlier than the last one (a simulator reset) starts the gate over.
+
+    Args:
+        activation: "on_contact" or "always".
+        contact_force_threshold: wall force magnitude above which the tip is in contact [N].
+        release_time: time out of contact after which control stops [s].
+
+    Raises:
+        ValueError: unknown activation or negative/non-finite threshold or time.
+    """
+
+    def __init__(
+        self, activation: str, contact_force_threshold: float, release_time: float
+    ) -> None:
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
+        for name, value in (
+            ("contact_force_threshold", contact_force_threshold),
+            ("release_time", release_time),
+        ):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        self.activation = activation
+        self.threshold = float(contact_force_threshold)
+        self.release_time = float(release_time)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every contact (free motion)."""
+        self.active = self.activation == "always"
+        self._last_contact: float | None = None
+        self._last_t = -math.inf
+
+    def in_contact(self, force_norm: float) -> bool:
+        """True when the wall force magnitude [N] is above the threshold."""
+        return force_norm > self.threshold
+
+    def update(self, contact: bool, t: float) -> bool:
+        """Advance to time ``t`` [s] with the current contact flag; return whether active."""
+        if t < self._last_t:
+            self.reset()
+        self._last_t = t
+        if self.activation == "always":
+            return True
+        if contact:
+            self._last_contact = t
+            self.active = True
+        elif self.active and (
+            self._last_contact is None or t - self._last_contact > self.release_time
+        ):
+            self.active = False
+        return self.active
