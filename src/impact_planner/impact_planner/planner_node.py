@@ -1,28 +1,251 @@
-"""ROS 2 node `impact_planner` (skeleton: declares its parameters, logs them, spins)."""
+"""ROS 2 node `impact_planner`: serves `/plan_impact` (impact_interfaces/srv/PlanImpact).
+
+The paper's impact planner (Section 4): for a wall (outward normal n, contact point p) it returns
+the configuration on the self-motion of p that is best for the requested criterion, with the
+net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`. The search itself
+is :class:`impact_dynamics.self_motion.SelfMotionPlanner`; this module only declares parameters
+and converts messages.
+
+Several clients may call at once: the service sits in a reentrant callback group and the
+executable spins a MultiThreadedExecutor; the planner is immutable (no shared Pinocchio data),
+so concurrent calls need no lock.
+"""
 
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
+from typing import Any
 
-from impact_common.params import ParamSpec, declare_parameters
-from impact_common.spin import run_node
+import numpy as np
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 
-PARAMETERS: tuple[ParamSpec, ...] = ()
+from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
+from impact_common.spin import run_node
+from impact_dynamics import ArmModel
+from impact_dynamics.self_motion import (
+    DEFAULT_CANDIDATES,
+    DEFAULT_SAMPLES,
+    DEFAULT_TOLERANCE,
+    PLANNING_MAX_CONDITION,
+    ImpactPlan,
+    PlanningError,
+    SelfMotionPlanner,
+)
+from impact_interfaces.srv import PlanImpact
+
+SERVICE_NAME = "/plan_impact"
+
+
+def _at_least(limit: float) -> Check:
+    """All numbers ≥ ``limit``."""
+
+    def check(value: Any) -> str | None:
+        return None if float(value) >= limit else f"must be >= {limit}, got {value!r}"
+
+    return check
+
+
+def _greater_than(limit: float) -> Check:
+    """All numbers > ``limit``."""
+
+    def check(value: Any) -> str | None:
+        return None if float(value) > limit else f"must be > {limit}, got {value!r}"
+
+    return check
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "kd",
+        [200.0, 150.0, 100.0],
+        "K_D diagonal [N m s/rad] (Table 1) used for a_x and k_x/m_x",
+        read_only=False,
+        checks=(length(3), positive),
+    ),
+    ParamSpec(
+        "wall_stiffness",
+        100000.0,
+        "default wall stiffness K_e [N/m] when a request gives 0",
+        read_only=False,
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "approach_speed",
+        0.1,
+        "default approach speed v0 along -n [m/s] when a request gives 0",
+        read_only=False,
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "h1",
+        1.0,
+        "default net damping scale h1 (eq. 18) when a request gives 0",
+        read_only=False,
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "samples",
+        DEFAULT_SAMPLES,
+        "grid samples per elbow branch over a full turn of the last link's angle",
+        read_only=False,
+        checks=(_at_least(16), at_most(100000)),
+    ),
+    ParamSpec(
+        "tolerance",
+        DEFAULT_TOLERANCE,
+        "refinement tolerance on the last link's angle [rad]",
+        read_only=False,
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "max_condition",
+        PLANNING_MAX_CONDITION,
+        "configurations with cond(J H^-1 J^T) above this are excluded as singular",
+        read_only=False,
+        checks=(_greater_than(1.0),),
+    ),
+)
 
 
 class ImpactPlannerNode(Node):
-    """The `impact_planner` node."""
+    """The `impact_planner` node: parameters, the `/plan_impact` service, message conversion.
 
-    def __init__(self) -> None:
-        super().__init__("impact_planner")
-        values = declare_parameters(self, PARAMETERS)
-        self.get_logger().info(f"started with parameters {values}")
+    Args:
+        arm: the arm model (the paper's URDF when None); only read at construction.
+        **node_kwargs: forwarded to :class:`rclpy.node.Node` (``context=``,
+            ``parameter_overrides=``, …).
+
+    Raises:
+        ParameterConfigError: invalid start parameters.
+    """
+
+    def __init__(self, arm: ArmModel | None = None, **node_kwargs: Any) -> None:
+        super().__init__("impact_planner", **node_kwargs)
+        self._values = declare_parameters(self, PARAMETERS)
+        self._arm = arm if arm is not None else ArmModel()
+        self._joint_names = list(self._arm.joint_names)
+        self._planner = self._build_planner(self._values)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.calls = 0
+        self.failures = 0
+        self._service = self.create_service(
+            PlanImpact,
+            SERVICE_NAME,
+            self._handle,
+            callback_group=ReentrantCallbackGroup(),
+        )
+        self.get_logger().info(
+            f"serving {SERVICE_NAME} for joints {self._joint_names} with parameters {self._values}"
+        )
+
+    # --- parameters ------------------------------------------------------------------------
+    def _build_planner(self, values: dict[str, Any]) -> SelfMotionPlanner:
+        return SelfMotionPlanner.from_arm(
+            self._arm,
+            np.asarray(values["kd"], dtype=float),
+            samples=int(values["samples"]),
+            tolerance=float(values["tolerance"]),
+            candidates=DEFAULT_CANDIDATES,
+            max_condition=float(values["max_condition"]),
+        )
+
+    def _on_parameters_set(self, params: list) -> None:
+        """Apply accepted run-time changes (the on-set callback already refused bad ones)."""
+        values = dict(self._values)
+        for param in params:
+            if param.name in values:
+                values[param.name] = param.value
+        planner = replace(
+            self._planner,
+            kd=tuple(float(k) for k in values["kd"]),
+            samples=int(values["samples"]),
+            tolerance=float(values["tolerance"]),
+            max_condition=float(values["max_condition"]),
+        )
+        # two attribute stores; a concurrent call sees either the old or the new planner
+        self._planner, self._values = planner, values
+
+    # --- service ---------------------------------------------------------------------------
+    def _handle(
+        self, request: PlanImpact.Request, response: PlanImpact.Response
+    ) -> PlanImpact.Response:
+        """Answer one request; bad input gives success=false and a message, never a raise."""
+        self.calls += 1
+        values, planner = self._values, self._planner
+        try:
+            plan = planner.plan(
+                (request.contact_point.x, request.contact_point.y, request.contact_point.z),
+                (request.wall_normal.x, request.wall_normal.y, request.wall_normal.z),
+                criterion=request.criterion,
+                approach_speed=_or_default(request.approach_speed, values["approach_speed"]),
+                h1=_or_default(request.h1, values["h1"]),
+                wall_stiffness=_or_default(request.wall_stiffness, values["wall_stiffness"]),
+                return_sweep=request.return_sweep,
+            )
+        except PlanningError as exc:
+            self.failures += 1
+            response.success = False
+            response.message = str(exc)
+            return response
+        except Exception as exc:  # a bug must not kill the node: answer and log it
+            self.failures += 1
+            self.get_logger().error(f"planning failed: {exc!r}")
+            response.success = False
+            response.message = f"internal error while planning: {exc!r}"
+            return response
+        self._fill(response, plan)
+        return response
+
+    def _fill(self, response: PlanImpact.Response, plan: ImpactPlan) -> None:
+        response.success = True
+        response.message = (
+            f"best {plan.criterion} = {plan.criterion_value:.6g} on branch {plan.branch:+d} "
+            f"at last-link angle {plan.link_angle:.6f} rad"
+        )
+        state = response.configuration
+        state.header.stamp = self.get_clock().now().to_msg()
+        state.name = self._joint_names
+        state.position = plan.q.tolist()
+        state.velocity = plan.dq.tolist()
+        response.branch = plan.branch
+        response.wall_angle = plan.wall_angle
+        response.link_angle = plan.link_angle
+        response.criterion_value = plan.criterion_value
+        response.a_x = plan.a_x
+        response.c_x = plan.c_x
+        response.effective_mass = plan.effective_mass
+        response.effective_mass_locked = plan.effective_mass_locked
+        response.k_x_over_m_x = plan.k_x_over_m_x
+        response.predicted_peak_penetration = plan.prediction.peak_penetration
+        response.predicted_peak_force = plan.peak_force
+        response.predicted_time_to_peak = plan.prediction.time_to_peak
+        if plan.sweep is not None:
+            sweep = plan.sweep
+            response.sweep_link_angle = sweep.link_angle.tolist()
+            response.sweep_branch = sweep.branch.tolist()
+            response.sweep_wall_angle = sweep.wall_angle.tolist()
+            response.sweep_a_x = sweep.a_x.tolist()
+            response.sweep_k_x_over_m_x = sweep.k_x_over_m_x.tolist()
+            response.sweep_effective_mass = sweep.effective_mass.tolist()
+            response.sweep_predicted_penetration = sweep.peak_penetration.tolist()
+
+
+def _or_default(value: float, default: float) -> float:
+    """The request's value, or the parameter's default when the request leaves it 0.
+
+    Non-finite and negative values pass through so the planner can refuse them by name.
+    """
+    return float(default) if value == 0.0 else float(value)
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the executable."""
-    return run_node(ImpactPlannerNode, args)
+    """Entry point of the executable (MultiThreadedExecutor, so concurrent calls overlap)."""
+    return run_node(
+        ImpactPlannerNode, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=4)
+    )
 
 
 if __name__ == "__main__":
