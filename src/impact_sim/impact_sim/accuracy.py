@@ -1,0 +1,181 @@
+"""Accuracy of the fixed-step simulator against an independent high-accuracy integration.
+
+The reference integrates the same equations (eq. 21 with the wall force) with scipy's
+``solve_ivp`` (DOP853, tight tolerances), through a different code path (ArmModel's
+``forward_dynamics``, ``jacobian`` and ``tip_position``) and with event detection at contact
+onset, at the penetration peak (ẋ = 0) and at separation, so the non-smooth wall force never sits
+inside one integration step. Both sides report the same :class:`ImpactMetrics` of one impact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from impact_dynamics import ArmModel
+
+from .contact import Wall
+from .stepper import Stepper
+
+
+@dataclass(frozen=True)
+class ImpactMetrics:
+    """One impact seen along the wall normal.
+
+    Attributes:
+        peak_penetration: largest x [m].
+        time_of_peak: when it happens [s].
+        contact_start: first time x > 0 [s].
+        contact_end: first time x returns to 0 afterwards [s] (nan if still in contact).
+    """
+
+    peak_penetration: float
+    time_of_peak: float
+    contact_start: float
+    contact_end: float
+
+    @property
+    def duration(self) -> float:
+        """contact_end − contact_start [s]."""
+        return self.contact_end - self.contact_start
+
+
+def reference_impact(
+    arm: ArmModel,
+    wall: Wall,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    *,
+    t_end: float = 0.2,
+    rtol: float = 1e-12,
+    atol: float = 1e-14,
+) -> ImpactMetrics:
+    """Metrics of the first impact with zero joint torque, by DOP853 with event detection.
+
+    Raises:
+        RuntimeError: the integration failed or no impact happened before ``t_end``.
+    """
+    from scipy.integrate import solve_ivp
+
+    n = arm.n
+    zero = np.zeros(n)
+    normal = np.asarray(wall.normal)
+
+    def penetration(y: np.ndarray) -> float:
+        return wall.penetration(arm.tip_position(y[:n]))
+
+    def rate(y: np.ndarray) -> float:
+        return wall.penetration_rate(arm.jacobian(y[:n]) @ y[n:])
+
+    def rhs(in_contact: bool):
+        def f(_t: float, y: np.ndarray) -> np.ndarray:
+            q, dq = y[:n], y[n:]
+            force = None
+            if in_contact:
+                x = penetration(y)
+                force = wall.force(max(x, 0.0), rate(y)) * normal
+            return np.concatenate([dq, arm.forward_dynamics(q, dq, zero, force)])
+
+        return f
+
+    def touch(_t: float, y: np.ndarray) -> float:
+        return penetration(y)
+
+    touch.terminal = True
+    touch.direction = 1.0
+
+    def separate(_t: float, y: np.ndarray) -> float:
+        return penetration(y)
+
+    separate.terminal = True
+    separate.direction = -1.0
+
+    def peak(_t: float, y: np.ndarray) -> float:
+        return rate(y)
+
+    peak.terminal = False
+    peak.direction = -1.0
+
+    y0 = np.concatenate([q0, dq0]).astype(float)
+    t0 = 0.0
+    if not (penetration(y0) >= 0.0 and rate(y0) > 0.0):
+        free = solve_ivp(
+            rhs(False), (0.0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=touch
+        )
+        if free.status != 1:
+            raise RuntimeError(f"no contact before t = {t_end} s ({free.message})")
+        t0, y0 = float(free.t_events[0][0]), free.y_events[0][0]
+    hit = solve_ivp(
+        rhs(True), (t0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=(separate, peak)
+    )
+    if hit.status < 0 or len(hit.t_events[1]) == 0:
+        raise RuntimeError(f"reference integration found no peak ({hit.message})")
+    t_peak = float(hit.t_events[1][0])
+    x_peak = penetration(hit.y_events[1][0])
+    t_sep = float(hit.t_events[0][0]) if len(hit.t_events[0]) else math.nan
+    return ImpactMetrics(x_peak, t_peak, t0, t_sep)
+
+
+def metrics_from_samples(t: np.ndarray, x: np.ndarray, x_rate: np.ndarray) -> ImpactMetrics:
+    """Metrics of the first impact from samples of x [m] and ẋ [m/s] at times t [s].
+
+    Crossings of x = 0 are interpolated linearly (the spring force, hence the curvature of x,
+    vanishes there); the peak is where ẋ crosses zero, its value from the cubic Hermite
+    interpolant of x through the two samples around it.
+
+    Raises:
+        ValueError: no contact or no peak in the samples.
+    """
+    inside = np.flatnonzero(x > 0.0)
+    if inside.size == 0:
+        raise ValueError("no contact in the samples")
+    i = int(inside[0])
+    start = float(t[0]) if i == 0 else _linear_root(t, x, i - 1)
+    turning = np.flatnonzero((x_rate[i:-1] > 0.0) & (x_rate[i + 1 :] <= 0.0))
+    if turning.size == 0:
+        raise ValueError("no penetration peak in the samples")
+    k = i + int(turning[0])
+    t_peak = _linear_root(t, x_rate, k)
+    h = t[k + 1] - t[k]
+    s = (t_peak - t[k]) / h
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    x_peak = h00 * x[k] + h10 * h * x_rate[k] + h01 * x[k + 1] + h11 * h * x_rate[k + 1]
+    outside = np.flatnonzero(x[k:] <= 0.0)
+    end = _linear_root(t, x, k + int(outside[0]) - 1) if outside.size else math.nan
+    return ImpactMetrics(float(x_peak), float(t_peak), start, end)
+
+
+def _linear_root(t: np.ndarray, y: np.ndarray, k: int) -> float:
+    """Zero of the line through (t[k], y[k]) and (t[k+1], y[k+1])."""
+    return float(t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k]))
+
+
+def simulated_impact(
+    arm: ArmModel,
+    wall: Wall,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    *,
+    substep: float = 1e-4,
+    t_end: float = 0.1,
+) -> ImpactMetrics:
+    """Metrics of the first impact as the simulator's RK4 stepper integrates it (zero torque).
+
+    Samples every substep: the integration is the same as with 1 ms publish periods, only the
+    read-out is finer.
+    """
+    stepper = Stepper(arm, wall, period=substep, substep=substep, max_penetration=1.0)
+    stepper.set_state(q0, dq0)
+    count = round(t_end / substep)
+    t = np.empty(count + 1)
+    x = np.empty(count + 1)
+    v = np.empty(count + 1)
+    zero = np.zeros(arm.n)
+    for i in range(count + 1):
+        if i:
+            stepper.step(zero)
+        r = stepper.reading()
+        t[i], x[i], v[i] = stepper.time, r.penetration, r.normal_velocity
+    return metrics_from_samples(t, x, v)
