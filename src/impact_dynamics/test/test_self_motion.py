@@ -1,0 +1,293 @@
+"""Tests of the impact planner's search (impact_dynamics.self_motion), no ROS.
+
+The batch closed forms are checked against Pinocchio and the single-configuration functions;
+the search is checked against brute-force grids evaluated by those independent functions.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from impact_dynamics import (
+    ArmModel,
+    Planar3R,
+    SingularConfigurationError,
+    UnreachableError,
+    cartesian_damping,
+    damping_map,
+    damping_to_mass_ratio,
+    effective_damping,
+    effective_mass_free,
+    effective_mass_locked,
+    effective_stiffness_ratio,
+    operational_inertia,
+    predict_impact,
+)
+from impact_dynamics.self_motion import (
+    CRITERIA,
+    PlanarChainDynamics,
+    PlanningError,
+    SelfMotionPlanner,
+    indices_batch,
+    inverse_kinematics_batch,
+    peak_penetration_batch,
+)
+
+KD = np.array([200.0, 150.0, 100.0])
+KE = 1e5
+V0 = 0.1
+#: (contact point [m], outward wall normal) pairs on different parts of the workspace.
+CASES = [
+    ((1.5, 0.5), (-1.0, 0.0)),
+    ((2.2, -0.4), (-0.6, 0.8)),
+    ((0.4, 1.1), (0.3, -1.0)),
+    ((-1.2, -1.6), (1.0, 1.0)),
+]
+
+
+@pytest.fixture(scope="module")
+def arm() -> ArmModel:
+    return ArmModel()
+
+
+@pytest.fixture(scope="module")
+def planner(arm: ArmModel) -> SelfMotionPlanner:
+    return SelfMotionPlanner.from_arm(arm, KD)
+
+
+# --- the batch closed forms ------------------------------------------------------------------
+def test_closed_form_chain_matches_pinocchio(arm: ArmModel) -> None:
+    dyn = PlanarChainDynamics.from_arm(arm)
+    q = np.random.default_rng(3).uniform(-math.pi, math.pi, (40, 3))
+    H, J, tip = dyn.kinematics_batch(q)
+    for i in range(q.shape[0]):
+        kin = arm.kinematics(q[i])
+        np.testing.assert_allclose(H[i], kin.H, atol=1e-12)
+        np.testing.assert_allclose(J[i], kin.J, atol=1e-12)
+        np.testing.assert_allclose(tip[i], kin.tip, atol=1e-12)
+
+
+def test_batch_inverse_kinematics_matches_planar3r(planner: SelfMotionPlanner) -> None:
+    geometry = planner.geometry
+    point = np.array([1.3, -0.7])
+    lo, hi = geometry.link_angle_range(point)[0]
+    phi = np.linspace(lo + 1e-3, hi - 1e-3, 50)
+    for branch in (1, -1):
+        q, ok = inverse_kinematics_batch(geometry, point, phi, np.full(phi.size, branch))
+        assert ok.all()
+        for k in range(phi.size):
+            np.testing.assert_allclose(q[k], geometry.inverse(point, phi[k], branch), atol=1e-12)
+            np.testing.assert_allclose(geometry.forward(q[k]), point, atol=1e-12)
+    _, ok = inverse_kinematics_batch(geometry, point, np.array([lo - 0.3]), np.array([1]))
+    assert not ok[0]
+
+
+@pytest.mark.parametrize(
+    ("a", "c"), [(0.0, 1e4), (50.0, 1e4), (199.0, 1e4), (200.0, 1e4), (201.0, 1e4), (900.0, 1e4)]
+)
+def test_batch_peak_penetration_matches_predict_impact(a: float, c: float) -> None:
+    batch = peak_penetration_batch(np.array([a]), np.array([c]), 0.3)[0]
+    assert batch == pytest.approx(predict_impact(a, c, 0.3).peak_penetration, rel=1e-10)
+
+
+def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> None:
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-2.5, 2.5, (30, 3))
+    q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
+    u = np.array([math.cos(0.7), math.sin(0.7)])
+    H = np.stack([arm.mass_matrix(x) for x in q])
+    J = np.stack([arm.jacobian(x) for x in q])
+    ind = indices_batch(H, J, u, KD, h1=1.7, wall_stiffness=KE, approach_speed=V0)
+    for i, x in enumerate(q):
+        kin = arm.kinematics(x)
+        op = operational_inertia(kin.J, kin.H_inv)
+        a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 1.7), u)
+        c_x = effective_stiffness_ratio(op.M_inv, KE, u)
+        assert ind.a_x[i] == pytest.approx(a_x, rel=1e-9)
+        assert ind.c_x[i] == pytest.approx(c_x, rel=1e-9)
+        assert ind.effective_mass[i] == pytest.approx(effective_mass_free(op.M_inv, u), rel=1e-9)
+        assert ind.effective_mass_locked[i] == pytest.approx(
+            effective_mass_locked(op.M, u), rel=1e-9
+        )
+        km = damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
+        assert ind.k_x_over_m_x[i] == pytest.approx(km, rel=1e-9)
+        pen = predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
+        assert ind.peak_penetration[i] == pytest.approx(pen, rel=1e-8)
+        assert ind.condition[i] == pytest.approx(op.condition, rel=1e-6)
+
+
+# --- the search against brute force ----------------------------------------------------------
+def _brute_force(arm: ArmModel, point, normal, per_turn: int) -> dict[str, list]:
+    """Every criterion on a uniform φ grid, from Planar3R.inverse + Pinocchio + indices.py."""
+    geometry = Planar3R()
+    u = -np.asarray(normal, float) / np.linalg.norm(normal)
+    rows: dict[str, list] = {"phi": [], "branch": [], **{c: [] for c in CRITERIA}}
+    for lo, hi in geometry.link_angle_range(np.asarray(point)):
+        for phi in np.linspace(lo, hi, max(2, int(per_turn * (hi - lo) / (2 * math.pi)))):
+            for branch in (1, -1):
+                try:
+                    q = geometry.inverse(np.asarray(point), phi, branch)
+                except UnreachableError:
+                    continue
+                if not arm.within_limits(q):
+                    continue
+                kin = arm.kinematics(q)
+                try:
+                    op = operational_inertia(kin.J, kin.H_inv, max_condition=1e4)
+                except SingularConfigurationError:
+                    continue
+                a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv), u)
+                c_x = effective_stiffness_ratio(op.M_inv, KE, u)
+                rows["phi"].append(phi)
+                rows["branch"].append(branch)
+                rows["a_x"].append(a_x)
+                rows["k_x_over_m_x"].append(
+                    damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
+                )
+                rows["effective_mass"].append(effective_mass_free(op.M_inv, u))
+                rows["peak_penetration"].append(
+                    predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
+                )
+    return rows
+
+
+@pytest.mark.parametrize(("point", "normal"), CASES)
+def test_search_finds_the_brute_force_global_optimum(
+    arm: ArmModel, planner: SelfMotionPlanner, point, normal
+) -> None:
+    grid = _brute_force(arm, point, normal, per_turn=3000)
+    for criterion, sense in CRITERIA.items():
+        plan = planner.plan(point, normal, criterion=criterion, approach_speed=V0)
+        values = sense * np.asarray(grid[criterion])
+        best = int(np.argmax(values))
+        got = sense * plan.criterion_value
+        # refined to 1e-6 rad: at least as good as every grid sample, and not better than the
+        # grid's best by more than the grid's own discretisation error
+        assert got >= values[best] - 1e-9 * abs(values[best]), criterion
+        assert got <= values[best] + 2e-4 * abs(values[best]), criterion
+        # the same configuration as the grid's best (unless a second optimum nearly ties)
+        rivals = values[np.asarray(grid["branch"]) != grid["branch"][best]]
+        if rivals.size == 0 or rivals.max() < values[best] - 1e-3 * abs(values[best]):
+            assert plan.branch == grid["branch"][best], criterion
+            spacing = 2 * math.pi / 3000
+            dphi = math.remainder(plan.link_angle - grid["phi"][best], 2 * math.pi)
+            assert abs(dphi) < 3 * spacing, criterion
+
+
+def test_refinement_reaches_the_tolerance(planner: SelfMotionPlanner) -> None:
+    point, normal = CASES[0]
+    plan = planner.plan(point, normal)
+    u = -np.asarray(normal) / np.linalg.norm(normal)
+    kw = {"h1": 1.0, "wall_stiffness": KE, "approach_speed": 0.1}
+    phi = plan.link_angle + np.linspace(-1e-4, 1e-4, 2001)  # 1e-7 rad spacing
+    _, ind, valid = planner.evaluate(
+        np.asarray(point), u, phi, np.full(phi.size, plan.branch), **kw
+    )
+    assert valid.all()
+    assert abs(phi[int(np.argmax(ind.a_x))] - plan.link_angle) <= 1.1e-6
+    assert plan.a_x >= ind.a_x.max() - 1e-9
+
+
+def test_answer_is_on_the_contact_point_with_net_only_approach(
+    arm: ArmModel, planner: SelfMotionPlanner
+) -> None:
+    point, normal = CASES[1]
+    plan = planner.plan(point, normal, approach_speed=0.25, h1=2.0)
+    u = -np.asarray(normal) / np.linalg.norm(normal)
+    kin = arm.kinematics(plan.q)
+    np.testing.assert_allclose(kin.tip, point, atol=1e-12)
+    np.testing.assert_allclose(kin.J @ plan.dq, 0.25 * u, atol=1e-12)  # tip moves along u at v0
+    op = operational_inertia(kin.J, kin.H_inv)
+    np.testing.assert_allclose(plan.dq, op.J_H_pinv @ (0.25 * u), atol=1e-12)
+    assert math.copysign(1, plan.q[1]) == plan.branch
+    assert plan.link_angle == pytest.approx(math.remainder(plan.q.sum(), 2 * math.pi), abs=1e-12)
+    assert plan.wall_angle == pytest.approx(
+        math.remainder(plan.link_angle - math.atan2(u[1], u[0]), 2 * math.pi), abs=1e-12
+    )
+    assert plan.criterion == "a_x" and plan.criterion_value == plan.a_x
+    a_x_h1 = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 2.0), u)
+    assert plan.a_x == pytest.approx(a_x_h1, rel=1e-9)
+    assert plan.peak_force == pytest.approx(KE * plan.prediction.peak_penetration)
+    assert plan.effective_mass <= plan.effective_mass_locked + 1e-12
+
+
+def test_sweep_holds_the_valid_grid(planner: SelfMotionPlanner) -> None:
+    point, normal = CASES[0]
+    plan = planner.plan(point, normal, return_sweep=True)
+    sweep = plan.sweep
+    assert sweep is not None and sweep.a_x.size > planner.samples / 2
+    sizes = {
+        a.size
+        for a in (
+            sweep.link_angle,
+            sweep.branch,
+            sweep.wall_angle,
+            sweep.a_x,
+            sweep.k_x_over_m_x,
+            sweep.effective_mass,
+            sweep.peak_penetration,
+        )
+    }
+    assert len(sizes) == 1
+    assert set(np.unique(sweep.branch)) == {1, -1}
+    assert plan.a_x >= sweep.a_x.max() - 1e-9
+    assert np.all(np.isfinite(sweep.peak_penetration)) and np.all(sweep.effective_mass > 0)
+    assert planner.plan(point, normal).sweep is None
+
+
+def test_concurrent_plans_agree_with_serial_ones(planner: SelfMotionPlanner) -> None:
+    expected = [planner.plan(p, n).q for p, n in CASES]
+    results: dict[int, list] = {}
+
+    def work(k: int) -> None:
+        results[k] = [planner.plan(p, n).q for p, n in CASES for _ in range(3)]
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for got in results.values():
+        for i, q in enumerate(got):
+            np.testing.assert_array_equal(q, expected[i // 3])
+
+
+# --- bad input -------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"wall_normal": (0.0, 0.0, 0.0)}, "wall_normal must be non-zero"),
+        ({"wall_normal": (math.nan, 1.0, 0.0)}, "wall_normal must be finite"),
+        ({"wall_normal": (1.0, 0.0, 0.5)}, "x-y plane"),
+        ({"contact_point": (5.0, 0.0, 0.0)}, "unreachable"),
+        ({"contact_point": (1.0, math.inf, 0.0)}, "contact_point must be finite"),
+        ({"contact_point": (1.0, 0.0, 0.2)}, "x-y plane"),
+        ({"criterion": "max_force"}, "unknown 'max_force'"),
+        ({"approach_speed": -0.1}, "approach_speed must be >= 0"),
+        ({"approach_speed": math.nan}, "approach_speed must be finite"),
+        ({"h1": 0.0}, "h1 must be > 0"),
+        ({"wall_stiffness": -1.0}, "wall_stiffness must be > 0"),
+    ],
+)
+def test_bad_requests_raise_planning_error_naming_the_field(
+    planner: SelfMotionPlanner, kwargs: dict, words: str
+) -> None:
+    request = {"contact_point": (1.5, 0.5, 0.0), "wall_normal": (-1.0, 0.0, 0.0), **kwargs}
+    with pytest.raises(PlanningError, match=words.replace("(", r"\(")):
+        planner.plan(request.pop("contact_point"), request.pop("wall_normal"), **request)
+
+
+def test_empty_criterion_means_a_x(planner: SelfMotionPlanner) -> None:
+    point, normal = CASES[0]
+    assert planner.plan(point, normal, criterion="").criterion == "a_x"
+
+
+def test_planner_refuses_bad_settings(arm: ArmModel) -> None:
+    with pytest.raises(ValueError, match="kd"):
+        SelfMotionPlanner.from_arm(arm, [200.0, -1.0, 100.0])
+    with pytest.raises(ValueError, match="samples"):
+        SelfMotionPlanner.from_arm(arm, KD, samples=3)
