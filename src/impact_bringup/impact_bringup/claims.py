@@ -1,0 +1,158 @@
+"""The paper's claims, each checked against this run's simulated impacts: held / not held."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from impact_bringup.experiments import ImpactRun
+
+
+def _peaks(runs: Sequence[ImpactRun]) -> np.ndarray:
+    return np.array([r.metrics.peak_penetration for r in runs])
+
+
+def _spread(values: np.ndarray) -> float:
+    """(max − min) / min: the relative change over an experiment's range."""
+    return float((values.max() - values.min()) / values.min())
+
+
+def _rank_correlation(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rank correlation (no ties expected)."""
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def claim(text: str, held: bool | None, evidence: str, **numbers: Any) -> dict[str, Any]:
+    """One claim's verdict; ``held`` None when this run had no data for it."""
+    verdict = "not checked" if held is None else ("held" if held else "not held")
+    return {"claim": text, "verdict": verdict, "evidence": evidence, "numbers": numbers}
+
+
+def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]:
+    """Verdicts on the paper's Section 5 claims from the runs of each experiment."""
+    out = []
+    fig6 = sorted(results.get("fig6", []), key=lambda r: r.h1)
+    fig5 = sorted(results.get("fig5", []), key=lambda r: r.h2)
+    if len(fig6) >= 2:
+        peaks = _peaks(fig6)
+        decreasing = bool(np.all(np.diff(peaks) < 0))
+        out.append(
+            claim(
+                "Increasing h1 (net damping) reduces penetration (Sections 3.4, 5.3; Fig. 6)",
+                decreasing,
+                f"peak penetration {peaks[0] * 1e3:.4f} mm at h1={fig6[0].h1:g} → "
+                f"{peaks[-1] * 1e3:.4f} mm at h1={fig6[-1].h1:g}"
+                + ("" if decreasing else " (not monotonic)"),
+                h1=[r.h1 for r in fig6],
+                peak_penetration_m=peaks.tolist(),
+            )
+        )
+        last = fig6[-1]
+        out.append(
+            claim(
+                "At high h1 the end-effector stays sunk into the surface (Section 5.3)",
+                not last.metrics.separated,
+                f"h1={last.h1:g}: "
+                + (
+                    "no separation within the recorded window"
+                    if not last.metrics.separated
+                    else f"separated after {last.metrics.contact_duration * 1e3:.2f} ms"
+                ),
+                h1=last.h1,
+                separated=last.metrics.separated,
+            )
+        )
+    if len(fig5) >= 2:
+        peaks5 = _peaks(fig5)
+        out.append(
+            claim(
+                "Increasing h2 increases penetration only slightly (Fig. 5)",
+                bool(peaks5[-1] >= peaks5[0] and _spread(peaks5) < 0.25),
+                f"h2 {fig5[0].h2:g} → {fig5[-1].h2:g}: peak {peaks5[0] * 1e3:.4f} → "
+                f"{peaks5[-1] * 1e3:.4f} mm ({_spread(peaks5) * 100:.1f} % spread)",
+                h2=[r.h2 for r in fig5],
+                peak_penetration_m=peaks5.tolist(),
+            )
+        )
+        if len(fig6) >= 2:
+            s5, s6 = _spread(peaks5), _spread(_peaks(fig6))
+            out.append(
+                claim(
+                    "h2 changes penetration far less than the same kind of change in h1 "
+                    "(Figs. 5 and 6)",
+                    bool(s5 < 0.5 * s6),
+                    f"relative spread over the h2 range {s5 * 100:.1f} % vs over the h1 range "
+                    f"{s6 * 100:.1f} %",
+                    spread_h2=s5,
+                    spread_h1=s6,
+                )
+            )
+    sweep = results.get("fig78", [])
+    if len(sweep) >= 3:
+        peaks = _peaks(sweep)
+        a_x = np.array([r.indices["a_x"] for r in sweep])
+        kxmx = np.array([r.indices["k_x_over_m_x"] for r in sweep])
+        mass = np.array([r.indices["effective_mass"] for r in sweep])
+        best = int(np.argmin(peaks))
+        out.append(
+            claim(
+                "The configuration with the largest a_x is globally the one with least "
+                "penetration (Section 5.4, Fig. 8)",
+                int(np.argmax(a_x)) == best,
+                f"least penetration {peaks[best] * 1e3:.4f} mm at {sweep[best].name} "
+                f"(a_x={a_x[best]:.2f} 1/s); largest a_x {a_x.max():.2f} 1/s at "
+                f"{sweep[int(np.argmax(a_x))].name} "
+                f"({peaks[int(np.argmax(a_x))] * 1e3:.4f} mm); rank correlation "
+                f"(a_x, penetration) = {_rank_correlation(a_x, peaks):.3f}",
+                rank_correlation_a_x=_rank_correlation(a_x, peaks),
+                rank_correlation_k_x_over_m_x=_rank_correlation(kxmx, peaks),
+                rank_correlation_effective_mass=_rank_correlation(mass, peaks),
+            )
+        )
+        out.append(
+            claim(
+                "The largest k_x/m_x does not quite give the least penetration (Fig. 7)",
+                int(np.argmax(kxmx)) != best,
+                f"largest k_x/m_x at {sweep[int(np.argmax(kxmx))].name} "
+                f"({peaks[int(np.argmax(kxmx))] * 1e3:.4f} mm) vs least penetration at "
+                f"{sweep[best].name}; rank correlation = {_rank_correlation(kxmx, peaks):.3f}",
+            )
+        )
+    planner = {r.name: r for r in results.get("planner", [])}
+    if {"planner_a_x_optimum", "planner_paper_configuration"} <= planner.keys():
+        best, paper = planner["planner_a_x_optimum"], planner["planner_paper_configuration"]
+        gain = 1.0 - best.metrics.peak_penetration / paper.metrics.peak_penetration
+        out.append(
+            claim(
+                "Choosing the configuration with the largest a_x reduces the impact force "
+                "(Section 4)",
+                bool(gain > 0),
+                f"planner's configuration {best.metrics.peak_penetration * 1e3:.4f} mm vs the "
+                f"paper's test configuration {paper.metrics.peak_penetration * 1e3:.4f} mm "
+                f"({gain * 100:.1f} % less penetration; peak force "
+                f"{best.metrics.peak_force:.1f} N vs {paper.metrics.peak_force:.1f} N)",
+                reduction=gain,
+            )
+        )
+    every = [r for runs in results.values() for r in runs if "peak_penetration" in r.predicted]
+    if every:
+        errors = np.array(
+            [r.predicted["peak_penetration"] / r.metrics.peak_penetration - 1.0 for r in every]
+        )
+        out.append(
+            claim(
+                "The 1-D model ẍ + a_x ẋ + c_x x = 0 (eq. 35) predicts the simulated peak "
+                "penetration (within 10 %)",
+                bool(np.all(np.abs(errors) < 0.10)),
+                f"prediction/simulation − 1 over {len(every)} impacts: median "
+                f"{np.median(errors) * 100:+.1f} %, "
+                f"worst {errors[np.argmax(np.abs(errors))] * 100:+.1f} %",
+                median_error=float(np.median(errors)),
+                worst_error=float(errors[np.argmax(np.abs(errors))]),
+            )
+        )
+    return [c for c in out if not (isinstance(c["numbers"], float) and math.isnan(c["numbers"]))]

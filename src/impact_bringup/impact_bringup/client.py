@@ -1,0 +1,219 @@
+"""The main job's ROS side: one client node that plans, resets, sets controller gains, records.
+
+The recorder subscribes to the recorded topics with ``raw=True`` (the CDR bytes go straight into
+the MCAP file, nothing is decoded on the hot path) and a deep reliable queue, so a whole impact is
+kept even when the simulator runs in lockstep faster than real time.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from impact_interfaces.msg import ContactState, ImpactControllerState
+from impact_interfaces.srv import PlanImpact, ResetSimulation
+
+#: topic → (type name for MCAP, message class)
+RECORDED_TOPICS: dict[str, tuple[str, type]] = {
+    "/joint_states": ("sensor_msgs/msg/JointState", JointState),
+    "/wall/wrench": ("geometry_msgs/msg/WrenchStamped", WrenchStamped),
+    "/impact_sim/contact": ("impact_interfaces/msg/ContactState", ContactState),
+    "/joint_commands": ("sensor_msgs/msg/JointState", JointState),
+    "/impact_controller/state": (
+        "impact_interfaces/msg/ImpactControllerState",
+        ImpactControllerState,
+    ),
+}
+
+RECORD_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+class SuiteError(RuntimeError):
+    """A node did not answer, refused a request, or died."""
+
+
+@dataclass
+class RecordedMessage:
+    """One recorded message: topic, CDR bytes, decoded message, its header stamp [ns]."""
+
+    topic: str
+    data: bytes
+    msg: Any
+    stamp_ns: int
+
+
+@dataclass
+class ImpactWindow:
+    """Messages of one impact, from the reset stamp to the end of the window, per topic."""
+
+    start_ns: int
+    end_ns: int
+    messages: dict[str, list[RecordedMessage]] = field(default_factory=dict)
+
+
+def _stamp_ns(msg: Any) -> int:
+    stamp = msg.header.stamp
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class SuiteClient(Node):
+    """Client of the planner, the simulator's reset and the controller's parameters; recorder."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("impact_main", **node_kwargs)
+        self._buffer: list[tuple[str, bytes]] = []
+        self._recording = False
+        self._clock_ns = 0
+        self._clock_event = threading.Condition()
+        for topic in RECORDED_TOPICS:
+            self.create_subscription(
+                RECORDED_TOPICS[topic][1], topic, self._recorder(topic), RECORD_QOS, raw=True
+            )
+        self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self.plan_client = self.create_client(PlanImpact, "/plan_impact")
+        self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
+        self.controller_params = AsyncParameterClient(self, "impact_controller")
+
+    # --- recording ------------------------------------------------------------------------
+    def _recorder(self, topic: str) -> Callable[[bytes], None]:
+        buffer = self._buffer
+
+        def store(data: bytes) -> None:
+            if self._recording:
+                buffer.append((topic, data))
+
+        return store
+
+    def _on_clock(self, msg: Clock) -> None:
+        with self._clock_event:
+            self._clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+            self._clock_event.notify_all()
+
+    def sim_time_ns(self) -> int:
+        """Latest /clock [ns]."""
+        return self._clock_ns
+
+    def wait_for_sim_time(self, target_ns: int, timeout: float) -> bool:
+        """Block until /clock reaches ``target_ns`` or ``timeout`` [s] of wall time passes."""
+        deadline = time.monotonic() + timeout
+        with self._clock_event:
+            while self._clock_ns < target_ns:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._clock_event.wait(remaining)
+        return True
+
+    def start_recording(self) -> None:
+        """Drop what was buffered and start keeping messages."""
+        self._buffer.clear()
+        self._recording = True
+
+    def stop_recording(self) -> list[tuple[str, bytes]]:
+        """Stop keeping messages; return (and forget) what was kept."""
+        self._recording = False
+        taken = list(self._buffer)
+        self._buffer.clear()
+        return taken
+
+    # --- service calls --------------------------------------------------------------------
+    @staticmethod
+    def _wait(future: Future, timeout: float, what: str) -> Any:
+        deadline = time.monotonic() + timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                future.cancel()
+                raise SuiteError(f"{what}: no answer within {timeout:.1f} s")
+            time.sleep(0.0005)
+        if future.exception() is not None:
+            raise SuiteError(f"{what}: {future.exception()}")
+        return future.result()
+
+    def wait_for_services(self, timeout: float = 20.0) -> None:
+        """Wait until the planner, the reset service and the controller's parameters answer."""
+        for client, name in (
+            (self.plan_client, "/plan_impact"),
+            (self.reset_client, "/impact_sim/reset"),
+        ):
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise SuiteError(f"service {name} not available after {timeout:.0f} s")
+        if not self.controller_params.wait_for_services(timeout_sec=timeout):
+            raise SuiteError("the controller's parameter services are not available")
+
+    def plan(self, request: PlanImpact.Request, timeout: float = 10.0) -> PlanImpact.Response:
+        """Call /plan_impact; raise SuiteError when it fails."""
+        response = self._wait(self.plan_client.call_async(request), timeout, "/plan_impact")
+        if not response.success:
+            raise SuiteError(f"/plan_impact refused: {response.message}")
+        return response
+
+    def reset(
+        self, request: ResetSimulation.Request, timeout: float = 10.0
+    ) -> ResetSimulation.Response:
+        """Call /impact_sim/reset; raise SuiteError when it fails."""
+        response = self._wait(self.reset_client.call_async(request), timeout, "/impact_sim/reset")
+        if not response.success:
+            raise SuiteError(f"/impact_sim/reset refused: {response.message}")
+        return response
+
+    def set_controller(self, timeout: float = 10.0, **values: Any) -> None:
+        """Set controller parameters (h1, h2, kd, torque_limit, ...) and check they were taken."""
+        params = [Parameter(name, value=value) for name, value in values.items()]
+        result = self._wait(
+            self.controller_params.set_parameters(params), timeout, "controller parameters"
+        )
+        for name, outcome in zip(values, result.results, strict=True):
+            if not outcome.successful:
+                raise SuiteError(f"controller refused {name}={values[name]!r}: {outcome.reason}")
+
+    # --- one impact -----------------------------------------------------------------------
+    def record_impact(
+        self, reset: ResetSimulation.Request, duration: float, timeout: float = 60.0
+    ) -> ImpactWindow:
+        """Reset the simulator and record ``duration`` [s] of sim time from the reset.
+
+        Returns the decoded window: for each recorded topic, its messages whose header stamp is
+        within [reset stamp, reset stamp + duration].
+        """
+        self.start_recording()
+        response = self.reset(reset)
+        start_ns = response.stamp.sec * 1_000_000_000 + response.stamp.nanosec
+        end_ns = start_ns + round(duration * 1e9)
+        # The controller answers a state after the simulator published it: wait one step more.
+        if not self.wait_for_sim_time(end_ns + 2_000_000, timeout):
+            self.stop_recording()
+            raise SuiteError(
+                f"simulation did not reach t = {end_ns / 1e9:.3f} s within {timeout:.0f} s "
+                f"(sim time {self._clock_ns / 1e9:.3f} s)"
+            )
+        time.sleep(0.02)  # let the last messages of the window arrive
+        raw = self.stop_recording()
+        window = ImpactWindow(start_ns, end_ns, {topic: [] for topic in RECORDED_TOPICS})
+        for topic, data in raw:
+            msg = deserialize_message(data, RECORDED_TOPICS[topic][1])
+            stamp = _stamp_ns(msg)
+            if start_ns <= stamp <= end_ns:
+                window.messages[topic].append(RecordedMessage(topic, data, msg, stamp))
+        for messages in window.messages.values():
+            messages.sort(key=lambda m: m.stamp_ns)
+        return window
+
+
+def node_names_seen(node: Node) -> Sequence[str]:
+    """Names of the nodes this node currently discovers."""
+    return node.get_node_names()

@@ -1,0 +1,405 @@
+"""The paper's experiments (Section 5), run through the ROS graph, one recorded impact at a time.
+
+- ``fig4``: tip position vs time for several h1 at θ = (60°, −60°, −60°) (Figure 4);
+- ``fig5``: peak penetration vs h2 at small h1 (Figure 5);
+- ``fig6``: peak penetration vs h1 (Figure 6);
+- ``fig78``: peak penetration vs k_x/m_x and vs a_x over the self-motion of the contact point,
+  both elbow branches (Figures 7 and 8), each beside the 1-D model's prediction;
+- ``planner``: the planner's a_x-optimal configuration against the paper's test configuration.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient
+from impact_bringup.metrics import ImpactMetrics, impact_metrics
+from impact_bringup.recording import McapRecorder, write_csv
+from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
+from impact_dynamics.self_motion import indices_batch
+from impact_interfaces.srv import PlanImpact, ResetSimulation
+
+EXPERIMENTS = ("fig4", "fig5", "fig6", "fig78", "planner")
+JOINT_NAMES = ("joint1", "joint2", "joint3")
+
+
+@dataclass
+class JobConfig:
+    """Parameters of one main-job run (SI units, radians unless the name says ``_deg``)."""
+
+    experiments: tuple[str, ...] = EXPERIMENTS
+    wall_point: tuple[float, float] = (2.0, 0.0)
+    wall_normal: tuple[float, float] = (-1.0, 0.0)
+    approach_speed: float = 0.1
+    paper_q_deg: tuple[float, float, float] = (60.0, -60.0, -60.0)
+    fig4_h1: tuple[float, ...] = (0.0, 1.0, 5.0, 20.0)
+    h1_values: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
+    h2_values: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0)
+    fig5_h1: float = 0.01
+    fig6_h2: float = 1.0
+    sweep_points: int = 12
+    duration: float = 0.1
+    kd: tuple[float, float, float] = (200.0, 150.0, 100.0)
+    wall_stiffness: float = 1e5
+
+    def planned_impacts(self) -> int:
+        """How many impacts the chosen experiments run (for progress)."""
+        count = {
+            "fig4": len(self.fig4_h1),
+            "fig5": len(self.h2_values),
+            "fig6": len(self.h1_values),
+            "fig78": 2 * self.sweep_points,
+            "planner": 2,
+        }
+        return sum(count[name] for name in self.experiments)
+
+
+@dataclass
+class ImpactRun:
+    """One recorded impact: what was asked, what the simulator measured, what eq. 35 predicts."""
+
+    name: str
+    experiment: str
+    q: list[float]
+    h1: float
+    h2: float
+    start_time: float
+    metrics: ImpactMetrics
+    predicted: dict[str, float]
+    indices: dict[str, float]
+    extra: dict[str, Any] = field(default_factory=dict)
+    csv: str = ""
+    counts: dict[str, int] = field(default_factory=dict)
+    trace_t: list[float] = field(default_factory=list)
+    trace_penetration: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary (no traces)."""
+        return {
+            "name": self.name,
+            "experiment": self.experiment,
+            "q_deg": [math.degrees(v) for v in self.q],
+            "h1": self.h1,
+            "h2": self.h2,
+            "sim_start_time": self.start_time,
+            "measured": self.metrics.as_dict(),
+            "predicted_1d": self.predicted,
+            "indices": self.indices,
+            "csv": self.csv,
+            "messages": self.counts,
+            **self.extra,
+        }
+
+
+CSV_HEADER = (
+    "t",
+    "q1",
+    "q2",
+    "q3",
+    "dq1",
+    "dq2",
+    "dq3",
+    "tau1",
+    "tau2",
+    "tau3",
+    "penetration",
+    "normal_velocity",
+    "normal_force",
+    "tip_x",
+    "tip_y",
+    "in_contact",
+    "cmd1",
+    "cmd2",
+    "cmd3",
+    "ctrl_active",
+    "ctrl_saturated",
+    "ctrl_a_x",
+)
+
+
+def window_rows(window: ImpactWindow) -> list[list[Any]]:
+    """One CSV row per joint state of the window, joined by stamp with contact and command."""
+    by_stamp: dict[str, dict[int, Any]] = {
+        topic: {m.stamp_ns: m.msg for m in window.messages[topic]}
+        for topic in ("/impact_sim/contact", "/joint_commands", "/impact_controller/state")
+    }
+    rows = []
+    for rec in window.messages["/joint_states"]:
+        js, stamp = rec.msg, rec.stamp_ns
+        contact = by_stamp["/impact_sim/contact"].get(stamp)
+        command = by_stamp["/joint_commands"].get(stamp)
+        state = by_stamp["/impact_controller/state"].get(stamp)
+        nan3 = [math.nan] * 3
+        rows.append(
+            [
+                (stamp - window.start_ns) / 1e9,
+                *js.position,
+                *js.velocity,
+                *(js.effort if len(js.effort) == 3 else nan3),
+                *(
+                    [
+                        contact.penetration,
+                        contact.normal_velocity,
+                        contact.normal_force,
+                        contact.tip.x,
+                        contact.tip.y,
+                        int(contact.in_contact),
+                    ]
+                    if contact
+                    else [math.nan] * 6
+                ),
+                *(command.effort if command and len(command.effort) == 3 else nan3),
+                *(
+                    [int(state.active), int(state.saturated), state.a_x]
+                    if state
+                    else [math.nan] * 3
+                ),
+            ]
+        )
+    return rows
+
+
+class ExperimentRunner:
+    """Runs impacts through the suite and writes the recording, CSVs and per-impact results.
+
+    Args:
+        client: the connected :class:`SuiteClient`.
+        recorder: the run's MCAP file.
+        csv_dir: where each impact's CSV goes.
+        config: the job's parameters.
+        progress: called after each impact with (done, total).
+    """
+
+    def __init__(
+        self,
+        client: SuiteClient,
+        recorder: McapRecorder,
+        csv_dir: Path,
+        config: JobConfig,
+        progress: Callable[[int, int, str], None] | None = None,
+    ) -> None:
+        self.client = client
+        self.recorder = recorder
+        self.csv_dir = csv_dir
+        self.config = config
+        self.progress = progress or (lambda done, total, name: None)
+        self.arm = ArmModel()
+        self.total = config.planned_impacts()
+        self.done = 0
+        self.runs: list[ImpactRun] = []
+        self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), 2)
+
+    # --- prediction ---------------------------------------------------------------------
+    def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
+        """Indices at q along u = −n and eq. 35's prediction (Pinocchio H and J)."""
+        k = self.arm.kinematics(q)
+        ind = indices_batch(
+            k.H[None],
+            k.J[None],
+            -self.normal,
+            np.asarray(self.config.kd),
+            h1=h1,
+            wall_stiffness=self.config.wall_stiffness,
+            approach_speed=self.config.approach_speed,
+        )
+        indices = {
+            "a_x": float(ind.a_x[0]),
+            "c_x": float(ind.c_x[0]),
+            "effective_mass": float(ind.effective_mass[0]),
+            "effective_mass_locked": float(ind.effective_mass_locked[0]),
+            "k_x_over_m_x": float(ind.k_x_over_m_x[0]),
+        }
+        try:
+            pred = predict_impact(indices["a_x"], indices["c_x"], self.config.approach_speed)
+            predicted = {
+                "peak_penetration": pred.peak_penetration,
+                "time_to_peak": pred.time_to_peak,
+                "separation_time": pred.separation_time
+                if math.isfinite(pred.separation_time)
+                else None,
+                "peak_force": pred.peak_force(self.config.wall_stiffness),
+                "regime": pred.regime,
+            }
+        except ValueError as exc:
+            predicted = {"error": str(exc)}
+        return indices, predicted
+
+    # --- one impact ---------------------------------------------------------------------
+    def run_impact(
+        self, name: str, experiment: str, q: np.ndarray, h1: float, h2: float, **extra: Any
+    ) -> ImpactRun:
+        """Set h1/h2, reset at q with the net-only approach, record, measure, predict."""
+        cfg = self.config
+        self.client.set_controller(h1=float(h1), h2=float(h2))
+        request = ResetSimulation.Request()
+        request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
+        request.approach_speed = float(cfg.approach_speed)
+        request.move_wall = True
+        request.wall_point.x, request.wall_point.y = map(float, cfg.wall_point)
+        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        window = self.client.record_impact(request, cfg.duration)
+        for topic, messages in window.messages.items():
+            for m in messages:
+                self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
+        self.recorder.add_metadata(
+            f"impact/{name}",
+            {
+                "experiment": experiment,
+                "start_ns": window.start_ns,
+                "end_ns": window.end_ns,
+                "h1": h1,
+                "h2": h2,
+                "q": list(map(float, q)),
+            },
+        )
+        contact = window.messages["/impact_sim/contact"]
+        t = np.array([(m.stamp_ns - window.start_ns) / 1e9 for m in contact])
+        pen = np.array([m.msg.penetration for m in contact])
+        force = np.array([m.msg.normal_force for m in contact])
+        metrics = impact_metrics(t, pen, force)
+        rows = window_rows(window)
+        csv_path = self.csv_dir / f"{name}.csv"
+        write_csv(csv_path, CSV_HEADER, rows)
+        indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
+        run = ImpactRun(
+            name=name,
+            experiment=experiment,
+            q=[float(v) for v in q],
+            h1=float(h1),
+            h2=float(h2),
+            start_time=window.start_ns / 1e9,
+            metrics=metrics,
+            predicted=predicted,
+            indices=indices,
+            extra=extra,
+            csv=str(csv_path),
+            counts={topic: len(msgs) for topic, msgs in window.messages.items()},
+            trace_t=t.tolist(),
+            trace_penetration=pen.tolist(),
+        )
+        self.runs.append(run)
+        self.done += 1
+        self.progress(self.done, self.total, name)
+        return run
+
+    # --- experiments --------------------------------------------------------------------
+    def paper_q(self) -> np.ndarray:
+        """The paper's test configuration [rad]."""
+        return np.radians(self.config.paper_q_deg)
+
+    def fig4(self) -> list[ImpactRun]:
+        """Tip motion vs time for several h1 (Figure 4)."""
+        return [
+            self.run_impact(f"fig4_h1_{h1:g}", "fig4", self.paper_q(), h1, 1.0)
+            for h1 in self.config.fig4_h1
+        ]
+
+    def fig5(self) -> list[ImpactRun]:
+        """Peak penetration vs h2 at h1 = fig5_h1 (Figure 5)."""
+        h1 = self.config.fig5_h1
+        return [
+            self.run_impact(f"fig5_h2_{h2:g}", "fig5", self.paper_q(), h1, h2)
+            for h2 in self.config.h2_values
+        ]
+
+    def fig6(self) -> list[ImpactRun]:
+        """Peak penetration vs h1 at h2 = fig6_h2 (Figure 6)."""
+        h2 = self.config.fig6_h2
+        return [
+            self.run_impact(f"fig6_h1_{h1:g}", "fig6", self.paper_q(), h1, h2)
+            for h1 in self.config.h1_values
+        ]
+
+    def plan_request(self, criterion: str = "a_x", sweep: bool = False) -> PlanImpact.Request:
+        """A /plan_impact request for the configured wall."""
+        cfg = self.config
+        request = PlanImpact.Request()
+        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        request.contact_point.x, request.contact_point.y = map(float, cfg.wall_point)
+        request.criterion = criterion
+        request.approach_speed = float(cfg.approach_speed)
+        request.h1 = 1.0
+        request.wall_stiffness = float(cfg.wall_stiffness)
+        request.return_sweep = sweep
+        return request
+
+    def fig78(self) -> list[ImpactRun]:
+        """Impacts along the self-motion of the contact point, both branches (Figures 7, 8)."""
+        answer = self.client.plan(self.plan_request(sweep=True))
+        link = np.asarray(answer.sweep_link_angle)
+        branch = np.asarray(answer.sweep_branch)
+        runs = []
+        planar = planar_3r_from_arm(self.arm)
+        point = np.asarray(self.config.wall_point, dtype=float)
+        for b in (1, -1):
+            angles = np.sort(link[branch == b])
+            if angles.size == 0:
+                continue
+            picks = np.linspace(0, angles.size - 1, self.config.sweep_points).round().astype(int)
+            for i, phi in enumerate(angles[np.unique(picks)]):
+                q = planar.inverse(point, float(phi), b)
+                runs.append(
+                    self.run_impact(
+                        f"fig78_b{'+' if b > 0 else '-'}{i:02d}",
+                        "fig78",
+                        q,
+                        1.0,
+                        1.0,
+                        branch=b,
+                        link_angle=float(phi),
+                    )
+                )
+        # Count what was skipped (fewer samples than asked) so progress totals stay right.
+        self.total -= 2 * self.config.sweep_points - len(runs)
+        return runs
+
+    def planner(self) -> list[ImpactRun]:
+        """The planner's a_x-optimal configuration against the paper's configuration."""
+        answer = self.client.plan(self.plan_request())
+        q = np.asarray(answer.configuration.position)
+        best = self.run_impact(
+            "planner_a_x_optimum",
+            "planner",
+            q,
+            1.0,
+            1.0,
+            planner_answer={
+                "branch": int(answer.branch),
+                "a_x": answer.a_x,
+                "wall_angle": answer.wall_angle,
+                "predicted_peak_penetration": answer.predicted_peak_penetration,
+            },
+        )
+        paper = self.run_impact("planner_paper_configuration", "planner", self.paper_q(), 1.0, 1.0)
+        return [best, paper]
+
+
+def run_experiments(
+    runner: ExperimentRunner,
+) -> tuple[dict[str, list[ImpactRun]], dict[str, float]]:
+    """Run the configured experiments in order; return their runs and wall times [s] by name."""
+    results: dict[str, list[ImpactRun]] = {}
+    seconds: dict[str, float] = {}
+    for name in runner.config.experiments:
+        started = time.monotonic()
+        results[name] = getattr(runner, name)()
+        seconds[name] = time.monotonic() - started
+    return results, seconds
+
+
+__all__ = [
+    "EXPERIMENTS",
+    "RECORDED_TOPICS",
+    "ExperimentRunner",
+    "ImpactRun",
+    "JobConfig",
+    "run_experiments",
+]

@@ -1,0 +1,353 @@
+"""The main job: start the suite, plan, run impacts, record them, reproduce the paper's figures.
+
+``python -m impact_bringup.main`` (``make run``) or ``ros2 run impact_bringup impact_experiments``.
+Simulator, controller and planner run as separate processes; the simulator in lockstep, so the
+results are deterministic and do not depend on machine load. Each run writes a new folder
+``<output>/<UTC time>/`` with ``recording.mcap``, ``csv/<impact>.csv``, ``figures/*.png``,
+``summary.json`` and the nodes' logs; a folder whose run did not finish keeps an ``INCOMPLETE``
+file and ``"complete": false`` in ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import signal
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from impact_bringup.claims import evaluate_claims
+from impact_bringup.client import RECORDED_TOPICS, SuiteClient, SuiteError
+from impact_bringup.experiments import (
+    EXPERIMENTS,
+    ExperimentRunner,
+    ImpactRun,
+    JobConfig,
+    run_experiments,
+)
+from impact_bringup.figures import write_figures
+from impact_bringup.recording import McapRecorder
+from impact_bringup.suite import SUITE_NODES, Suite, default_env
+from impact_common.testing import Spinner, wait_for
+
+INCOMPLETE = "INCOMPLETE"
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def _pair(text: str) -> tuple[float, float]:
+    values = _floats(text)
+    if len(values) != 2:
+        raise argparse.ArgumentTypeError(f"expected two numbers X,Y, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _experiments(text: str) -> tuple[str, ...]:
+    names = tuple(v.strip() for v in text.split(",") if v.strip())
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown experiment(s) {unknown}; choose from {', '.join(EXPERIMENTS)}"
+        )
+    return names
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """Command-line options of the main job."""
+    d = JobConfig()
+    p = argparse.ArgumentParser(
+        prog="impact_experiments",
+        description="Start simulator, controller and planner as separate processes, plan the "
+        "impact configuration, run impacts with impact control (simulator in lockstep), record "
+        "them (MCAP + CSV) and reproduce the paper's Figures 4-8 with a summary of its claims.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--experiments",
+        type=_experiments,
+        default=d.experiments,
+        help=f"comma-separated subset of {','.join(EXPERIMENTS)}",
+    )
+    p.add_argument(
+        "--wall-point", type=_pair, default=d.wall_point, help="contact point on the wall X,Y [m]"
+    )
+    p.add_argument(
+        "--wall-normal",
+        type=_pair,
+        default=d.wall_normal,
+        help="outward wall normal (toward the arm) NX,NY",
+    )
+    p.add_argument(
+        "--approach-speed",
+        type=float,
+        default=d.approach_speed,
+        help="tip speed into the wall at the reset, net motion only [m/s]",
+    )
+    p.add_argument("--h1", type=_floats, default=d.h1_values, help="h1 values of Fig. 6")
+    p.add_argument("--h2", type=_floats, default=d.h2_values, help="h2 values of Fig. 5")
+    p.add_argument("--fig4-h1", type=_floats, default=d.fig4_h1, help="h1 values of Fig. 4")
+    p.add_argument("--fig5-h1", type=float, default=d.fig5_h1, help="h1 used in Fig. 5")
+    p.add_argument("--fig6-h2", type=float, default=d.fig6_h2, help="h2 used in Fig. 6")
+    p.add_argument(
+        "--sweep-points",
+        type=int,
+        default=d.sweep_points,
+        help="impacts per elbow branch along the self-motion (Figs. 7, 8)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=d.duration, help="sim time recorded per impact [s]"
+    )
+    p.add_argument("--output", type=Path, default=Path("results"), help="parent folder of runs")
+    p.add_argument(
+        "--graph-only",
+        action="store_true",
+        help="only start the three nodes, show that they see each other, stop them",
+    )
+    args = p.parse_args(argv)
+    if args.approach_speed <= 0 or not math.isfinite(args.approach_speed):
+        p.error("--approach-speed must be > 0")
+    if args.duration <= 0.005 or not math.isfinite(args.duration):
+        p.error("--duration must be > 0.005 s")
+    if args.sweep_points < 2:
+        p.error("--sweep-points must be >= 2")
+    if any(v < 0 for v in (*args.h1, *args.h2, *args.fig4_h1, args.fig5_h1, args.fig6_h2)):
+        p.error("h1 and h2 values must be >= 0")
+    if math.hypot(*args.wall_normal) < 1e-9:
+        p.error("--wall-normal must be non-zero")
+    return args
+
+
+def config_from_args(args: argparse.Namespace) -> JobConfig:
+    """The :class:`JobConfig` the options describe."""
+    return JobConfig(
+        experiments=args.experiments,
+        wall_point=args.wall_point,
+        wall_normal=args.wall_normal,
+        approach_speed=args.approach_speed,
+        fig4_h1=args.fig4_h1,
+        h1_values=args.h1,
+        h2_values=args.h2,
+        fig5_h1=args.fig5_h1,
+        fig6_h2=args.fig6_h2,
+        sweep_points=args.sweep_points,
+        duration=args.duration,
+    )
+
+
+def new_run_dir(parent: Path) -> Path:
+    """A fresh folder ``parent/<UTC time>[-N]``; never an existing one."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    for i in range(1000):
+        path = parent / (stamp if i == 0 else f"{stamp}-{i}")
+        try:
+            path.mkdir(parents=True, exist_ok=False)
+            return path
+        except FileExistsError:
+            continue
+    raise RuntimeError(f"could not create a new run folder under {parent}")
+
+
+def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
+    """Parameters each node gets for the job (lockstep simulator on the configured wall)."""
+    return {
+        "impact_sim": {
+            "mode": "lockstep",
+            "wall_point": list(config.wall_point),
+            "wall_normal": list(config.wall_normal),
+            "wall_stiffness": config.wall_stiffness,
+            "approach_speed": config.approach_speed,
+        },
+        "impact_controller": {"use_sim_time": True, "kd": list(config.kd)},
+        "impact_planner": {"kd": list(config.kd), "wall_stiffness": config.wall_stiffness},
+    }
+
+
+class Progress:
+    """One line per impact: how many are done and an estimate of the time left."""
+
+    def __init__(self) -> None:
+        self.started = time.monotonic()
+
+    def __call__(self, done: int, total: int, name: str) -> None:
+        elapsed = time.monotonic() - self.started
+        left = elapsed / done * max(total - done, 0) if done else float("nan")
+        print(
+            f"  [{done:3d}/{total}] {name:<32s} {elapsed:6.1f} s elapsed, ~{left:5.1f} s left",
+            flush=True,
+        )
+
+
+def wait_for_graph(client: SuiteClient, suite: Suite, timeout: float = 30.0) -> list[str]:
+    """Wait until the client discovers every suite node; return the names seen."""
+    wanted = {spec.node_name for spec in SUITE_NODES}
+
+    def seen() -> bool:
+        if suite.dead():
+            raise SuiteError(
+                f"node(s) exited: {suite.dead()}\n"
+                + "\n".join(suite.log_tail(n) for n in suite.dead())
+            )
+        return wanted <= set(client.get_node_names())
+
+    if not wait_for(seen, timeout=timeout, period=0.1):
+        raise SuiteError(
+            f"nodes not discovered within {timeout:.0f} s: "
+            f"{sorted(wanted - set(client.get_node_names()))}"
+        )
+    return sorted(wanted & set(client.get_node_names()))
+
+
+def print_table(results: dict[str, list[ImpactRun]]) -> None:
+    """The measured (and predicted) numbers of every impact."""
+    head = (
+        f"{'impact':<30s} {'h1':>6s} {'h2':>6s} {'peak [mm]':>10s} {'1-D [mm]':>9s} "
+        f"{'force [N]':>9s} {'contact [ms]':>12s} {'a_x [1/s]':>9s}"
+    )
+    print(head)
+    print("-" * len(head))
+    for runs in results.values():
+        for r in runs:
+            m = r.metrics
+            pred = r.predicted.get("peak_penetration", float("nan"))
+            contact = f"{m.contact_duration * 1e3:12.2f}" if m.separated else f"{'stays in':>12s}"
+            print(
+                f"{r.name:<30s} {r.h1:6g} {r.h2:6g} {m.peak_penetration * 1e3:10.4f} "
+                f"{pred * 1e3:9.4f} {m.peak_force:9.2f} {contact} {r.indices['a_x']:9.2f}"
+            )
+
+
+def write_summary(
+    run_dir: Path,
+    config: JobConfig,
+    results: dict[str, list[ImpactRun]],
+    seconds: dict[str, float],
+    *,
+    complete: bool,
+    error: str | None,
+    counts: dict[str, int],
+) -> Path:
+    """``summary.json``: parameters, each impact's numbers, the claims, completeness."""
+    summary = {
+        "complete": complete,
+        "error": error,
+        "config": asdict(config),
+        "seconds": seconds,
+        "recording": {"file": str(run_dir / "recording.mcap"), "messages": counts},
+        "experiments": {name: [r.summary() for r in runs] for name, runs in results.items()},
+        "claims": evaluate_claims(results) if complete or results else [],
+    }
+    path = run_dir / "summary.json"
+    path.write_text(json.dumps(summary, indent=2, default=str))
+    return path
+
+
+def graph_only(client: SuiteClient, suite: Suite) -> int:
+    """Start the nodes, show that they see each other, stop them (the workspace smoke job)."""
+    names = wait_for_graph(client, suite)
+    print(f"discovered nodes: {', '.join('/' + n for n in names)}")
+    for spec in SUITE_NODES:
+        proc = suite.processes[spec.node_name]
+        print(f"  {spec.package}/{spec.executable}: pid {proc.pid}, running={proc.running()}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the main job; exit code 0 on success, 1 on failure, 130 on Ctrl-C."""
+    args = parse_args(argv)
+    config = config_from_args(args)
+    run_dir = new_run_dir(args.output)
+    (run_dir / INCOMPLETE).write_text("this run has not finished\n")
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    print(f"run folder: {run_dir}", flush=True)
+    results: dict[str, list[ImpactRun]] = {}
+    seconds: dict[str, float] = {}
+    error: str | None = None
+    code = 1
+    recorder: McapRecorder | None = None
+    runner: ExperimentRunner | None = None
+    started = time.monotonic()
+    rclpy.init()
+    suite = Suite(run_dir / "logs", suite_overrides(config), env=default_env())
+    try:
+        with suite:
+            client = SuiteClient()
+            executor = SingleThreadedExecutor()
+            executor.add_node(client)
+            with Spinner(executor):
+                if args.graph_only:
+                    code = graph_only(client, suite)
+                    (run_dir / INCOMPLETE).unlink()
+                    return code
+                names = wait_for_graph(client, suite)
+                print(f"nodes up: {', '.join('/' + n for n in names)}", flush=True)
+                client.wait_for_services()
+                recorder = McapRecorder(
+                    run_dir / "recording.mcap", {t: v[0] for t, v in RECORDED_TOPICS.items()}
+                )
+                (run_dir / "csv").mkdir()
+                runner = ExperimentRunner(client, recorder, run_dir / "csv", config, Progress())
+                print(
+                    f"running {runner.total} impacts: {', '.join(config.experiments)}", flush=True
+                )
+                results, seconds = run_experiments(runner)
+            client.destroy_node()
+        code = 0
+    except KeyboardInterrupt:
+        error, code = "interrupted (Ctrl-C)", 130
+    except (SuiteError, ValueError, RuntimeError) as exc:
+        error, code = f"{type(exc).__name__}: {exc}", 1
+    finally:
+        if recorder is not None:
+            recorder.close()
+        suite.stop()
+        rclpy.try_shutdown()
+    if args.graph_only:
+        return code
+    if runner is not None and not results:
+        results = {}
+        for run in runner.runs:
+            results.setdefault(run.experiment, []).append(run)
+    counts = recorder.counts if recorder else {}
+    figures = write_figures(results, run_dir / "figures") if results else []
+    summary = write_summary(
+        run_dir, config, results, seconds, complete=code == 0, error=error, counts=counts
+    )
+    if code == 0:
+        (run_dir / INCOMPLETE).unlink()
+    print()
+    print_table(results)
+    print()
+    for c in json.loads(summary.read_text())["claims"]:
+        print(f"  [{c['verdict']:>10s}] {c['claim']}\n               {c['evidence']}")
+    print()
+    status = "complete" if code == 0 else f"INCOMPLETE ({error})"
+    print(f"run {status} in {time.monotonic() - started:.1f} s")
+    print(f"  folder:    {run_dir}")
+    print(f"  recording: {run_dir / 'recording.mcap'} ({sum(counts.values())} messages)")
+    csv_files = len(list((run_dir / "csv").glob("*.csv"))) if (run_dir / "csv").exists() else 0
+    print(f"  csv:       {run_dir / 'csv'} ({csv_files} files)")
+    print(f"  figures:   {', '.join(p.name for p in figures) or 'none'}")
+    print(f"  summary:   {summary}")
+    print(f"  logs:      {run_dir / 'logs'}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
