@@ -1,0 +1,51 @@
+"""The main job's smoke mode starts the three nodes as separate processes, sees them, stops them."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # A zombie has exited; /proc tells.
+    with open(f"/proc/{pid}/stat") as handle:
+        return handle.read().split()[2] != "Z"
+
+
+def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "impact_bringup.main", "--graph-only", "--output", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "discovered nodes: /impact_controller, /impact_planner, /impact_sim" in out.stdout
+    pids = [int(p) for p in re.findall(r"pid (\d+)", out.stdout)]
+    assert len(pids) == 3
+    assert not any(_alive(pid) for pid in pids if os.path.exists(f"/proc/{pid}"))
+
+
+def test_bad_option_is_refused_with_a_message(tmp_path):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "impact_bringup.main",
+            "--experiments",
+            "fig9",
+            "--output",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and "unknown experiment" in out.stderr
+    assert not any(tmp_path.iterdir())  # nothing written for a refused command line
