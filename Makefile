@@ -8,7 +8,7 @@ test:   ## the whole test suite
 	@scripts/in-env python -m pytest $(PYTEST_ARGS)
 
 bench:  ## the benchmark suite (prints a table, writes bench-results/*.json)
-	@scripts/in-env python -m impact_bench $(ARGS)
+	@scripts/in-env python bench/run.py $(ARGS)
 
 lint:
 	@scripts/in-env ruff check .
