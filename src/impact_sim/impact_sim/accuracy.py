@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from impact_dynamics import ArmModel
 
 from .contact import Wall

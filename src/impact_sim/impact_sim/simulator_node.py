@@ -404,6 +404,8 @@ class SimulatorNode(Node):
         self._publish()
         self._published_at = time.monotonic()
         response.success = True
+        _stamp(self.stamp_ns, response.header.stamp)
+        response.header.frame_id = "world"
         response.message = (
             f"reset at t = {self.stamp_ns * 1e-9:.6f} s: q = {q.tolist()} rad, "
             f"dq = {dq.tolist()} rad/s"

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall
@@ -191,5 +192,5 @@ def test_validate_reset_rejects_singular_approach(arm: ArmModel) -> None:
     wall = Wall((3.5, 0.0), (-1.0, 0.0))
     with pytest.raises(ValueError, match="singular"):
         validate_reset(arm, wall, np.zeros(3), None, 0.1)
-    q, dq = validate_reset(arm, wall, np.zeros(3), np.zeros(3), 0.0)  # at rest is fine
+    _q, dq = validate_reset(arm, wall, np.zeros(3), np.zeros(3), 0.0)  # at rest is fine
     np.testing.assert_array_equal(dq, np.zeros(3))
