@@ -1,0 +1,222 @@
+"""Closed loop: simulator (lockstep) and impact controller in one executor (paper Section 5.3).
+
+The paper's test: θ = (60°, −60°, −60°), the tip on the wall (K_e = 1e5 N/m) moving into it at
+0.1 m/s with net motion only. Each run resets the simulator, sets h1/h2 on the running
+controller and records the simulator's ContactState until ``RUN_TIME`` of simulated time.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import threading
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from impact_common.testing import Spinner, wait_for
+from impact_control.controller_node import ImpactControllerNode
+from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
+from impact_interfaces.msg import ContactState
+from impact_interfaces.srv import ResetSimulation
+from impact_sim.simulator_node import SimulatorNode
+
+NAMES = ["joint1", "joint2", "joint3"]
+Q0 = np.radians([60.0, -60.0, -60.0])
+SPEED = 0.1  # [m/s]
+RUN_TIME = 0.06  # [s] simulated: past the peak (≈ 10 ms) and the h1 = 0 separation (≈ 21 ms)
+
+
+def _ns(stamp: object) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@dataclass
+class Run:
+    """One impact: times from the reset [s], penetration [m], contact flags."""
+
+    t: np.ndarray
+    penetration: np.ndarray
+    in_contact: np.ndarray
+
+    @property
+    def peak(self) -> float:
+        return float(self.penetration.max())
+
+
+class Probe(Node):
+    """Records the simulator's output and resets it."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("control_loop_probe", **kwargs)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.lock = threading.Lock()
+        self.contacts: list[ContactState] = []
+        self.joints: list[JointState] = []
+        self.create_subscription(ContactState, "/impact_sim/contact", self._on_contact, qos)
+        self.create_subscription(JointState, "/joint_states", self._on_joints, qos)
+        self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
+
+    def _on_contact(self, msg: ContactState) -> None:
+        with self.lock:
+            self.contacts.append(msg)
+
+    def _on_joints(self, msg: JointState) -> None:
+        with self.lock:
+            self.joints.append(msg)
+
+    def clear(self) -> None:
+        with self.lock:
+            self.contacts.clear()
+            self.joints.clear()
+
+    def reset_stamp(self) -> int | None:
+        """Stamp of the state published by the reset: the first at exactly the reset q."""
+        with self.lock:
+            for msg in self.joints:
+                if list(msg.position) == Q0.tolist():
+                    return _ns(msg.header.stamp)
+        return None
+
+    def since(self, start_ns: int) -> list[ContactState]:
+        with self.lock:
+            return [c for c in self.contacts if _ns(c.header.stamp) >= start_ns]
+
+
+@dataclass
+class Loop:
+    sim: SimulatorNode
+    controller: ImpactControllerNode
+    probe: Probe
+    executor: SingleThreadedExecutor
+
+    def run(self, h1: float, h2: float, run_time: float = RUN_TIME) -> Run:
+        """Set the gains, reset the simulator, record one impact."""
+        self.controller.set_parameters(
+            [Parameter("h1", value=float(h1)), Parameter("h2", value=float(h2))]
+        )
+        assert (self.controller.law.h1, self.controller.law.h2) == (h1, h2)
+        self.probe.clear()
+        request = ResetSimulation.Request()
+        request.state.name = NAMES
+        request.state.position = Q0.tolist()
+        request.approach_speed = SPEED
+        future = self.probe.reset_client.call_async(request)
+        assert wait_for(future.done, 20.0), "reset did not answer"
+        assert future.result().success, future.result().message
+        assert wait_for(lambda: self.probe.reset_stamp() is not None, 20.0)
+        start = self.probe.reset_stamp()
+        end = start + round(run_time * 1e9)
+        assert wait_for(
+            lambda: any(_ns(c.header.stamp) >= end for c in self.probe.since(start)), 60.0
+        ), "the loop did not advance"
+        samples = [c for c in self.probe.since(start) if _ns(c.header.stamp) <= end]
+        assert not any(c.diverged for c in samples)
+        return Run(
+            t=np.array([(_ns(c.header.stamp) - start) * 1e-9 for c in samples]),
+            penetration=np.array([c.penetration for c in samples]),
+            in_contact=np.array([c.in_contact for c in samples]),
+        )
+
+
+@pytest.fixture(scope="module")
+def loop() -> Iterator[Loop]:
+    context = Context()
+    rclpy.init(context=context)
+    nodes: list[Node] = []
+    spinner = None
+    try:
+        controller = ImpactControllerNode(
+            context=context, parameter_overrides=[Parameter("activation", value="always")]
+        )
+        sim = SimulatorNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("mode", value="lockstep"),
+                Parameter("lockstep_timeout", value=0.5),
+            ],
+        )
+        probe = Probe(context=context)
+        nodes = [controller, sim, probe]
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        spinner = Spinner(executor).__enter__()
+        assert wait_for(lambda: probe.reset_client.service_is_ready(), 20.0)
+        assert wait_for(lambda: controller.commands_sent > 5, 20.0), "loop did not close"
+        yield Loop(sim, controller, probe, executor)
+    finally:
+        if spinner is not None:
+            spinner.stop()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_peak_penetration_falls_as_h1_grows(loop: Loop) -> None:
+    h1_values = (0.0, 0.5, 1.0, 2.0, 5.0)
+    peaks = [loop.run(h1, 1.0).peak for h1 in h1_values]
+    assert all(p > 0 for p in peaks)
+    assert all(a > b for a, b in itertools.pairwise(peaks)), peaks
+    # the undamped impact is v0 sqrt(m/K_e) with the frictionless-wall mass (≈ 0.67 mm)
+    arm = ArmModel()
+    kin = arm.kinematics(Q0)
+    m_free = effective_mass_free(operational_inertia(kin.J, kin.H_inv).M_inv, np.array([1.0, 0.0]))
+    assert peaks[0] == pytest.approx(SPEED * math.sqrt(m_free / 1e5), rel=0.03)
+    assert peaks[-1] < 0.6 * peaks[0]
+
+
+def test_large_h1_stays_sunk(loop: Loop) -> None:
+    """Large net damping takes the rebound out: the tip comes to rest at the wall.
+
+    The 1-D model (eq. 35) predicts no separation at all once a_x > 2 sqrt(c_x) (h1 ≳ 4.4 here).
+    The full planar arm on a frictionless wall does leave the wall after ≈ 25 ms even then,
+    through the tangential coupling of A (an independent linearised joint-space ODE of the same
+    arm agrees, see the closing note of issue 4), but only by a hair: the rebound distance is a
+    small fraction of the undamped one, where the tip bounces off.
+    """
+    bouncing = loop.run(0.0, 1.0, run_time=0.1)
+    sunk = loop.run(10.0, 1.0, run_time=0.1)
+    rebound_free = -float(bouncing.penetration[bouncing.t > 0.015].min())
+    rebound_sunk = -float(sunk.penetration[sunk.t > 0.015].min())
+    assert rebound_free > 1e-3  # the undamped tip flies off the wall (millimetres)
+    assert rebound_sunk < 0.05 * rebound_free, (rebound_sunk, rebound_free)
+    # and in contact at least as long as the bouncing tip
+    assert sunk.in_contact.sum() >= bouncing.in_contact.sum()
+
+
+def test_h2_matters_far_less_than_h1(loop: Loop) -> None:
+    scales = (0.1, 1.0, 10.0)
+    by_h2 = [loop.run(1.0, h2).peak for h2 in scales]
+    by_h1 = [loop.run(h1, 1.0).peak for h1 in scales]
+    spread_h2 = max(by_h2) - min(by_h2)
+    spread_h1 = max(by_h1) - min(by_h1)
+    assert spread_h2 < 0.25 * spread_h1, (by_h2, by_h1)
+
+
+def test_stopped_controller_falls_back_to_zero_torque(loop: Loop) -> None:
+    loop.run(1.0, 1.0, run_time=0.01)
+    timeouts = loop.sim.timeout_steps
+    loop.executor.remove_node(loop.controller)
+    try:
+        before = loop.sim.steps_published
+        # lockstep_timeout is 0.5 s: a few steps with zero torque, and the simulator goes on
+        assert wait_for(lambda: loop.sim.timeout_steps >= timeouts + 3, 30.0)
+        assert loop.sim.steps_published >= before + 3
+        with loop.probe.lock:
+            last = loop.probe.joints[-1]
+        assert list(last.effort) == [0.0, 0.0, 0.0]
+        assert all(math.isfinite(v) for v in (*last.position, *last.velocity))
+    finally:
+        loop.executor.add_node(loop.controller)
+    run = loop.run(1.0, 1.0, run_time=0.01)  # the loop closes again
+    assert len(run.t) >= 5
