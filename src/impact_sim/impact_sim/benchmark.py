@@ -1,0 +1,160 @@
+"""Simulator benchmark: accuracy against DOP853, cost of one step, achieved real-time rate.
+
+Run ``python -m impact_sim.benchmark [--realtime-seconds S] [--json PATH]`` inside the suite's
+environment. Prints a table and writes JSON. Not part of the test suite (timings are not tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from impact_dynamics import ArmModel
+
+from .accuracy import reference_impact, simulated_impact
+from .contact import Wall
+from .stepper import Stepper, validate_reset
+
+PAPER_Q = np.radians([60.0, -60.0, -60.0])
+
+CASES = (
+    ("ideal spring, paper start (tip on the wall, 0.1 m/s)", 2.0, 0.1, "ideal_spring", {}),
+    ("ideal spring, 2 cm free flight then 0.5 m/s impact", 2.02, 0.5, "ideal_spring", {}),
+    ("kelvin_voigt D = 200 N s/m, 0.5 m/s", 2.02, 0.5, "kelvin_voigt", {"damping": 200.0}),
+    (
+        "hunt_crossley d = 1 s/m, 0.5 m/s",
+        2.02,
+        0.5,
+        "hunt_crossley",
+        {"hunt_crossley_damping": 1.0},
+    ),
+)
+
+
+def accuracy(arm: ArmModel) -> list[dict]:
+    """Peak, time of peak and contact duration of RK4 (0.1 ms) against DOP853 with events."""
+    rows = []
+    for label, wall_x, speed, model, extra in CASES:
+        wall = Wall((wall_x, 0.0), (-1.0, 0.0), model=model, **extra)
+        q, dq = validate_reset(arm, wall, PAPER_Q, None, speed)
+        ref = reference_impact(arm, wall, q, dq)
+        sim = simulated_impact(arm, wall, q, dq)
+        rows.append(
+            {
+                "case": label,
+                "peak_penetration_ref_m": ref.peak_penetration,
+                "peak_relative_error": sim.peak_penetration / ref.peak_penetration - 1.0,
+                "time_of_peak_error_ms": (sim.time_of_peak - ref.time_of_peak) * 1e3,
+                "contact_start_error_ms": (sim.contact_start - ref.contact_start) * 1e3,
+                "duration_error_ms": (sim.duration - ref.duration) * 1e3,
+            }
+        )
+    return rows
+
+
+def step_cost(arm: ArmModel, repeats: int = 2000) -> dict:
+    """Median wall time [µs] of one 1 ms step (10 RK4 substeps), free and in contact."""
+    result = {}
+    for label, wall_x in (("free", 50.0), ("contact", 2.0)):
+        wall = Wall((wall_x, 0.0), (-1.0, 0.0))
+        stepper = Stepper(arm, wall, max_penetration=1.0)
+        q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.0)
+        zero = np.zeros(3)
+        samples = []
+        for _ in range(repeats):
+            stepper.set_state(q + (1e-5 if label == "contact" else 0.0), dq)
+            t0 = time.perf_counter()
+            stepper.step(zero)
+            samples.append(time.perf_counter() - t0)
+        result[f"step_{label}_us"] = float(np.median(samples) * 1e6)
+        result["evaluations_per_step"] = 4 * stepper.n_substeps
+    model, data = arm.model, arm.data
+    q, dq, tau = PAPER_Q, np.zeros(3), np.zeros(3)
+    n = result["evaluations_per_step"]
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            pin.aba(model, data, q, dq, tau)
+        samples.append(time.perf_counter() - t0)
+    result["floor_aba_only_us"] = float(np.median(samples) * 1e6)
+    return result
+
+
+def realtime_rate(seconds: float) -> dict:
+    """Run the node in realtime mode in this process for ``seconds`` of wall time."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from .simulator_node import SimulatorNode
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = SimulatorNode(context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        start_steps, start_late = node.stepper.steps, node.late_steps
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            executor.spin_once(timeout_sec=0.01)
+        elapsed = time.monotonic() - t0
+        steps = node.stepper.steps - start_steps
+        late = node.late_steps - start_late
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+    return {
+        "seconds": elapsed,
+        "steps_per_second": steps / elapsed,
+        "late_steps": late,
+        "late_fraction": late / max(steps, 1),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the table and write the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--realtime-seconds", type=float, default=10.0)
+    parser.add_argument("--json", type=Path, default=Path("bench-results/simulator.json"))
+    args = parser.parse_args(argv)
+    arm = ArmModel()
+    results = {"accuracy": accuracy(arm), "cost": step_cost(arm)}
+    if args.realtime_seconds > 0:
+        results["realtime"] = realtime_rate(args.realtime_seconds)
+    print("accuracy of RK4 (0.1 ms substeps) against DOP853 (rtol 1e-12) with events")
+    print(
+        f"{'case':58s} {'peak [m]':>11s} {'peak err':>10s} {'t_peak [ms]':>12s} {'dur [ms]':>10s}"
+    )
+    for row in results["accuracy"]:
+        print(
+            f"{row['case']:58s} {row['peak_penetration_ref_m']:11.4e} "
+            f"{row['peak_relative_error']:10.2e} {row['time_of_peak_error_ms']:12.2e} "
+            f"{row['duration_error_ms']:10.2e}"
+        )
+    cost = results["cost"]
+    print(
+        f"one 1 ms step ({cost['evaluations_per_step']} dynamics evaluations): free "
+        f"{cost['step_free_us']:.1f} us, in contact {cost['step_contact_us']:.1f} us; "
+        f"floor ({cost['evaluations_per_step']} aba calls alone) {cost['floor_aba_only_us']:.1f} us"
+    )
+    if "realtime" in results:
+        rt = results["realtime"]
+        print(
+            f"realtime mode over {rt['seconds']:.1f} s: {rt['steps_per_second']:.1f} steps/s, "
+            f"{rt['late_steps']} late ({rt['late_fraction'] * 100:.2f} %)"
+        )
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(results, indent=2))
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
