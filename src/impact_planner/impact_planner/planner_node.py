@@ -21,6 +21,7 @@ import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
 from impact_common.spin import run_node
@@ -37,6 +38,16 @@ from impact_dynamics.self_motion import (
 from impact_interfaces.srv import PlanImpact
 
 SERVICE_NAME = "/plan_impact"
+#: Requests the service's reader keeps before taking them. rclpy's default service QoS keeps
+#: the last 10, so a burst of more than 10 concurrent requests lost the oldest ones (found by
+#: test_several_clients_at_once: 20 requests in flight, 10 answered).
+REQUEST_QUEUE_DEPTH = 1000
+SERVICE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=REQUEST_QUEUE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 
 
 def _at_least(limit: float) -> Check:
@@ -135,6 +146,7 @@ class ImpactPlannerNode(Node):
             PlanImpact,
             SERVICE_NAME,
             self._handle,
+            qos_profile=SERVICE_QOS,
             callback_group=ReentrantCallbackGroup(),
         )
         self.get_logger().info(
