@@ -86,8 +86,13 @@ def step_cost(arm: ArmModel, repeats: int = 2000) -> dict:
     return result
 
 
-def realtime_rate(seconds: float) -> dict:
-    """Run the node in realtime mode in this process for ``seconds`` of wall time."""
+def realtime_rate(seconds: float, executor_name: str = "single") -> dict:
+    """Run the node in realtime mode in this process for ``seconds`` of wall time.
+
+    Args:
+        executor_name: ``single`` (SingleThreadedExecutor) or ``events``
+            (rclpy.experimental.EventsExecutor).
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
@@ -98,7 +103,12 @@ def realtime_rate(seconds: float) -> dict:
     rclpy.init(context=context)
     try:
         node = SimulatorNode(context=context)
-        executor = SingleThreadedExecutor(context=context)
+        if executor_name == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor(context=context)
+        else:
+            executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         start_steps, start_late = node.stepper.steps, node.late_steps
         t0 = time.monotonic()
@@ -111,6 +121,7 @@ def realtime_rate(seconds: float) -> dict:
     finally:
         rclpy.try_shutdown(context=context)
     return {
+        "executor": executor_name,
         "seconds": elapsed,
         "steps_per_second": steps / elapsed,
         "late_steps": late,
@@ -122,12 +133,13 @@ def main(argv: list[str] | None = None) -> int:
     """Print the table and write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--realtime-seconds", type=float, default=10.0)
+    parser.add_argument("--executor", choices=("single", "events"), default="single")
     parser.add_argument("--json", type=Path, default=Path("bench-results/simulator.json"))
     args = parser.parse_args(argv)
     arm = ArmModel()
     results = {"accuracy": accuracy(arm), "cost": step_cost(arm)}
     if args.realtime_seconds > 0:
-        results["realtime"] = realtime_rate(args.realtime_seconds)
+        results["realtime"] = realtime_rate(args.realtime_seconds, args.executor)
     print("accuracy of RK4 (0.1 ms substeps) against DOP853 (rtol 1e-12) with events")
     print(
         f"{'case':58s} {'peak [m]':>11s} {'peak err':>10s} {'t_peak [ms]':>12s} {'dur [ms]':>10s}"
@@ -147,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     if "realtime" in results:
         rt = results["realtime"]
         print(
-            f"realtime mode over {rt['seconds']:.1f} s: {rt['steps_per_second']:.1f} steps/s, "
+            f"realtime mode ({rt['executor']} executor) over {rt['seconds']:.1f} s: "
+            f"{rt['steps_per_second']:.1f} steps/s, "
             f"{rt['late_steps']} late ({rt['late_fraction'] * 100:.2f} %)"
         )
     args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -189,10 +189,13 @@ class SimulatorNode(Node):
         self._last_drop_reason = ""
 
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub_joints = self.create_publisher(JointState, "/joint_states", qos)
-        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", qos)
-        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", qos)
-        self._pub_clock = self.create_publisher(Clock, "/clock", qos)
+        # Publishers keep the last 100 samples so a reliable recorder that falls briefly behind
+        # a lockstep run loses nothing; what a subscriber sees is set by its own (depth-1) QoS.
+        out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self._pub_joints = self.create_publisher(JointState, "/joint_states", out_qos)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", out_qos)
+        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", out_qos)
+        self._pub_clock = self.create_publisher(Clock, "/clock", out_qos)
         self.create_subscription(JointState, "/joint_commands", self._on_command, qos)
         self.create_service(ResetSimulation, "/impact_sim/reset", self._on_reset)
         self._init_messages()
