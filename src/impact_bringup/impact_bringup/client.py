@@ -7,6 +7,7 @@ kept even when the simulator runs in lockstep faster than real time.
 
 from __future__ import annotations
 
+import struct
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -41,6 +42,18 @@ RECORDED_TOPICS: dict[str, tuple[str, type]] = {
 RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
 )
+
+
+def cdr_header_stamp_ns(data: bytes) -> int:
+    """Header stamp [ns] of a CDR-serialized message that starts with std_msgs/Header.
+
+    CDR puts a 4-byte encapsulation header (byte 1: 0 big-, 1 little-endian) before the first
+    field; the Header's stamp (int32 sec, uint32 nanosec) comes first. Reading it costs no
+    deserialization on the recorder's hot path.
+    """
+    order = "<" if data[1] == 1 else ">"
+    sec, nanosec = struct.unpack_from(order + "iI", data, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 class SuiteError(RuntimeError):
@@ -78,6 +91,7 @@ class SuiteClient(Node):
         super().__init__("impact_main", **node_kwargs)
         self._buffer: list[tuple[str, bytes]] = []
         self._recording = False
+        self._latest_ns: dict[str, int] = dict.fromkeys(RECORDED_TOPICS, -1)
         self._clock_ns = 0
         self._clock_event = threading.Condition()
         for topic in RECORDED_TOPICS:
@@ -92,10 +106,12 @@ class SuiteClient(Node):
     # --- recording ------------------------------------------------------------------------
     def _recorder(self, topic: str) -> Callable[[bytes], None]:
         buffer = self._buffer
+        latest = self._latest_ns
 
         def store(data: bytes) -> None:
             if self._recording:
                 buffer.append((topic, data))
+                latest[topic] = cdr_header_stamp_ns(data)
 
         return store
 
@@ -122,7 +138,21 @@ class SuiteClient(Node):
     def start_recording(self) -> None:
         """Drop what was buffered and start keeping messages."""
         self._buffer.clear()
+        for topic in self._latest_ns:
+            self._latest_ns[topic] = -1
         self._recording = True
+
+    def wait_until_recorded(self, end_ns: int, timeout: float) -> list[str]:
+        """Wait until every recorded topic delivered a message stamped ≥ ``end_ns``.
+
+        Returns the topics that had not within ``timeout`` [s] (e.g. a node that died).
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            behind = [t for t, ns in self._latest_ns.items() if ns < end_ns]
+            if not behind or time.monotonic() > deadline:
+                return behind
+            time.sleep(0.001)
 
     def stop_recording(self) -> list[tuple[str, bytes]]:
         """Stop keeping messages; return (and forget) what was kept."""
@@ -192,17 +222,18 @@ class SuiteClient(Node):
         """
         self.start_recording()
         response = self.reset(reset)
-        start_ns = response.stamp.sec * 1_000_000_000 + response.stamp.nanosec
+        start_ns = _stamp_ns(response)
         end_ns = start_ns + round(duration * 1e9)
-        # The controller answers a state after the simulator published it: wait one step more.
-        if not self.wait_for_sim_time(end_ns + 2_000_000, timeout):
+        if not self.wait_for_sim_time(end_ns, timeout):
             self.stop_recording()
             raise SuiteError(
                 f"simulation did not reach t = {end_ns / 1e9:.3f} s within {timeout:.0f} s "
                 f"(sim time {self._clock_ns / 1e9:.3f} s)"
             )
-        time.sleep(0.02)  # let the last messages of the window arrive
+        behind = self.wait_until_recorded(end_ns, timeout=2.0)
         raw = self.stop_recording()
+        if behind:
+            self.get_logger().warning(f"window incomplete on {behind} (no message up to its end)")
         window = ImpactWindow(start_ns, end_ns, {topic: [] for topic in RECORDED_TOPICS})
         for topic, data in raw:
             msg = deserialize_message(data, RECORDED_TOPICS[topic][1])
