@@ -269,6 +269,7 @@ def test_bad_commands_are_dropped_and_never_applied(make_sim) -> None:
     ]
     controller.torque = None
     start = sim.stamp_ns
+    assert wait_for(lambda: len(controller.states) > 0, TIMEOUT)
     future = controller.states[-1].header.stamp
     future.sec += 100
     bad.append(([1.0, 1.0, 1.0], NAMES))
@@ -287,7 +288,8 @@ def test_bad_commands_are_dropped_and_never_applied(make_sim) -> None:
 
 
 def test_lockstep_applies_the_answering_command(make_sim) -> None:
-    sim, controller = make_sim(approach_speed=0.0)
+    # a long wall-clock timeout: a loaded machine must not make the sim step on its own
+    sim, controller = make_sim(approach_speed=0.0, lockstep_timeout=2.0)
     controller.torque = lambda _state: [1.0, -2.0, 0.5]
     start = sim.stamp_ns
     assert wait_for(lambda: len(controller.since(controller.states, start)) > 50, TIMEOUT)
