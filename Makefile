@@ -2,7 +2,7 @@
 .PHONY: run test bench lint setup clean
 
 run:    ## the main job: plan, impact, record, reproduce the paper's figures
-	@scripts/in-env python -m impact_bringup.main $(ARGS)
+	@scripts/in-env python -m impact_bringup.main --docs docs $(ARGS)
 
 test:   ## the whole test suite
 	@scripts/in-env python -m pytest $(PYTEST_ARGS)
