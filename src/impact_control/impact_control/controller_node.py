@@ -48,9 +48,11 @@ N_JOINTS = 3
 INPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
 )
-#: Depth-1 reliable output: matches reliable and best-effort readers.
+#: Reliable output: matches reliable and best-effort readers. The writer keeps the last 100
+#: samples so a reliable recorder that falls briefly behind loses nothing; the simulator's
+#: depth-1 reader still sees only the newest command.
 OUTPUT_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE
 )
 
 #: Parameters changeable while running.
@@ -282,7 +284,7 @@ class ImpactControllerNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``impact_controller`` executable."""
+    """Entry point of the ``impact_controller`` executable (SingleThreadedExecutor)."""
     return run_node(ImpactControllerNode, args)
 
 
