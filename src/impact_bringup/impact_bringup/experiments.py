@@ -238,6 +238,11 @@ class ExperimentRunner:
     ) -> ImpactRun:
         """Set h1/h2, reset at q with the net-only approach, record, measure, predict."""
         cfg = self.config
+        taken = {run.name for run in self.runs}
+        if name in taken:  # repeated settings: keep every impact's CSV and metadata apart
+            name = next(
+                f"{name}_{i}" for i in range(2, len(taken) + 2) if f"{name}_{i}" not in taken
+            )
         self.client.set_controller(h1=float(h1), h2=float(h2))
         request = ResetSimulation.Request()
         request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])

@@ -25,6 +25,7 @@ from typing import Any
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, SuiteClient, SuiteError
@@ -311,7 +312,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     recorder: McapRecorder | None = None
     runner: ExperimentRunner | None = None
     started = time.monotonic()
-    rclpy.init()
+    # SIGINT stays a KeyboardInterrupt in this thread: the job, not rclpy, decides how to stop.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     suite = Suite(run_dir / "logs", suite_overrides(config), env=default_env())
     try:
         with suite:

@@ -1,0 +1,159 @@
+"""The main job end to end, reduced: separate node processes, real impacts, files checked back.
+
+Runs ``python -m impact_bringup.main`` (the code path of ``make run``) with a few impacts, then
+reads the MCAP back through the mcap_ros2 decoder and checks it against the CSVs, the figures
+and summary.json. A second test interrupts a run with SIGINT and checks that what was recorded
+is readable and the folder is marked incomplete.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+TOPICS = {
+    "/joint_states",
+    "/wall/wrench",
+    "/impact_sim/contact",
+    "/joint_commands",
+    "/impact_controller/state",
+}
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _job(output: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "impact_bringup.main", "--output", str(output), *args]
+
+
+def _read_mcap(path: Path):
+    with open(path, "rb") as handle:
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        messages = [
+            (channel.topic, message.log_time, msg)
+            for _s, channel, message, msg in reader.iter_decoded_messages()
+        ]
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+    return messages, metadata
+
+
+@pytest.fixture(scope="module")
+def reduced_run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("results")
+    proc = subprocess.run(
+        _job(out, "--experiments", "fig4,fig6,planner", "--fig4-h1", "0,2", "--h1", "0,1,4",
+             "--duration", "0.06"),
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(out.iterdir())
+    assert "run complete" in proc.stdout and str(run_dir) in proc.stdout
+    return run_dir
+
+
+def test_run_folder_is_complete(reduced_run):
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    assert summary["complete"] is True and summary["error"] is None
+    assert not (reduced_run / "INCOMPLETE").exists()
+    assert [len(summary["experiments"][k]) for k in ("fig4", "fig6", "planner")] == [2, 3, 2]
+
+
+def test_mcap_has_every_topic_and_matches_the_summary(reduced_run):
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    messages, metadata = _read_mcap(reduced_run / "recording.mcap")
+    counts: dict[str, int] = {}
+    for topic, _t, _m in messages:
+        counts[topic] = counts.get(topic, 0) + 1
+    assert set(counts) == TOPICS
+    assert counts == summary["recording"]["messages"]
+    impacts = [r for runs in summary["experiments"].values() for r in runs]
+    assert len(metadata) == len(impacts)
+    for run in impacts:
+        meta = metadata[f"impact/{run['name']}"]
+        start, end = int(meta["start_ns"]), int(meta["end_ns"])
+        in_window = [
+            m for topic, t, m in messages if start <= t <= end and topic == "/joint_states"
+        ]
+        # 1 kHz: one state per ms of the window, nothing lost.
+        assert len(in_window) == run["messages"]["/joint_states"] == round((end - start) / 1e6) + 1
+        for topic in TOPICS:
+            assert run["messages"][topic] == len(in_window), topic
+
+
+def test_csv_matches_the_recording(reduced_run):
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    messages, metadata = _read_mcap(reduced_run / "recording.mcap")
+    run = summary["experiments"]["fig6"][-1]
+    meta = metadata[f"impact/{run['name']}"]
+    start, end = int(meta["start_ns"]), int(meta["end_ns"])
+    contact = [
+        m for topic, t, m in messages if topic == "/impact_sim/contact" and start <= t <= end
+    ]
+    with open(run["csv"], newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == len(contact)
+    for row, msg in zip(rows, contact, strict=True):
+        assert float(row["penetration"]) == pytest.approx(msg.penetration, abs=1e-15)
+        assert float(row["normal_force"]) == pytest.approx(msg.normal_force, abs=1e-9)
+    peak = max(float(r["penetration"]) for r in rows)
+    measured = run["measured"]["peak_penetration"]
+    # The summary refines the largest 1 ms sample with a parabola: never below it, close to it.
+    assert peak <= measured <= peak * 1.05
+
+
+def test_figures_exist(reduced_run):
+    pngs = sorted((reduced_run / "figures").glob("*.png"))
+    assert {p.name for p in pngs} == {"fig4_tip_motion_vs_h1.png", "fig6_penetration_vs_h1.png"}
+    for png in pngs:
+        data = png.read_bytes()
+        assert data.startswith(PNG_MAGIC) and len(data) > 10_000
+
+
+def test_summary_numbers_follow_physics(reduced_run):
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    fig6 = sorted(summary["experiments"]["fig6"], key=lambda r: r["h1"])
+    undamped = fig6[0]
+    assert undamped["h1"] == 0.0
+    # No damping: v0 sqrt(m/K) with the mass the frictionless wall feels (within 1 %).
+    m = undamped["indices"]["effective_mass"]
+    expected = 0.1 * (m / 1e5) ** 0.5
+    assert undamped["measured"]["peak_penetration"] == pytest.approx(expected, rel=0.01)
+    peaks = [r["measured"]["peak_penetration"] for r in fig6]
+    assert peaks == sorted(peaks, reverse=True)
+    assert {c["verdict"] for c in summary["claims"]} <= {"held", "not held"}
+
+
+def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
+    proc = subprocess.Popen(
+        _job(tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40)),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    seen = []
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        seen.append(line)
+        if "[  3/" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(seen) + out
+    (run_dir,) = list(tmp_path.iterdir())
+    assert (run_dir / "INCOMPLETE").exists()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is False and "interrupted" in summary["error"]
+    done = summary["experiments"]["fig6"]
+    assert len(done) >= 3
+    messages, metadata = _read_mcap(run_dir / "recording.mcap")
+    assert len(metadata) == len(done)
+    assert sum(1 for topic, _t, _m in messages if topic == "/joint_states") == sum(
+        r["messages"]["/joint_states"] for r in done
+    )
