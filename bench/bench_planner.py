@@ -1,0 +1,203 @@
+"""Benchmark of the impact planner: `/plan_impact` call latency beside its floors, same run.
+
+    scripts/in-env python bench/bench_planner.py [--quick]
+
+Rows (issue 7, "planner call latency, without and with the sweep"):
+
+- call latency through the real service from a separately started planner process (the way a
+  user's script calls it), p50 and p99, without and with the sweep;
+- the round trip of a request the planner refuses at once (the service/DDS overhead alone);
+- the pure search in this process (no ROS);
+- the floor: a brute-force uniform grid over the same self-motion at the same accuracy
+  (spacing 2e-6 rad, so every φ is within 1e-6 rad of a sample), with the same batch evaluator.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+POINT = (1.5, 0.5)
+NORMAL = (-1.0, 0.0)
+KD = (200.0, 150.0, 100.0)
+TARGET_MS = 10.0
+
+
+def _percentile(samples: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(samples), q))
+
+
+def _brute_force_ms(planner, accuracy: float) -> tuple[float, float]:
+    """Time [ms] of a uniform grid at ``accuracy`` [rad] over both branches; its best a_x."""
+    u = -np.asarray(NORMAL) / np.linalg.norm(NORMAL)
+    point = np.asarray(POINT)
+    kw = {"h1": 1.0, "wall_stiffness": 1e5, "approach_speed": 0.1}
+    start = time.perf_counter()
+    best = -math.inf
+    for lo, hi in planner.geometry.link_angle_range(point):
+        phi = np.arange(lo, hi + 2 * accuracy, 2 * accuracy)
+        for chunk in np.array_split(phi, max(1, phi.size // 50_000)):
+            for branch in (1, -1):
+                _, ind, valid = planner.evaluate(point, u, chunk, np.full(chunk.size, branch), **kw)
+                if np.any(valid):
+                    best = max(best, float(np.max(ind.a_x[valid])))
+    return (time.perf_counter() - start) * 1e3, best
+
+
+def _service_latencies(quick: bool) -> dict[str, list[float]]:
+    """Call /plan_impact on a planner process; latencies [ms] per kind of request."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    from impact_common.processes import NodeProcess
+    from impact_interfaces.srv import PlanImpact
+
+    domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(101, 200))
+    env = {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node("bench_planner_client", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    client = node.create_client(PlanImpact, "/plan_impact")
+
+    def request(sweep: bool, good: bool = True) -> PlanImpact.Request:
+        r = PlanImpact.Request()
+        if good:
+            r.contact_point.x, r.contact_point.y = POINT
+            r.wall_normal.x, r.wall_normal.y = NORMAL
+        r.return_sweep = sweep
+        return r
+
+    def call(r: PlanImpact.Request) -> tuple[float, PlanImpact.Response]:
+        start = time.perf_counter()
+        future = client.call_async(r)
+        executor.spin_until_future_complete(future, timeout_sec=30.0)
+        if not future.done():
+            raise RuntimeError("planner did not answer within 30 s")
+        return (time.perf_counter() - start) * 1e3, future.result()
+
+    repeats = {"no_sweep": 60 if quick else 400, "sweep": 30 if quick else 200, "refused": 60}
+    out: dict[str, list[float]] = {k: [] for k in repeats}
+    with NodeProcess("impact_planner", "impact_planner", env=env, log_path=None):
+        deadline = time.monotonic() + 60.0
+        while not client.service_is_ready():
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError("/plan_impact never appeared")
+        for _ in range(10):  # warm up both ends
+            call(request(False))
+        for kind, count in repeats.items():
+            req = request(kind == "sweep", good=kind != "refused")
+            for _ in range(count):
+                ms, response = call(req)
+                if response.success != (kind != "refused"):
+                    raise RuntimeError(f"unexpected answer: {response.message}")
+                out[kind].append(ms)
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return out
+
+
+def run(quick: bool = False) -> list[dict]:
+    """Measure; return rows {figure, value, unit, floor, floor_value, target, met}."""
+    from impact_dynamics import ArmModel
+    from impact_dynamics.self_motion import SelfMotionPlanner
+
+    planner = SelfMotionPlanner.from_arm(ArmModel(), KD)
+    accuracy = planner.tolerance
+    brute_ms, brute_best = _brute_force_ms(planner, accuracy)
+    floor = f"brute-force grid at {accuracy:g} rad, same evaluator"
+
+    pure = []
+    for _ in range(50 if quick else 300):
+        start = time.perf_counter()
+        plan = planner.plan(POINT, NORMAL)
+        pure.append((time.perf_counter() - start) * 1e3)
+    agree = abs(plan.a_x - brute_best) / abs(brute_best)
+
+    lat = _service_latencies(quick)
+    p50 = _percentile(lat["no_sweep"], 50)
+    rows = [
+        {
+            "figure": "planner call latency without sweep, p50",
+            "value": p50,
+            "unit": "ms",
+            "floor": floor,
+            "floor_value": brute_ms,
+            "target": f"<= {TARGET_MS:g} ms",
+            "met": p50 <= TARGET_MS,
+        },
+        {
+            "figure": "planner call latency without sweep, p99",
+            "value": _percentile(lat["no_sweep"], 99),
+            "unit": "ms",
+            "floor": "refused request round trip, p99",
+            "floor_value": _percentile(lat["refused"], 99),
+            "target": "",
+            "met": None,
+        },
+        {
+            "figure": "planner call latency with sweep, p50",
+            "value": _percentile(lat["sweep"], 50),
+            "unit": "ms",
+            "floor": floor,
+            "floor_value": brute_ms,
+            "target": "",
+            "met": None,
+        },
+        {
+            "figure": "planner call latency with sweep, p99",
+            "value": _percentile(lat["sweep"], 99),
+            "unit": "ms",
+            "floor": "refused request round trip, p99",
+            "floor_value": _percentile(lat["refused"], 99),
+            "target": "",
+            "met": None,
+        },
+        {
+            "figure": "planner service overhead: refused request round trip, p50",
+            "value": _percentile(lat["refused"], 50),
+            "unit": "ms",
+            "floor": "",
+            "floor_value": None,
+            "target": "",
+            "met": None,
+        },
+        {
+            "figure": "planner pure search in-process (no ROS), p50",
+            "value": _percentile(pure, 50),
+            "unit": "ms",
+            "floor": floor,
+            "floor_value": brute_ms,
+            "target": f"best a_x within 1e-9 of the grid's (got {agree:.1e})",
+            "met": agree <= 1e-9 or plan.a_x >= brute_best,
+        },
+    ]
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the rows as a table."""
+    argv = sys.argv[1:] if argv is None else argv
+    rows = run(quick="--quick" in argv)
+    for row in rows:
+        floor = "" if row["floor_value"] is None else f"{row['floor_value']:.4g}"
+        print(
+            f"{row['figure']:<58} {row['value']:>9.4g} {row['unit']:<3} "
+            f"floor {floor:>9} ({row['floor']})  target {row['target'] or '-'}  met {row['met']}"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.exit(main())
