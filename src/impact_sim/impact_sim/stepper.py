@@ -8,10 +8,19 @@ solved for θ̈ by Pinocchio's ``aba``. One publish period (1 ms) is integrated 
 in fixed substeps (0.1 ms by default), the torque τ held constant over the period (zero-order
 hold). A divergence guard refuses a period that ends non-finite or deeper than
 ``max_penetration`` and keeps the last valid state. No ROS import here.
+
+Two implementations of the same RK4 period: for a planar 3R chain (the paper's arm) the stage
+arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
+:class:`impact_dynamics.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
+reused argument arrays; on vectors of three, every numpy operation costs more than its
+arithmetic (the profile of the numpy version: ≈ 45 % stage arithmetic, 25 % ``aba``, 15 % tip
+kinematics). Any other arm uses the numpy version (:meth:`Stepper.acceleration` with RK4 on
+arrays), which is also the reference the tests compare the float version with.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -19,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, operational_inertia
+from impact_dynamics.planar_tip import PlanarTip3R
 
 from .contact import Wall
 
@@ -83,6 +93,8 @@ class Stepper:
         period: publish period [s]; one :meth:`step` advances time by it.
         substep: RK4 step [s]; ``period`` must be a whole multiple of it.
         max_penetration: the divergence guard's depth limit [m].
+        closed_form: integrate on floats with the closed-form tip when the arm is a planar 3R
+            chain (False: always the numpy version, e.g. to compare the two).
     """
 
     def __init__(
@@ -93,6 +105,7 @@ class Stepper:
         period: float = 1e-3,
         substep: float = 1e-4,
         max_penetration: float = 0.05,
+        closed_form: bool = True,
     ) -> None:
         if arm.m != 2:
             raise ValueError("the wall lives in a plane: the arm needs two task axes")
@@ -107,6 +120,14 @@ class Stepper:
         self._data = arm.data
         self._frame = arm.tip_frame_id
         self._ax0, self._ax1 = arm.task_axes
+        self._planar: PlanarTip3R | None = None
+        if closed_form:
+            with contextlib.suppress(ValueError):  # not a planar 3R chain: the numpy version
+                self._planar = PlanarTip3R.from_arm(arm)
+        # argument arrays of aba, refilled in place by the float version
+        self._q_arg = np.zeros(arm.n)
+        self._dq_arg = np.zeros(arm.n)
+        self._tau_arg = np.zeros(arm.n)
         self.wall = wall
         self.q = np.zeros(arm.n)
         self.dq = np.zeros(arm.n)
@@ -114,6 +135,11 @@ class Stepper:
         self.steps = 0
         self.diverged = False
         self.status = "ok"
+
+    @property
+    def uses_closed_form(self) -> bool:
+        """True when periods are integrated by the float version (planar 3R chain)."""
+        return self._planar is not None
 
     # --- state ----------------------------------------------------------------------------
     @property
@@ -176,6 +202,55 @@ class Stepper:
         h6 = h / 6.0
         return q + h6 * (dq + 2.0 * (v2 + v3) + v4), dq + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
+    def _period_floats(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One period of RK4 substeps on floats (planar 3R), the same stages as :meth:`_rk4`."""
+        model, data, aba = self._model, self._data, pin.aba
+        q_arg, dq_arg, tau_arg = self._q_arg, self._dq_arg, self._tau_arg
+        planar = self._planar
+        tip, tip_and_jn = planar.position, planar.position_and_projected_jacobian
+        w0, w1, n0, n1 = self._w0, self._w1, self._n0, self._n1
+        wall_force, uses_rate = self._wall.force, self._uses_rate
+        t0, t1, t2 = tau.tolist()
+
+        def acc(q0: float, q1: float, q2: float, v0: float, v1: float, v2: float) -> list[float]:
+            q_arg[0] = q0
+            q_arg[1] = q1
+            q_arg[2] = q2
+            dq_arg[0] = v0
+            dq_arg[1] = v1
+            dq_arg[2] = v2
+            px, py = tip(q0, q1, q2)
+            x = n0 * (w0 - px) + n1 * (w1 - py)
+            if x <= 0.0:
+                return aba(model, data, q_arg, dq_arg, tau).tolist()
+            _, _, j0, j1, j2 = tip_and_jn(q0, q1, q2, n0, n1)  # nᵀJ [m/rad]
+            f = wall_force(x, -(j0 * v0 + j1 * v1 + j2 * v2) if uses_rate else 0.0)
+            tau_arg[0] = t0 + f * j0  # τ + Jᵀ f n
+            tau_arg[1] = t1 + f * j1
+            tau_arg[2] = t2 + f * j2
+            return aba(model, data, q_arg, dq_arg, tau_arg).tolist()
+
+        h = self.substep
+        h2 = 0.5 * h
+        h6 = h / 6.0
+        q0, q1, q2 = self.q.tolist()
+        d0, d1, d2 = self.dq.tolist()
+        for _ in range(self.n_substeps):
+            a10, a11, a12 = acc(q0, q1, q2, d0, d1, d2)
+            v20, v21, v22 = d0 + h2 * a10, d1 + h2 * a11, d2 + h2 * a12
+            a20, a21, a22 = acc(q0 + h2 * d0, q1 + h2 * d1, q2 + h2 * d2, v20, v21, v22)
+            v30, v31, v32 = d0 + h2 * a20, d1 + h2 * a21, d2 + h2 * a22
+            a30, a31, a32 = acc(q0 + h2 * v20, q1 + h2 * v21, q2 + h2 * v22, v30, v31, v32)
+            v40, v41, v42 = d0 + h * a30, d1 + h * a31, d2 + h * a32
+            a40, a41, a42 = acc(q0 + h * v30, q1 + h * v31, q2 + h * v32, v40, v41, v42)
+            q0 += h6 * (d0 + 2.0 * (v20 + v30) + v40)
+            q1 += h6 * (d1 + 2.0 * (v21 + v31) + v41)
+            q2 += h6 * (d2 + 2.0 * (v22 + v32) + v42)
+            d0 += h6 * (a10 + 2.0 * (a20 + a30) + a40)
+            d1 += h6 * (a11 + 2.0 * (a21 + a31) + a41)
+            d2 += h6 * (a12 + 2.0 * (a22 + a32) + a42)
+        return np.array((q0, q1, q2)), np.array((d0, d1, d2))
+
     def step(self, tau: np.ndarray) -> None:
         """Advance one period with the torque τ [N m] held; time advances even when diverged.
 
@@ -187,12 +262,15 @@ class Stepper:
         self.steps += 1
         if self.diverged:
             return
-        tau = np.asarray(tau, dtype=float)
-        q, dq = self.q, self.dq
-        for _ in range(self.n_substeps):
-            q, dq = self._rk4(q, dq, tau)
+        tau = np.array(tau, dtype=float)  # a copy: the caller may reuse its array
+        if self._planar is not None:
+            q, dq = self._period_floats(tau)
+        else:
+            q, dq = self.q, self.dq
+            for _ in range(self.n_substeps):
+                q, dq = self._rk4(q, dq, tau)
         reason = None
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+        if not all(math.isfinite(v) for v in (*q.tolist(), *dq.tolist())):
             reason = "non-finite state"
         else:
             x = self._wall.penetration(self._tip(q))

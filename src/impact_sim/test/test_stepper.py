@@ -194,3 +194,55 @@ def test_validate_reset_rejects_singular_approach(arm: ArmModel) -> None:
         validate_reset(arm, wall, np.zeros(3), None, 0.1)
     _q, dq = validate_reset(arm, wall, np.zeros(3), np.zeros(3), 0.0)  # at rest is fine
     np.testing.assert_array_equal(dq, np.zeros(3))
+
+
+# --- the float version against the numpy version -------------------------------------------
+@pytest.mark.parametrize(
+    ("model", "extra"),
+    [
+        ("ideal_spring", {}),
+        ("kelvin_voigt", {"damping": 200.0}),
+        ("hunt_crossley", {"hunt_crossley_damping": 1.0}),
+    ],
+)
+def test_float_version_matches_numpy_version(arm: ArmModel, model: str, extra: dict) -> None:
+    """Same RK4 stages on floats + closed-form tip as on arrays + Pinocchio, through an impact."""
+    wall = Wall((2.0048, 0.0014), (-0.96, -0.28), model=model, **extra)  # 5 mm away
+    fast = Stepper(arm, wall, max_penetration=1.0)
+    slow = Stepper(arm, wall, max_penetration=1.0, closed_form=False)
+    assert fast.uses_closed_form and not slow.uses_closed_form
+    q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.5)
+    fast.set_state(q, dq)
+    slow.set_state(q, dq)
+    rng = np.random.default_rng(11)
+    contact_steps = 0
+    for _ in range(60):
+        tau = rng.normal(scale=20.0, size=3)
+        fast.step(tau)
+        slow.step(tau)
+        np.testing.assert_allclose(fast.q, slow.q, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(fast.dq, slow.dq, rtol=0, atol=1e-9)
+        np.testing.assert_array_equal(fast.tau, tau)
+        contact_steps += fast.reading().in_contact
+    assert 5 < contact_steps < 60  # the run went into the wall and came out
+
+
+def test_other_arms_use_the_numpy_version(arm: ArmModel) -> None:
+    xz_arm = ArmModel(task_axes=(0, 2))
+    stepper = Stepper(xz_arm, Wall((50.0, 0.0), (-1.0, 0.0)))
+    assert not stepper.uses_closed_form
+    stepper.set_state(PAPER_Q, np.array([0.5, -0.3, 0.8]))
+    stepper.step(np.zeros(3))
+    reference = Stepper(arm, Wall((50.0, 0.0), (-1.0, 0.0)))  # same joints, far wall
+    reference.set_state(PAPER_Q, np.array([0.5, -0.3, 0.8]))
+    reference.step(np.zeros(3))
+    np.testing.assert_allclose(stepper.q, reference.q, rtol=0, atol=1e-12)
+
+
+def test_step_keeps_its_own_copy_of_the_torque(arm: ArmModel, wall: Wall) -> None:
+    stepper = Stepper(arm, wall)
+    stepper.set_state(PAPER_Q, np.zeros(3))
+    tau = np.array([1.0, 2.0, 3.0])
+    stepper.step(tau)
+    tau[:] = 0.0
+    np.testing.assert_array_equal(stepper.tau, [1.0, 2.0, 3.0])
