@@ -36,6 +36,8 @@ class NodeProcess:
         ros_args: arguments after ``--ros-args`` (e.g. ``["-p", "mode:=lockstep"]``).
         env: extra environment variables.
         log_path: file that receives stdout and stderr (inherit when None).
+        wrapper: command put before the executable, which it must exec (e.g.
+            ``["ip", "netns", "exec", "ns1"]`` to run the node in a network namespace).
     """
 
     def __init__(
@@ -46,10 +48,11 @@ class NodeProcess:
         *,
         env: Mapping[str, str] | None = None,
         log_path: str | os.PathLike[str] | None = None,
+        wrapper: Sequence[str] = (),
     ) -> None:
         self.package = package
         self.executable = executable
-        self.command = [str(executable_path(package, executable))]
+        self.command = [*wrapper, str(executable_path(package, executable))]
         if ros_args:
             self.command += ["--ros-args", *ros_args]
         self._env = {**os.environ, **(env or {})}

@@ -198,11 +198,12 @@ class ImpactControllerNode(Node):
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
         fx, fy, fz = f.x, f.y, f.z
-        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+        magnitude = math.sqrt(fx * fx + fy * fy + fz * fz)  # inf when a component overflows
+        if not math.isfinite(magnitude):
             self.dropped_wrenches += 1
             self._warn("wrench", f"dropped wrench with non-finite force ({fx}, {fy}, {fz})")
             return
-        self.in_contact = self.gate.in_contact(math.sqrt(fx * fx + fy * fy + fz * fz))
+        self.in_contact = self.gate.in_contact(magnitude)
         if self.in_contact:
             axes = (fx, fy, fz)
             n0, n1 = axes[self._axes[0]], axes[self._axes[1]]

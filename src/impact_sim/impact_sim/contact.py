@@ -20,6 +20,10 @@ import numpy as np
 
 CONTACT_MODELS: tuple[str, ...] = ("ideal_spring", "kelvin_voigt", "hunt_crossley")
 
+#: Largest ω·h at which classical RK4 keeps the contact oscillation accurate (amplitude error per
+#: step ≈ (ωh)⁶/144 < 1e-4; RK4 is stable up to 2√2 but already loses ~8 % per step at 1.5).
+ACCURATE_OMEGA_STEP = 0.5
+
 
 def _unit_normal(normal: Sequence[float]) -> tuple[float, float]:
     n = np.asarray(normal, dtype=float)
@@ -110,3 +114,28 @@ class Wall:
             damping=self.damping,
             hunt_crossley_damping=self.hunt_crossley_damping,
         )
+
+
+def check_substep(wall: Wall, inverse_mass: float, substep: float, period: float) -> None:
+    """Refuse an RK4 ``substep`` [s] too coarse for the contact oscillation of ``wall``.
+
+    In contact the tip is a mass-spring(-damper) whose fastest rate is bounded by
+    ω = √(K_e / m) + D / m [rad/s], with 1/m = ``inverse_mass`` the largest eigenvalue of
+    J H⁻¹ Jᵀ [1/kg] (the lightest direction). Accuracy needs ω·h ≤ :data:`ACCURATE_OMEGA_STEP`.
+
+    Raises:
+        ValueError: the step is too large; the message names the largest stable substep that
+            divides ``period``.
+    """
+    omega = math.sqrt(wall.stiffness * inverse_mass)
+    if wall.model == "kelvin_voigt":
+        omega += wall.damping * inverse_mass
+    if omega * substep <= ACCURATE_OMEGA_STEP:
+        return
+    n = math.ceil(period * omega / ACCURATE_OMEGA_STEP)
+    raise ValueError(
+        f"substep {substep:g} s is too large for the wall (K_e = {wall.stiffness:g} N/m, contact "
+        f"rate {omega:.4g} rad/s, omega*h = {omega * substep:.3g} > {ACCURATE_OMEGA_STEP}): "
+        f"RK4 stays accurate for substep <= {ACCURATE_OMEGA_STEP / omega:.4g} s; "
+        f"use substep {period / n:.6g} ({n} per publish period)"
+    )

@@ -47,11 +47,11 @@ from impact_common.params import (
     positive,
 )
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel
+from impact_dynamics import ArmModel, inverse_task_mass
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
-from .contact import CONTACT_MODELS, Wall
+from .contact import CONTACT_MODELS, Wall, check_substep
 from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
 
 MODES = ("realtime", "lockstep")
@@ -169,6 +169,7 @@ class SimulatorNode(Node):
             )
             self._initial_q = np.radians(p["initial_position_deg"])
             q, dq = validate_reset(self._arm, wall, self._initial_q, None, p["approach_speed"])
+            self._check_substep(wall, q)
         except (ValueError, FileNotFoundError) as exc:
             raise ParameterConfigError(f"invalid parameters: {exc}") from exc
         self._stepper.set_state(q, dq)
@@ -188,7 +189,9 @@ class SimulatorNode(Node):
         self._command_stamp_ns = -1
         self._last_drop_reason = ""
 
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        # Best-effort depth-1 input: only the newest command matters, and a best-effort reader
+        # matches reliable and best-effort (e.g. sensor-data QoS) controllers alike.
+        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
         # Publishers keep the last 100 samples so a reliable recorder that falls briefly behind
         # a lockstep run loses nothing; what a subscriber sees is set by its own (depth-1) QoS.
         out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -229,6 +232,12 @@ class SimulatorNode(Node):
     def stamp_ns(self) -> int:
         """Sim time of the last published state [ns]."""
         return self._stepper.steps * self._period_ns
+
+    def _check_substep(self, wall: Wall, q: np.ndarray) -> None:
+        """Refuse a substep too coarse for ``wall`` at ``q`` (ValueError names a stable one)."""
+        kin = self._arm.kinematics(q)
+        inverse_mass = float(np.linalg.eigvalsh(inverse_task_mass(kin.J, kin.H_inv))[-1])
+        check_substep(wall, inverse_mass, self._stepper.substep, self._stepper.period)
 
     # --- messages ------------------------------------------------------------------------
     def _init_messages(self) -> None:
@@ -391,6 +400,7 @@ class SimulatorNode(Node):
             )
             dq = self._reader.read(state, "velocity", allow_empty=True)
             q, dq = validate_reset(self._arm, wall, q, dq, request.approach_speed)
+            self._check_substep(wall, q)
         except (ValueError, InvalidMessage) as exc:
             response.success = False
             response.message = f"reset refused, nothing changed: {exc}"
