@@ -57,21 +57,37 @@ def accuracy(arm: ArmModel) -> list[dict]:
     return rows
 
 
+def energy_drift(arm: ArmModel, seconds: float = 10.0) -> float:
+    """Relative change of the energy over ``seconds`` of free flight, no torque (issue 3)."""
+    stepper = Stepper(arm, Wall((50.0, 0.0), (-1.0, 0.0)))
+    stepper.set_state(PAPER_Q, np.array([0.5, -0.3, 0.8]))
+    e0 = stepper.energy()
+    zero = np.zeros(arm.n)
+    for _ in range(round(seconds / stepper.period)):
+        stepper.step(zero)
+    return abs(stepper.energy() - e0) / e0
+
+
 def step_cost(arm: ArmModel, repeats: int = 2000) -> dict:
-    """Median wall time [µs] of one 1 ms step (10 RK4 substeps), free and in contact."""
+    """Median wall time [µs] of one 1 ms step (10 RK4 substeps), free and in contact.
+
+    ``step_*_us`` is the simulator's (float) version, ``step_*_numpy_us`` the numpy version of
+    the same RK4 period, and ``floor_aba_only_us`` the 40 ``aba`` calls alone.
+    """
     result = {}
     for label, wall_x in (("free", 50.0), ("contact", 2.0)):
         wall = Wall((wall_x, 0.0), (-1.0, 0.0))
-        stepper = Stepper(arm, wall, max_penetration=1.0)
-        q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.0)
-        zero = np.zeros(3)
-        samples = []
-        for _ in range(repeats):
-            stepper.set_state(q + (1e-5 if label == "contact" else 0.0), dq)
-            t0 = time.perf_counter()
-            stepper.step(zero)
-            samples.append(time.perf_counter() - t0)
-        result[f"step_{label}_us"] = float(np.median(samples) * 1e6)
+        for suffix, closed_form in (("", True), ("_numpy", False)):
+            stepper = Stepper(arm, wall, max_penetration=1.0, closed_form=closed_form)
+            q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.0)
+            zero = np.zeros(3)
+            samples = []
+            for _ in range(repeats if closed_form else repeats // 4):
+                stepper.set_state(q + (1e-5 if label == "contact" else 0.0), dq)
+                t0 = time.perf_counter()
+                stepper.step(zero)
+                samples.append(time.perf_counter() - t0)
+            result[f"step_{label}{suffix}_us"] = float(np.median(samples) * 1e6)
         result["evaluations_per_step"] = 4 * stepper.n_substeps
     model, data = arm.model, arm.data
     q, dq, tau = PAPER_Q, np.zeros(3), np.zeros(3)
@@ -86,23 +102,64 @@ def step_cost(arm: ArmModel, repeats: int = 2000) -> dict:
     return result
 
 
-def realtime_rate(seconds: float, executor_name: str = "single") -> dict:
+def bare_loop_lateness(seconds: float, priority: int = 0, period: float = 1e-3) -> dict:
+    """Floor of the realtime figure: a loop that only sleeps to each 1 ms deadline (no ROS).
+
+    Counts the ticks that start more than a period after they were due, the node's definition
+    of a late step, so what this machine's scheduler alone costs shows beside the node's figure.
+    ``priority`` > 0 runs the loop under SCHED_FIFO, as the node's ``realtime_priority``.
+    """
+    import os
+    import threading
+
+    result: dict = {}
+
+    def loop() -> None:
+        if priority:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        t0 = time.monotonic()
+        ticks = late = 0
+        while (now := time.monotonic()) - t0 < seconds:
+            due = t0 + ticks * period
+            if now < due:
+                time.sleep(due - now)
+                continue
+            late += now - due > period
+            ticks += 1
+        result.update(ticks=ticks, late_steps=late, late_fraction=late / max(ticks, 1))
+
+    thread = threading.Thread(target=loop)  # its own thread: the priority ends with it
+    thread.start()
+    thread.join()
+    return result
+
+
+def realtime_rate(seconds: float, executor_name: str = "single", priority: int = 0) -> dict:
     """Run the node in realtime mode in this process for ``seconds`` of wall time.
 
     Args:
         executor_name: ``single`` (SingleThreadedExecutor) or ``events``
-            (rclpy.experimental.EventsExecutor).
+            (rclpy.experimental.EventsExecutor; its services do not answer in this rclpy).
+        priority: the node's ``realtime_priority`` (SCHED_FIFO of the spinning thread, which
+            is a thread of its own here so the benchmark's process keeps normal scheduling).
     """
+    import threading
+
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
 
     from .simulator_node import SimulatorNode
 
     context = Context()
     rclpy.init(context=context)
+    measured: dict = {}
     try:
-        node = SimulatorNode(context=context)
+        node = SimulatorNode(
+            context=context,
+            parameter_overrides=[Parameter("realtime_priority", value=priority)],
+        )
         if executor_name == "events":
             from rclpy.experimental import EventsExecutor
 
@@ -110,18 +167,26 @@ def realtime_rate(seconds: float, executor_name: str = "single") -> dict:
         else:
             executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        start_steps, start_late = node.stepper.steps, node.late_steps
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < seconds:
-            executor.spin_once(timeout_sec=0.01)
-        elapsed = time.monotonic() - t0
-        steps = node.stepper.steps - start_steps
-        late = node.late_steps - start_late
+
+        def spin() -> None:
+            start_steps, start_late = node.stepper.steps, node.late_steps
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < seconds:
+                executor.spin_once(timeout_sec=0.01)
+            measured["elapsed"] = time.monotonic() - t0
+            measured["steps"] = node.stepper.steps - start_steps
+            measured["late"] = node.late_steps - start_late
+
+        thread = threading.Thread(target=spin)
+        thread.start()
+        thread.join()
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+    elapsed, steps, late = measured["elapsed"], measured["steps"], measured["late"]
     return {
         "executor": executor_name,
+        "priority": priority,
         "seconds": elapsed,
         "steps_per_second": steps / elapsed,
         "late_steps": late,
@@ -134,12 +199,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--realtime-seconds", type=float, default=10.0)
     parser.add_argument("--executor", choices=("single", "events"), default="single")
+    parser.add_argument("--priority", type=int, default=0, help="realtime_priority (SCHED_FIFO)")
     parser.add_argument("--json", type=Path, default=Path("bench-results/simulator.json"))
     args = parser.parse_args(argv)
     arm = ArmModel()
-    results = {"accuracy": accuracy(arm), "cost": step_cost(arm)}
+    results = {
+        "accuracy": accuracy(arm),
+        "energy_drift_10s": energy_drift(arm),
+        "cost": step_cost(arm),
+    }
     if args.realtime_seconds > 0:
-        results["realtime"] = realtime_rate(args.realtime_seconds, args.executor)
+        results["realtime"] = realtime_rate(args.realtime_seconds, args.executor, args.priority)
+        results["bare_loop"] = bare_loop_lateness(args.realtime_seconds, args.priority)
     print("accuracy of RK4 (0.1 ms substeps) against DOP853 (rtol 1e-12) with events")
     print(
         f"{'case':58s} {'peak [m]':>11s} {'peak err':>10s} {'t_peak [ms]':>12s} {'dur [ms]':>10s}"
@@ -150,10 +221,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{row['peak_relative_error']:10.2e} {row['time_of_peak_error_ms']:12.2e} "
             f"{row['duration_error_ms']:10.2e}"
         )
+    print(f"energy drift over 10 s of free flight: {results['energy_drift_10s']:.2e} (relative)")
     cost = results["cost"]
     print(
         f"one 1 ms step ({cost['evaluations_per_step']} dynamics evaluations): free "
-        f"{cost['step_free_us']:.1f} us, in contact {cost['step_contact_us']:.1f} us; "
+        f"{cost['step_free_us']:.1f} us, in contact {cost['step_contact_us']:.1f} us "
+        f"(numpy version {cost['step_free_numpy_us']:.1f} / {cost['step_contact_numpy_us']:.1f}); "
         f"floor ({cost['evaluations_per_step']} aba calls alone) {cost['floor_aba_only_us']:.1f} us"
     )
     if "realtime" in results:
@@ -161,7 +234,13 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"realtime mode ({rt['executor']} executor) over {rt['seconds']:.1f} s: "
             f"{rt['steps_per_second']:.1f} steps/s, "
-            f"{rt['late_steps']} late ({rt['late_fraction'] * 100:.2f} %)"
+            f"{rt['late_steps']} late ({rt['late_fraction'] * 100:.2f} %), "
+            f"priority {rt['priority']}"
+        )
+        bare = results["bare_loop"]
+        print(
+            f"floor: a bare 1 kHz sleep loop, same priority: {bare['late_steps']} late "
+            f"({bare['late_fraction'] * 100:.2f} %)"
         )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(results, indent=2))

@@ -14,6 +14,7 @@ Modes:
 - ``realtime``: a wall-clock timer keeps ``steps = elapsed × real_time_factor / period``,
   catching up missed steps (each counted as late when run more than a period after it was due);
   the latest command is held while its stamp is younger than ``command_timeout`` (sim time).
+  ``realtime_priority`` > 0 puts the thread running the timer under SCHED_FIFO (opt-in).
 - ``lockstep``: state k is published, the command stamped with state k triggers the step; with
   no such command within ``lockstep_timeout`` (wall clock) the step is taken with zero torque.
 """
@@ -21,6 +22,7 @@ Modes:
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from array import array
@@ -58,6 +60,10 @@ MODES = ("realtime", "lockstep")
 
 #: Most steps the realtime timer runs in one tick to catch up; beyond that the schedule slips.
 MAX_CATCH_UP_STEPS = 20
+
+
+def _priority(value: Any) -> str | None:
+    return None if 0 <= value <= 99 else "must be 0 (normal scheduling) or 1..99 (SCHED_FIFO)"
 
 
 def _nonzero_vector(value: Any) -> str | None:
@@ -122,6 +128,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         checks=(positive,),
     ),
     ParamSpec("urdf_path", "", "URDF of the arm (empty: the installed config/arm.urdf)"),
+    ParamSpec(
+        "realtime_priority",
+        0,
+        "realtime: SCHED_FIFO priority 1..99 of the thread running the 1 kHz timer "
+        "(0: normal scheduling); needs CAP_SYS_NICE, else a warning and normal scheduling",
+        checks=(_priority,),
+    ),
     ParamSpec(
         "rate_report_period",
         5.0,
@@ -211,6 +224,7 @@ class SimulatorNode(Node):
             self._rate_window = (self._t0, 0)
             self._rate_report_period = float(p["rate_report_period"])
             self.achieved_rate = 0.0
+            self._priority = int(p["realtime_priority"])
             self.create_timer(self._wall_period, self._on_realtime_timer)
         else:
             self._published_at = time.monotonic()
@@ -304,7 +318,25 @@ class SimulatorNode(Node):
             return self._zero
         return self._command
 
+    def _raise_priority(self) -> None:
+        """Once, in the thread that runs the timer: SCHED_FIFO at ``realtime_priority``.
+
+        A woken SCHED_FIFO thread preempts every normally scheduled one at once; on a loaded
+        machine that is what keeps the timer callback from waiting a whole period for a core.
+        """
+        priority, self._priority = self._priority, 0
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        except (OSError, AttributeError) as exc:  # no permission, or not Linux
+            self.get_logger().warning(
+                f"realtime_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling"
+            )
+            return
+        self.get_logger().info(f"timer thread runs SCHED_FIFO at priority {priority}")
+
     def _on_realtime_timer(self) -> None:
+        if self._priority:
+            self._raise_priority()
         now = time.monotonic()
         due = int((now - self._t0) / self._wall_period)
         behind = due - self._scheduled
