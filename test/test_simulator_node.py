@@ -348,6 +348,8 @@ def test_divergence_guard_reports_and_reset_recovers(make_sim) -> None:
         ({"contact_model": "rubber"}, "contact_model"),
         ({"initial_position_deg": [60.0, -60.0]}, "initial_position_deg"),
         ({"wall_stiffness": "stiff"}, "wrong type"),
+        ({"realtime_priority": 100}, "realtime_priority"),
+        ({"realtime_priority": -1}, "realtime_priority"),
     ],
 )
 def test_invalid_parameters_refused_at_start(ros_context, params, match) -> None:
