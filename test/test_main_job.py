@@ -63,7 +63,7 @@ def test_run_folder_is_complete(reduced_run):
     summary = json.loads((reduced_run / "summary.json").read_text())
     assert summary["complete"] is True and summary["error"] is None
     assert not (reduced_run / "INCOMPLETE").exists()
-    assert [len(summary["experiments"][k]) for k in ("fig4", "fig6", "planner")] == [2, 3, 2]
+    assert [len(summary["experiments"][k]) for k in ("fig4", "fig6", "planner")] == [2, 3, 3]
 
 
 def test_mcap_has_every_topic_and_matches_the_summary(reduced_run):

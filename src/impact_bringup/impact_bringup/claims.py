@@ -123,18 +123,33 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
             )
         )
     planner = {r.name: r for r in results.get("planner", [])}
-    if {"planner_a_x_optimum", "planner_paper_configuration"} <= planner.keys():
-        best, paper = planner["planner_a_x_optimum"], planner["planner_paper_configuration"]
+    paper = planner.get("planner_paper_configuration")
+    for criterion, text in (
+        (
+            "a_x",
+            "Choosing the configuration with the largest a_x reduces the impact force "
+            "against the paper's test configuration (Section 4)",
+        ),
+        (
+            "peak_penetration",
+            "Choosing the configuration with the least predicted penetration "
+            "(eq. 35 with a_x and c_x) reduces the impact force (this suite)",
+        ),
+    ):
+        best = planner.get(f"planner_{criterion}_optimum")
+        if best is None or paper is None:
+            continue
         gain = 1.0 - best.metrics.peak_penetration / paper.metrics.peak_penetration
         out.append(
             claim(
-                "Choosing the configuration with the largest a_x reduces the impact force "
-                "(Section 4)",
+                text,
                 bool(gain > 0),
-                f"planner's configuration {best.metrics.peak_penetration * 1e3:.4f} mm vs the "
-                f"paper's test configuration {paper.metrics.peak_penetration * 1e3:.4f} mm "
-                f"({gain * 100:.1f} % less penetration; peak force "
-                f"{best.metrics.peak_force:.1f} N vs {paper.metrics.peak_force:.1f} N)",
+                f"planner's configuration {best.metrics.peak_penetration * 1e3:.4f} mm "
+                f"(a_x={best.indices['a_x']:.2f} 1/s, m={best.indices['effective_mass']:.3f} kg) "
+                f"vs the paper's test configuration {paper.metrics.peak_penetration * 1e3:.4f} mm "
+                f"(a_x={paper.indices['a_x']:.2f} 1/s, m={paper.indices['effective_mass']:.3f} kg):"
+                f" {gain * 100:+.1f} % less penetration; peak force "
+                f"{best.metrics.peak_force:.1f} N vs {paper.metrics.peak_force:.1f} N",
                 reduction=gain,
             )
         )

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from sensor_msgs.msg import JointState
 
-from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient
+from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
@@ -57,7 +57,7 @@ class JobConfig:
             "fig5": len(self.h2_values),
             "fig6": len(self.h1_values),
             "fig78": 2 * self.sweep_points,
-            "planner": 2,
+            "planner": 3,
         }
         return sum(count[name] for name in self.experiments)
 
@@ -233,6 +233,40 @@ class ExperimentRunner:
         return indices, predicted
 
     # --- one impact ---------------------------------------------------------------------
+    def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
+        """Reset at q with the net-only approach of the configured speed, wall moved there."""
+        cfg = self.config
+        request = ResetSimulation.Request()
+        request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
+        request.approach_speed = float(cfg.approach_speed)
+        request.move_wall = True
+        request.wall_point.x, request.wall_point.y = map(float, cfg.wall_point)
+        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        return request
+
+    def warm_up(self, attempts: int = 10) -> int:
+        """Run unrecorded impacts until the whole loop answers: every step commanded, and the
+        controller's contact gate switched on by the wall force (so DDS discovery between the
+        simulator and the controller is complete on every topic). Returns the attempts used.
+
+        Raises:
+            SuiteError: the loop never closed.
+        """
+        self.client.set_controller(h1=1.0, h2=1.0)
+        for attempt in range(1, attempts + 1):
+            window = self.client.record_impact(self.reset_request(self.paper_q()), 0.02)
+            states = window.messages["/impact_controller/state"]
+            contact = window.messages["/impact_sim/contact"]
+            timeouts = (
+                contact[-1].msg.timeout_steps - contact[0].msg.timeout_steps if contact else 1
+            )
+            if states and any(m.msg.active for m in states) and timeouts == 0:
+                return attempt
+            time.sleep(0.5)
+        raise SuiteError(
+            f"the simulator-controller loop did not close in {attempts} warm-up impacts"
+        )
+
     def run_impact(
         self, name: str, experiment: str, q: np.ndarray, h1: float, h2: float, **extra: Any
     ) -> ImpactRun:
@@ -244,13 +278,11 @@ class ExperimentRunner:
                 f"{name}_{i}" for i in range(2, len(taken) + 2) if f"{name}_{i}" not in taken
             )
         self.client.set_controller(h1=float(h1), h2=float(h2))
-        request = ResetSimulation.Request()
-        request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
-        request.approach_speed = float(cfg.approach_speed)
-        request.move_wall = True
-        request.wall_point.x, request.wall_point.y = map(float, cfg.wall_point)
-        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
-        window = self.client.record_impact(request, cfg.duration)
+        window = self.client.record_impact(self.reset_request(q), cfg.duration)
+        contact = window.messages["/impact_sim/contact"]
+        if contact and contact[-1].msg.timeout_steps != contact[0].msg.timeout_steps:
+            missed = contact[-1].msg.timeout_steps - contact[0].msg.timeout_steps
+            raise SuiteError(f"{name}: the controller missed {missed} lockstep steps (timeouts)")
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
@@ -265,7 +297,6 @@ class ExperimentRunner:
                 "q": list(map(float, q)),
             },
         )
-        contact = window.messages["/impact_sim/contact"]
         t = np.array([(m.stamp_ns - window.start_ns) / 1e9 for m in contact])
         pen = np.array([m.msg.penetration for m in contact])
         force = np.array([m.msg.normal_force for m in contact])
@@ -367,24 +398,34 @@ class ExperimentRunner:
         return runs
 
     def planner(self) -> list[ImpactRun]:
-        """The planner's a_x-optimal configuration against the paper's configuration."""
-        answer = self.client.plan(self.plan_request())
-        q = np.asarray(answer.configuration.position)
-        best = self.run_impact(
-            "planner_a_x_optimum",
-            "planner",
-            q,
-            1.0,
-            1.0,
-            planner_answer={
-                "branch": int(answer.branch),
-                "a_x": answer.a_x,
-                "wall_angle": answer.wall_angle,
-                "predicted_peak_penetration": answer.predicted_peak_penetration,
-            },
+        """The planner's a_x-optimal configuration (the paper's criterion) and its
+        peak-penetration-optimal one (eq. 35 with both a_x and c_x) against the paper's
+        test configuration."""
+        runs = []
+        for criterion in ("a_x", "peak_penetration"):
+            answer = self.client.plan(self.plan_request(criterion))
+            runs.append(
+                self.run_impact(
+                    f"planner_{criterion}_optimum",
+                    "planner",
+                    np.asarray(answer.configuration.position),
+                    1.0,
+                    1.0,
+                    planner_answer={
+                        "criterion": criterion,
+                        "branch": int(answer.branch),
+                        "link_angle": answer.link_angle,
+                        "wall_angle": answer.wall_angle,
+                        "a_x": answer.a_x,
+                        "effective_mass": answer.effective_mass,
+                        "predicted_peak_penetration": answer.predicted_peak_penetration,
+                    },
+                )
+            )
+        runs.append(
+            self.run_impact("planner_paper_configuration", "planner", self.paper_q(), 1.0, 1.0)
         )
-        paper = self.run_impact("planner_paper_configuration", "planner", self.paper_q(), 1.0, 1.0)
-        return [best, paper]
+        return runs
 
 
 def run_experiments(
@@ -393,6 +434,9 @@ def run_experiments(
     """Run the configured experiments in order; return their runs and wall times [s] by name."""
     results: dict[str, list[ImpactRun]] = {}
     seconds: dict[str, float] = {}
+    started = time.monotonic()
+    runner.warm_up()
+    seconds["warm_up"] = time.monotonic() - started
     for name in runner.config.experiments:
         started = time.monotonic()
         results[name] = getattr(runner, name)()

@@ -177,12 +177,16 @@ def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
     return {
         "impact_sim": {
             "mode": "lockstep",
+            "command_reliability": "reliable",
+            "lockstep_timeout": 1.0,
             "wall_point": list(config.wall_point),
             "wall_normal": list(config.wall_normal),
             "wall_stiffness": config.wall_stiffness,
             "approach_speed": config.approach_speed,
         },
-        "impact_controller": {"use_sim_time": True, "kd": list(config.kd)},
+        # Always on: the command is a function of the state alone (no contact-gate history
+        # carried from one impact to the next), as in the paper's tests, which start at the wall.
+        "impact_controller": {"use_sim_time": True, "kd": list(config.kd), "activation": "always"},
         "impact_planner": {"kd": list(config.kd), "wall_stiffness": config.wall_stiffness},
     }
 
@@ -225,7 +229,7 @@ def wait_for_graph(client: SuiteClient, suite: Suite, timeout: float = 30.0) -> 
 def table_lines(results: dict[str, list[ImpactRun]]) -> list[str]:
     """The measured (and predicted) numbers of every impact, as text lines."""
     head = (
-        f"{'impact':<30s} {'h1':>6s} {'h2':>6s} {'peak [mm]':>10s} {'1-D [mm]':>9s} "
+        f"{'impact':<34s} {'h1':>6s} {'h2':>6s} {'peak [mm]':>10s} {'1-D [mm]':>9s} "
         f"{'force [N]':>9s} {'contact [ms]':>12s} {'a_x [1/s]':>9s}"
     )
     lines = [head, "-" * len(head)]
@@ -235,7 +239,7 @@ def table_lines(results: dict[str, list[ImpactRun]]) -> list[str]:
             pred = r.predicted.get("peak_penetration", float("nan"))
             contact = f"{m.contact_duration * 1e3:12.2f}" if m.separated else f"{'stays in':>12s}"
             lines.append(
-                f"{r.name:<30s} {r.h1:6g} {r.h2:6g} {m.peak_penetration * 1e3:10.4f} "
+                f"{r.name:<34s} {r.h1:6g} {r.h2:6g} {m.peak_penetration * 1e3:10.4f} "
                 f"{pred * 1e3:9.4f} {m.peak_force:9.2f} {contact} {r.indices['a_x']:9.2f}"
             )
     return lines

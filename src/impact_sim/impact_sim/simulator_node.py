@@ -57,6 +57,10 @@ from .contact import CONTACT_MODELS, Wall, check_substep
 from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
 
 MODES = ("realtime", "lockstep")
+COMMAND_RELIABILITY = {
+    "reliable": ReliabilityPolicy.RELIABLE,
+    "best_effort": ReliabilityPolicy.BEST_EFFORT,
+}
 
 #: Most steps the realtime timer runs in one tick to catch up; beyond that the schedule slips.
 MAX_CATCH_UP_STEPS = 20
@@ -108,6 +112,12 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("publish_period", 1e-3, "publish period [s] (sim time)", checks=(positive,)),
     ParamSpec("substep", 1e-4, "RK4 step [s]; divides publish_period", checks=(positive,)),
     ParamSpec("mode", "realtime", "realtime | lockstep", checks=(one_of(*MODES),)),
+    ParamSpec(
+        "command_reliability",
+        "best_effort",
+        "QoS reliability of the /joint_commands subscription: reliable | best_effort",
+        checks=(one_of("reliable", "best_effort"),),
+    ),
     ParamSpec("real_time_factor", 1.0, "realtime: sim seconds per wall second", checks=(positive,)),
     ParamSpec(
         "command_timeout",
@@ -202,9 +212,11 @@ class SimulatorNode(Node):
         self._command_stamp_ns = -1
         self._last_drop_reason = ""
 
-        # Best-effort depth-1 input: only the newest command matters, and a best-effort reader
-        # matches reliable and best-effort (e.g. sensor-data QoS) controllers alike.
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        # Depth-1 input: only the newest command matters. Best effort by default: it matches
+        # reliable and best-effort (sensor-data QoS) controllers alike. `reliable` is for
+        # deterministic lockstep runs (the main job), where a command lost under load would
+        # stall a step until lockstep_timeout and then apply zero torque.
+        qos = QoSProfile(depth=1, reliability=COMMAND_RELIABILITY[p["command_reliability"]])
         # Publishers keep the last 100 samples so a reliable recorder that falls briefly behind
         # a lockstep run loses nothing; what a subscriber sees is set by its own (depth-1) QoS.
         out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -293,10 +305,13 @@ class SimulatorNode(Node):
         contact.timeout_steps = self.timeout_steps
         contact.late_steps = self.late_steps
         self._msg_clock.clock = stamp
+        # The joint state goes last: a controller answering it has already been sent the wrench
+        # of the same instant, so its contact gate sees this step's force, not the previous one
+        # (this ordering is what makes lockstep runs repeat exactly).
         self._pub_clock.publish(self._msg_clock)
-        self._pub_joints.publish(joints)
         self._pub_wrench.publish(wrench)
         self._pub_contact.publish(contact)
+        self._pub_joints.publish(joints)
         self.steps_published += 1
 
     # --- stepping ------------------------------------------------------------------------
