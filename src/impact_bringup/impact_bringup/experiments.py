@@ -45,7 +45,7 @@ class JobConfig:
     h2_values: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0)
     fig5_h1: float = 0.01
     fig6_h2: float = 1.0
-    sweep_points: int = 12
+    sweep_points: int = 20
     duration: float = 0.1
     kd: tuple[float, float, float] = (200.0, 150.0, 100.0)
     wall_stiffness: float = 1e5
