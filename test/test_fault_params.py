@@ -79,19 +79,29 @@ class ParamClient(Node):
             name: AsyncParameterClient(self, name) for name in ("impact_controller", "impact_sim")
         }
 
+    @staticmethod
+    def _answer(call):
+        # a request sent before the reply path matched can go unanswered: ask again (idempotent)
+        for _ in range(3):
+            future = call()
+            if wait_for(future.done, TIMEOUT / 3):
+                return future.result()
+            future.cancel()
+        raise AssertionError("parameter service did not answer three requests")
+
     def set(self, node: str, name: str, value: object):
         client = self.clients_by_node[node]
         assert client.wait_for_services(TIMEOUT)
-        future = client.set_parameters([Parameter(name, value=value)])
-        assert wait_for(future.done, TIMEOUT), "parameter service did not answer"
-        return future.result().results[0]
+        return self._answer(lambda: client.set_parameters([Parameter(name, value=value)])).results[
+            0
+        ]
 
     def get(self, node: str, name: str) -> object:
         client = self.clients_by_node[node]
         assert client.wait_for_services(TIMEOUT)
-        future = client.get_parameters([name])
-        assert wait_for(future.done, TIMEOUT)
-        return parameter_value_to_python(future.result().values[0])
+        return parameter_value_to_python(
+            self._answer(lambda: client.get_parameters([name])).values[0]
+        )
 
 
 RUNTIME_BAD = [
