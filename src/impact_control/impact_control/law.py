@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -36,9 +36,8 @@ DEFAULT_NORMAL: tuple[float, float] = (-1.0, 0.0)
 ACTIVATIONS = ("on_contact", "always")
 
 
-@dataclass(frozen=True, slots=True)
-class ControlOutput:
-    """One control cycle's result.
+class ControlOutput(NamedTuple):
+    """One control cycle's result (a named tuple: cheap to build at 1 kHz).
 
     Attributes:
         tau_net: applied net damping torque α h1 τ_Dp [N m].
@@ -180,28 +179,33 @@ class ImpactControlLaw:
             the saturated command and diagnostics; never NaN for finite inputs.
         """
         start = time.perf_counter()
-        H_inv = pin.computeMinverse(self._model, self._data, q).tolist()
-        J6 = pin.computeFrameJacobian(
-            self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
-        ).tolist()
-        J = (J6[self._rows[0]], J6[self._rows[1]])
-        u = (-normal[0], -normal[1])
+        model, data = self._model, self._data
+        H_inv = pin.computeMinverse(model, data, q).tolist()
+        J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
+        r0, r1 = self._rows
         cycle = damping_cycle_2d(
-            J, H_inv, self.kd, dq, self.h1, self.h2, u, max_condition=self.max_condition
+            (J6[r0].tolist(), J6[r1].tolist()),
+            H_inv,
+            self.kd,
+            dq,
+            self.h1,
+            self.h2,
+            (-normal[0], -normal[1]),
+            max_condition=self.max_condition,
         )
         sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
         return ControlOutput(
-            tau_net=sat.net,
-            tau_null=sat.null,
-            tau_command=sat.command,
-            saturation=sat,
-            normal=normal,
-            a_x=cycle.a_x,
-            effective_mass=cycle.effective_mass,
-            effective_mass_locked=cycle.effective_mass_locked,
-            condition=cycle.condition,
-            damped=cycle.damped,
-            compute_time=time.perf_counter() - start,
+            sat.net,
+            sat.null,
+            sat.command,
+            sat,
+            normal,
+            cycle.a_x,
+            cycle.effective_mass,
+            cycle.effective_mass_locked,
+            cycle.condition,
+            cycle.damped,
+            time.perf_counter() - start,
         )
 
 

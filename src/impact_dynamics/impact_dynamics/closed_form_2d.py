@@ -21,14 +21,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .operational import SINGULAR_CONDITION
 
 
-@dataclass(frozen=True, slots=True)
-class DampingCycle2D:
-    """One evaluation of the law (torques [N m]).
+class DampingCycle2D(NamedTuple):
+    """One evaluation of the law (torques [N m]); a named tuple, cheap to build at 1 kHz.
 
     Attributes:
         net: h1 τ_Dp (eq. 18).
@@ -130,12 +129,4 @@ def damping_cycle_2d(
     floor = max(lam_max, 0.0) / max_condition
     m_free = 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
     m_locked = m00 * u0 * u0 + 2.0 * m01 * u0 * u1 + m11 * u1 * u1
-    return DampingCycle2D(
-        net=net,
-        null=null,
-        a_x=h1 * a_x,
-        effective_mass=m_free,
-        effective_mass_locked=m_locked,
-        condition=condition,
-        damped=damped,
-    )
+    return DampingCycle2D(net, null, h1 * a_x, m_free, m_locked, condition, damped)

@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from operator import le
+from typing import NamedTuple
 
 #: Relative tolerance for "the joint sits on its limit".
 LIMIT_TOLERANCE = 1e-9
 
 
-@dataclass(frozen=True, slots=True)
-class SaturatedTorque:
-    """Result of :func:`saturate_net_first` (torques in [N m]).
+class SaturatedTorque(NamedTuple):
+    """Result of :func:`saturate_net_first` (torques in [N m]); a named tuple, cheap to build.
 
     Attributes:
         net: α τ̃_Dp, the net part actually applied.
@@ -63,13 +63,29 @@ def saturate_net_first(
     n = len(limits)
     if len(net) != n or len(null) != n:
         raise ValueError(f"net ({len(net)}), null ({len(null)}) and limits ({n}) lengths differ")
-    for value in (*net, *null):
-        if not math.isfinite(value):
-            raise ValueError(f"torques must be finite, got net={list(net)} null={list(null)}")
-    for limit in limits:
-        if not (limit > 0.0 and math.isfinite(limit)):
-            raise ValueError(f"torque limits must be finite and > 0, got {list(limits)}")
+    # A sum is finite when every term is (the per-value loops run only when it is not, to tell
+    # an overflowing sum of finite values from a bad value): this runs at 1 kHz.
+    if not math.isfinite(sum(net) + sum(null)):
+        for value in (*net, *null):
+            if not math.isfinite(value):
+                raise ValueError(f"torques must be finite, got net={list(net)} null={list(null)}")
+    if not (math.isfinite(sum(limits)) and min(limits, default=1.0) > 0.0):
+        for limit in limits:
+            if not (limit > 0.0 and math.isfinite(limit)):
+                raise ValueError(f"torque limits must be finite and > 0, got {list(limits)}")
 
+    # Common case: net and net + null both within the limits, nothing to scale.
+    total = [p + h for p, h in zip(net, null, strict=True)]
+    if all(map(le, map(abs, net), limits)) and all(map(le, map(abs, total), limits)):
+        return SaturatedTorque(
+            tuple(map(float, net)),
+            tuple(map(float, null)),
+            tuple(total),
+            1.0,
+            1.0,
+            (False,) * n,
+            False,
+        )
     alpha = 1.0
     for p, limit in zip(net, limits, strict=True):
         if abs(p) > limit:
