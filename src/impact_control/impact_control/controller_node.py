@@ -17,7 +17,9 @@ import math
 import sys
 import time
 from array import array
+from collections.abc import Sequence
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -113,8 +115,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 WARN_PERIOD = 2.0
 
 
-def _stamp_seconds(stamp: object) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
+STATUS_OK = "ok"
+STATUS_DAMPED = "damped pseudoinverse (near singular)"
+STATUS_TIMEOUT = "state timeout: zero torque, waiting for joint states"
 
 
 class ImpactControllerNode(Node):
@@ -162,6 +165,9 @@ class ImpactControllerNode(Node):
         self._command = JointState()
         self._command.name = list(self.arm.joint_names)
         self._zero = array("d", [0.0] * self.arm.n)
+        self._names = list(self.arm.joint_names)
+        self._state_msg = ImpactControllerState()
+        self._state_msg.header.frame_id = "world"
 
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.command_pub = self.create_publisher(JointState, "/joint_commands", OUTPUT_QOS)
@@ -211,33 +217,54 @@ class ImpactControllerNode(Node):
             if norm > 1e-12:
                 self.normal = (n0 / norm, n1 / norm)
 
+    def _read_state(self, msg: JointState) -> tuple[np.ndarray, Sequence[float]]:
+        """θ [rad] as the float64 array Pinocchio needs and θ̇ [rad/s], in model order.
+
+        Fast path for what the simulator sends (names in model order, n finite values): the
+        message's own array.array fields, one finiteness check on their sum (finite exactly
+        when every term is, overflow aside). Anything else goes through the
+        :class:`JointStateReader`, which reorders names or raises with the reason.
+
+        Raises:
+            InvalidMessage: the state must be dropped.
+        """
+        position, velocity = msg.position, msg.velocity
+        if (
+            msg.name == self._names
+            and len(position) == self.arm.n
+            and len(velocity) == self.arm.n
+            and math.isfinite(sum(position) + sum(velocity))
+        ):
+            return np.array(position, dtype=float), velocity
+        return self.reader.read(msg, "position"), self.reader.read(msg, "velocity").tolist()
+
     def _on_state(self, msg: JointState) -> None:
         received = time.perf_counter()
         try:
-            q = self.reader.read(msg, "position")
-            dq = self.reader.read(msg, "velocity").tolist()
+            q, dq = self._read_state(msg)
         except InvalidMessage as exc:
             self.dropped_states += 1
             self._warn("state", f"dropped joint state: {exc}")
             return
         self._last_valid = time.monotonic()
         self._timed_out = False
-        active = self.gate.update(self.in_contact, _stamp_seconds(msg.header.stamp))
+        stamp = msg.header.stamp
+        active = self.gate.update(self.in_contact, stamp.sec + 1e-9 * stamp.nanosec)
         out = self.law.compute(q, dq, self.normal)
         command = self._command
-        command.header.stamp = msg.header.stamp
+        command.header.stamp = stamp
         command.effort = array("d", out.tau_command) if active else self._zero
         self.command_pub.publish(command)
         self.commands_sent += 1
         self.last_output = out
-        self._publish_state(msg.header.stamp, out, active, time.perf_counter() - received)
+        self._publish_state(stamp, out, active, time.perf_counter() - received)
 
     def _publish_state(
         self, stamp: object, out: ControlOutput | None, active: bool, latency: float
     ) -> None:
-        state = ImpactControllerState()
+        """Fill the reused ImpactControllerState message and publish it."""
+        state = self._state_msg
         state.header.stamp = stamp
-        state.header.frame_id = "world"
         state.active = active
         state.in_contact = self.in_contact
         if out is not None:
@@ -250,19 +277,25 @@ class ImpactControllerNode(Node):
             state.null_scale = sat.null_scale
             state.net_scale = sat.net_scale
             state.damped_pseudoinverse = out.damped
+            normal = state.contact_normal
             normal3 = [0.0, 0.0, 0.0]
             normal3[self._axes[0]], normal3[self._axes[1]] = out.normal
-            state.contact_normal.x, state.contact_normal.y, state.contact_normal.z = normal3
+            normal.x, normal.y, normal.z = normal3
             state.condition = out.condition
             state.a_x = out.a_x
             state.effective_mass = out.effective_mass
             state.effective_mass_locked = out.effective_mass_locked
             state.compute_time = out.compute_time
             state.latency = latency
-            state.status = "damped pseudoinverse (near singular)" if out.damped else "ok"
+            state.status = STATUS_DAMPED if out.damped else STATUS_OK
         else:
-            state.tau_command = self._zero
-            state.status = "state timeout: zero torque, waiting for joint states"
+            # a timeout: no cycle ran, so nothing of the last one is reported
+            fresh = ImpactControllerState()
+            fresh.header = state.header
+            fresh.in_contact = self.in_contact
+            fresh.tau_command = self._zero
+            fresh.status = STATUS_TIMEOUT
+            state = fresh
         state.commands_sent = self.commands_sent
         state.dropped_states = self.dropped_states
         state.dropped_wrenches = self.dropped_wrenches
