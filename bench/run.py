@@ -1,6 +1,6 @@
 """The benchmark suite: every figure beside the floor measured in the same run.
 
-    make bench                 (or: scripts/in-env python bench/run.py [--quick] [--only sim,control])
+    make bench            (or: scripts/in-env python bench/run.py [--quick] [--only sim,control])
 
 Each ``bench/bench_<area>.py`` has ``run(quick: bool) -> list[dict]`` returning rows with keys
 figure, value, unit, floor, floor_value, target, met. This script runs them one after the other
