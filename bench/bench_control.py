@@ -6,12 +6,10 @@ Rows:
 
 - control-law compute per cycle (:meth:`ImpactControlLaw.compute`: H⁻¹, J, J_H⁺, split,
   saturation, a_x and masses) vs the raw Pinocchio calls it needs, and vs a straightforward
-  numpy version of the same law built from ``impact_dynamics``' numpy functions;
-- state → command latency p50/p99 and commands/s between the simulator process (realtime) and
-  the controller process, measured at an observer node in this process (receive time of the
-  command minus receive time of the state with the same stamp); floor: a bare rclpy echo node
-  (this file with ``--echo``) answering the same states with the same QoS;
-- resident memory of the controller process vs the bare echo node.
+  numpy version of the same law built from ``impact_dynamics``' numpy functions.
+
+The cross-process figures (latency vs a bare echo node, realtime commands/s, lockstep rates,
+resident memory) are in ``bench/bench_system.py``.
 """
 
 from __future__ import annotations
@@ -19,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -122,193 +119,16 @@ def bench_law(quick: bool) -> list[dict]:
     ]
 
 
-# --- processes -------------------------------------------------------------------------------
-def echo_main() -> int:
-    """A bare rclpy echo node: answers /joint_states on /joint_commands, same QoS."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.node import Node
-    from sensor_msgs.msg import JointState
-
-    from impact_control.controller_node import INPUT_QOS, OUTPUT_QOS
-
-    rclpy.init()
-    node = Node("impact_echo")
-    pub = node.create_publisher(JointState, "/joint_commands", OUTPUT_QOS)
-    reply = JointState()
-    reply.name = ["joint1", "joint2", "joint3"]
-    reply.effort = [0.0, 0.0, 0.0]
-
-    def on_state(msg: JointState) -> None:
-        reply.header.stamp = msg.header.stamp
-        pub.publish(reply)
-
-    node.create_subscription(JointState, "/joint_states", on_state, INPUT_QOS)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-def _rss_kb(pid: int) -> int:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    return 0
-
-
-def _loop_figures(responder: str, duration: float) -> dict:
-    """Simulator (realtime) + responder process; latency and rates seen by this process."""
-    import subprocess
-
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
-
-    from impact_common.processes import NodeProcess
-
-    lock = threading.Lock()
-    states: dict[int, float] = {}
-    commands: dict[int, float] = {}
-    node = Node(f"bench_observer_{responder}")
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-
-    def key(msg: JointState) -> int:
-        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-    def on_state(msg: JointState) -> None:
-        with lock:
-            states[key(msg)] = time.monotonic()
-
-    def on_command(msg: JointState) -> None:
-        with lock:
-            commands[key(msg)] = time.monotonic()
-
-    node.create_subscription(JointState, "/joint_states", on_state, qos)
-    node.create_subscription(JointState, "/joint_commands", on_command, qos)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
-    if responder == "controller":
-        proc = NodeProcess("impact_control", "impact_controller")
-        proc.start()
-        popen = proc.process
-    else:
-        popen = subprocess.Popen([sys.executable, __file__, "--echo"])
-        proc = None
-    sim = NodeProcess("impact_sim", "simulator", ["-p", "mode:=realtime"])
-    try:
-        deadline = time.monotonic() + 30
-        while node.count_subscribers("/joint_states") < 1 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        sim.start()
-        deadline = time.monotonic() + 30
-        while len(commands) < 20 and time.monotonic() < deadline:
-            time.sleep(0.05)
-        with lock:
-            states.clear()
-            commands.clear()
-        start = time.monotonic()
-        time.sleep(duration)
-        elapsed = time.monotonic() - start
-        with lock:
-            s, c = dict(states), dict(commands)
-        rss = _rss_kb(popen.pid)
-    finally:
-        sim.stop()
-        if proc is not None:
-            proc.stop()
-        else:
-            popen.send_signal(2)
-            popen.wait(10)
-        stop.set()
-        thread.join(5)
-        node.destroy_node()
-    lat = np.array([c[k] - s[k] for k in c if k in s]) * 1e3
-    return {
-        "commands_per_s": len(c) / elapsed,
-        "states_per_s": len(s) / elapsed,
-        "p50_ms": float(np.percentile(lat, 50)) if lat.size else float("nan"),
-        "p99_ms": float(np.percentile(lat, 99)) if lat.size else float("nan"),
-        "rss_kb": rss,
-    }
-
-
-def bench_processes(quick: bool) -> list[dict]:
-    import rclpy
-
-    rclpy.init()
-    try:
-        duration = 2.0 if quick else 10.0
-        echo = _loop_figures("echo", duration)
-        ctrl = _loop_figures("controller", duration)
-    finally:
-        rclpy.try_shutdown()
-    return [
-        {
-            "figure": "state->command latency p50 (sim process <-> controller process)",
-            "value": ctrl["p50_ms"],
-            "unit": "ms",
-            "floor": "bare rclpy echo node, same QoS",
-            "floor_value": echo["p50_ms"],
-            "target": "<= 1.25x echo",
-            "met": ctrl["p50_ms"] <= 1.25 * echo["p50_ms"],
-        },
-        {
-            "figure": "state->command latency p99",
-            "value": ctrl["p99_ms"],
-            "unit": "ms",
-            "floor": "bare rclpy echo node",
-            "floor_value": echo["p99_ms"],
-            "target": "<= 1 ms",
-            "met": ctrl["p99_ms"] <= 1.0,
-        },
-        {
-            "figure": "realtime commands per second (seen by the observer)",
-            "value": ctrl["commands_per_s"],
-            "unit": "1/s",
-            "floor": "echo node commands per second",
-            "floor_value": echo["commands_per_s"],
-            "target": ">= 995",
-            "met": ctrl["commands_per_s"] >= 995,
-        },
-        {
-            "figure": "controller process resident memory",
-            "value": ctrl["rss_kb"] / 1024,
-            "unit": "MiB",
-            "floor": "bare rclpy echo node",
-            "floor_value": echo["rss_kb"] / 1024,
-            "target": "<= 1.5x bare node",
-            "met": ctrl["rss_kb"] <= 1.5 * echo["rss_kb"],
-        },
-    ]
-
-
 def run(quick: bool = False) -> list[dict]:
     """All rows of the controller benchmark."""
-    return bench_law(quick) + bench_processes(quick)
+    return bench_law(quick)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--echo", action="store_true", help="run the bare echo node")
     parser.add_argument("--json", type=Path, default=Path("bench-results/control.json"))
     args = parser.parse_args()
-    if args.echo:
-        return echo_main()
     rows = run(args.quick)
     for row in rows:
         print(

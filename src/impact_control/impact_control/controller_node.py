@@ -174,11 +174,24 @@ class ImpactControllerNode(Node):
         self.state_pub = self.create_publisher(
             ImpactControllerState, "/impact_controller/state", OUTPUT_QOS
         )
-        self.create_subscription(WrenchStamped, "/wall/wrench", self._on_wrench, INPUT_QOS)
+        # The wrench is taken inside the state callback (and by the timeout timer), not by the
+        # executor: a subscription of its own in the wait set cost one more executor wake-up per
+        # 1 ms cycle (the simulator publishes the wrench just before the state). It lives on a
+        # hidden helper node that no executor spins.
+        self._wrench_node = Node(
+            f"_{self.get_name()}_wrench",
+            namespace=self.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        self._wrench_sub = self._wrench_node.create_subscription(
+            WrenchStamped, "/wall/wrench", self._on_wrench, INPUT_QOS
+        )
         self.create_subscription(JointState, "/joint_states", self._on_state, INPUT_QOS)
         self.create_timer(
             min(0.1, self.state_timeout / 2.0),
-            self._check_timeout,
+            self._on_timer,
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self.get_logger().info(
@@ -238,8 +251,17 @@ class ImpactControllerNode(Node):
             return np.array(position, dtype=float), velocity
         return self.reader.read(msg, "position"), self.reader.read(msg, "velocity").tolist()
 
+    def _take_wrench(self) -> None:
+        """Apply the newest wrench waiting in the (depth-1) wrench queue, if any."""
+        handle = self._wrench_sub.handle
+        with handle:
+            taken = handle.take_message(WrenchStamped, False)
+        if taken is not None:
+            self._on_wrench(taken[0])
+
     def _on_state(self, msg: JointState) -> None:
         received = time.perf_counter()
+        self._take_wrench()
         try:
             q, dq = self._read_state(msg)
         except InvalidMessage as exc:
@@ -301,13 +323,23 @@ class ImpactControllerNode(Node):
         state.dropped_wrenches = self.dropped_wrenches
         self.state_pub.publish(state)
 
+    def _on_timer(self) -> None:
+        self._take_wrench()  # keeps in_contact and the counters current between states
+        self._check_timeout()
+
+    def destroy_node(self) -> None:
+        """Destroy the helper node too."""
+        self._wrench_node.destroy_node()
+        super().destroy_node()
+
     def _check_timeout(self) -> None:
         if self._timed_out or time.monotonic() - self._last_valid < self.state_timeout:
             return
         self._timed_out = True
         self.gate.reset()
         command = self._command
-        command.header.stamp = self.get_clock().now().to_msg()
+        # keeps the stamp of the last answered state (0 before any): a stamp of the node's clock
+        # (wall time unless use_sim_time) lies in the simulator's future and was dropped there
         command.effort = self._zero
         self.command_pub.publish(command)
         self.commands_sent += 1
