@@ -13,6 +13,7 @@ are refused with a reason and the old value stays).
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 import time
@@ -349,9 +350,23 @@ class ImpactControllerNode(Node):
         )
 
 
+def _make_node() -> ImpactControllerNode:
+    """The node, then ``gc.freeze()``: the objects alive after start-up (modules, Pinocchio,
+    rclpy) move to the permanent generation, so the collector's full passes in the 1 kHz loop
+    scan only what the loop allocated instead of every object of the process."""
+    node = ImpactControllerNode()
+    gc.freeze()
+    return node
+
+
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``impact_controller`` executable (SingleThreadedExecutor)."""
-    return run_node(ImpactControllerNode, args)
+    """Entry point of the ``impact_controller`` executable (SingleThreadedExecutor).
+
+    The executor stays rclpy's SingleThreadedExecutor: ``rclpy.experimental.EventsExecutor``
+    of this rclpy (7.1.5 wheels) answers no service call, so ``ros2 param set`` would hang, and
+    in bench/bench_system.py an echo node spun by it answered no message while using a core.
+    """
+    return run_node(_make_node, args)
 
 
 if __name__ == "__main__":
