@@ -1,0 +1,108 @@
+"""impact_common: joint-state checks, parameter tables and the process launcher."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from impact_common.joint_state import InvalidMessage, JointStateReader
+from impact_common.params import (
+    ParameterConfigError,
+    ParamSpec,
+    declare_parameters,
+    length,
+    non_negative,
+    one_of,
+    positive,
+)
+from impact_common.processes import NodeProcess, executable_path
+from impact_common.testing import wait_for
+
+NAMES = ("joint1", "joint2", "joint3")
+
+
+def test_reader_maps_reordered_names():
+    reader = JointStateReader(NAMES)
+    msg = JointState(name=["joint3", "joint1", "joint2"], position=[3.0, 1.0, 2.0])
+    assert reader.read(msg, "position").tolist() == [1.0, 2.0, 3.0]
+    # Unnamed messages are taken in model order.
+    assert reader.read(JointState(position=[1.0, 2.0, 3.0]), "position").tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize(
+    ("msg", "match"),
+    [
+        (JointState(name=list(NAMES), position=[1.0, 2.0]), "2 values"),
+        (JointState(name=list(NAMES), position=[1.0, math.nan, 2.0]), "non-finite"),
+        (JointState(name=["joint1", "joint2", "elbow"], position=[1.0] * 3), "unknown"),
+        (JointState(name=["joint1", "joint1", "joint2"], position=[1.0] * 3), "missing"),
+        (JointState(name=list(NAMES), position=[1.0, math.inf, 2.0]), "non-finite"),
+    ],
+)
+def test_reader_rejects_bad_messages(msg, match):
+    with pytest.raises(InvalidMessage, match=match):
+        JointStateReader(NAMES).read(msg, "position")
+
+
+def test_reader_allows_empty_optional_field():
+    reader = JointStateReader(NAMES)
+    assert reader.read(JointState(position=[0.0] * 3), "velocity", allow_empty=True) is None
+    with pytest.raises(InvalidMessage):
+        reader.read(JointState(position=[0.0] * 3), "velocity")
+
+
+def test_checks_give_reasons():
+    assert positive(1.0) is None and "> 0" in positive(0.0)
+    assert non_negative([0.0, 1.0]) is None and ">= 0" in non_negative([1.0, -1.0])
+    assert "finite" in positive(math.nan)
+    assert length(3)([1, 2, 3]) is None and "3 values" in length(3)([1, 2])
+    assert one_of("a", "b")("a") is None and "one of" in one_of("a", "b")("c")
+    spec = ParamSpec("kd", [1.0], "x", checks=(positive,))
+    assert spec.validate(["text"]).startswith("kd: invalid value")
+
+
+SPECS = (
+    ParamSpec("gain", 1.0, "a gain", read_only=False, checks=(non_negative,)),
+    ParamSpec("mode", "a", "a mode", checks=(one_of("a", "b"),)),
+)
+
+
+def test_declare_validates_start_values(ros_context):
+    import rclpy
+
+    good = rclpy.create_node("params_good", context=ros_context)
+    assert declare_parameters(good, SPECS) == {"gain": 1.0, "mode": "a"}
+    # Run time: a bad value is refused with the reason and the old value stays.
+    result = good.set_parameters([Parameter("gain", value=-2.0)])[0]
+    assert not result.successful and "gain: must be >= 0" in result.reason
+    assert good.get_parameter("gain").value == 1.0
+    assert good.set_parameters([Parameter("gain", value=3.0)])[0].successful
+    assert not good.set_parameters([Parameter("mode", value="b")])[0].successful  # read-only
+    good.destroy_node()
+    bad = rclpy.create_node(
+        "params_bad",
+        context=ros_context,
+        parameter_overrides=[Parameter("gain", value=-1.0), Parameter("mode", value="z")],
+    )
+    with pytest.raises(ParameterConfigError, match=r"gain: must be >= 0.*mode: must be one of"):
+        declare_parameters(bad, SPECS)
+    wrong_type = rclpy.create_node(
+        "params_type", context=ros_context, parameter_overrides=[Parameter("gain", value="x")]
+    )
+    with pytest.raises(ParameterConfigError, match="gain: wrong type"):
+        declare_parameters(wrong_type, SPECS)
+
+
+def test_executables_resolve_like_ros2_run_and_stop_cleanly(tmp_path):
+    assert executable_path("impact_sim", "simulator").name == "simulator"
+    with pytest.raises(FileNotFoundError, match="no executable"):
+        executable_path("impact_sim", "no_such_exe")
+    log = tmp_path / "p.log"
+    proc = NodeProcess("impact_planner", "impact_planner", log_path=log).start()
+    assert wait_for(lambda: "serving /plan_impact" in log.read_text(), timeout=60)
+    assert proc.running()
+    assert proc.stop() == 0  # SIGINT once up → the node's clean shutdown path, exit 0
+    assert not proc.running()
