@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import random
 import threading
+from functools import partial
 from pathlib import Path
 
 import pytest
@@ -20,17 +21,18 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from impact_bringup.client import SuiteClient, SuiteError
+from impact_bringup.client import SuiteClient, SuiteError, wait_for_answer
 from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ContactState, ImpactControllerState
-from impact_interfaces.srv import PlanImpact
+from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.simulator_node import SimulatorNode
 
 TIMEOUT = 60.0
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 PICK_UP_CYCLES = 100  # states between the restarted controller's first command and its torque
+ALL_TOPICS = ("/joint_states", "/joint_commands", "/impact_sim/contact", "/impact_controller/state")
 
 
 def stamp_ns(msg: object) -> int:
@@ -42,7 +44,9 @@ def finite(values) -> bool:
 
 
 class Observer(Node):
-    def __init__(self, context) -> None:
+    """Keeps every message of the watched topics (reliable, deep queues: nothing is missed)."""
+
+    def __init__(self, context, topics: tuple[str, ...] = ALL_TOPICS) -> None:
         super().__init__("fault_process_observer", context=context)
         self.lock = threading.Lock()
         self.states: list[JointState] = []
@@ -55,7 +59,8 @@ class Observer(Node):
             (ContactState, "/impact_sim/contact", self.contacts),
             (ImpactControllerState, "/impact_controller/state", self.controller),
         ):
-            self.create_subscription(msg_type, topic, self._keep(target), QOS)
+            if topic in topics:
+                self.create_subscription(msg_type, topic, self._keep(target), QOS)
 
     def _keep(self, target: list):
         def keep(msg: object) -> None:
@@ -63,6 +68,13 @@ class Observer(Node):
                 target.append(msg)
 
         return keep
+
+    def reset_simulator(self) -> None:
+        """Start a new impact from the configured pose (/impact_sim/reset, resent if lost)."""
+        client = self.create_client(ResetSimulation, "/impact_sim/reset")
+        assert client.wait_for_service(timeout_sec=TIMEOUT)
+        send = partial(client.call_async, ResetSimulation.Request(approach_speed=0.1))
+        assert wait_for_answer(send(), TIMEOUT, "/impact_sim/reset", resend=send).success
 
     def count(self, target: list) -> int:
         with self.lock:
@@ -78,12 +90,22 @@ class Observer(Node):
 
 
 @pytest.fixture
-def observer(ros_context, spinner_factory) -> Observer:
-    node = Observer(ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    spinner_factory(executor)
-    return node
+def observer_factory(ros_context, spinner_factory):
+    """Make an Observer of the given topics, spun in its own executor."""
+
+    def make(*topics: str) -> Observer:
+        node = Observer(ros_context, topics or ALL_TOPICS)
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(node)
+        spinner_factory(executor)
+        return node
+
+    return make
+
+
+@pytest.fixture
+def observer(observer_factory) -> Observer:
+    return observer_factory()
 
 
 def controller_process(tmp_path: Path, name: str, *args: str) -> NodeProcess:
@@ -95,14 +117,134 @@ def controller_process(tmp_path: Path, name: str, *args: str) -> NodeProcess:
     )
 
 
-def sim_process(tmp_path: Path, name: str) -> NodeProcess:
-    # a soft wall: the impact lasts long enough to kill the controller in the middle of it
+def sim_process(tmp_path: Path, name: str, mode: str = "realtime") -> NodeProcess:
+    # a soft wall: with damping the tip stays in it for seconds, long enough to kill the
+    # controller in the middle of the impact
     return NodeProcess(
         "impact_sim",
         "simulator",
-        ["-p", "mode:=realtime", "-p", "wall_stiffness:=100.0", "-p", "approach_speed:=0.1"],
+        ["-p", f"mode:={mode}", "-p", "wall_stiffness:=100.0", "-p", "approach_speed:=0.1"],
         log_path=tmp_path / f"{name}.log",
     )
+
+
+def torque_applied(states: list[JointState]) -> bool:
+    return any(e != 0.0 for s in states for e in s.effort)
+
+
+def test_controller_killed_mid_impact_then_restarted(observer_factory, tmp_path) -> None:
+    """Realtime: SIGKILL while the tip is in the wall -> zero torque once the last command is
+    older than command_timeout, steps go on; a new controller's torque arrives within a few."""
+    observer = observer_factory("/joint_states", "/joint_commands", "/impact_sim/contact")
+    # always-on control: torque from the first state, so "mid-impact" needs no timing luck
+    first = controller_process(tmp_path, "controller1", "-p", "activation:=always")
+    first.start()
+    assert wait_for(lambda: observer.count_subscribers("/joint_states") >= 2, TIMEOUT)
+    with sim_process(tmp_path, "sim") as sim:
+        try:
+            # the impact the simulator starts with is over before discovery settles: start a
+            # new one once the loop is closed and the observer sees it
+            assert wait_for(lambda: observer.count(observer.commands) > 50, TIMEOUT)
+            observer.reset_simulator()
+            assert wait_for(
+                lambda: (
+                    observer.last_contact().in_contact
+                    and torque_applied(observer.copy(observer.states)[-50:])
+                ),
+                TIMEOUT,
+            ), (observer.last_contact(), (tmp_path / "sim.log").read_text()[-1000:])
+            first.kill()  # mid-impact: the tip is in the wall, the controller's torque applied
+            killed = observer.last_contact()
+        finally:
+            first.stop()
+        timeouts = killed.timeout_steps
+        assert wait_for(
+            lambda: (
+                sum(stamp_ns(s) > stamp_ns(killed) for s in observer.copy(observer.states)) > 300
+            ),
+            TIMEOUT,
+        ), "simulator stopped publishing"
+        assert observer.last_contact().timeout_steps > timeouts + 200, "it never timed out"
+        # read once the observer has taken every command the killed controller sent
+        last_command = max(stamp_ns(c) for c in observer.copy(observer.commands))
+        # every command, the state-timeout one included, is stamped with a state's stamp (the
+        # state itself may reach the observer after its answer)
+        assert wait_for(lambda: stamp_ns(observer.copy(observer.states)[-1]) >= last_command), (
+            f"a command stamped {last_command * 1e-9:.3f} s, in the simulator's future"
+        )
+        # state k carries the torque of step k-1 -> k, held while the command is <= 5 ms old
+        held = [s for s in observer.copy(observer.states) if stamp_ns(s) > last_command + 7e6]
+        assert len(held) > 100 and not torque_applied(held)
+        assert all(finite((*s.position, *s.velocity)) for s in held)
+        commands_before = observer.count(observer.commands)
+        with controller_process(tmp_path, "controller2", "-p", "activation:=always") as second:
+
+            def answers() -> list[JointState]:  # not its zero state-timeout command
+                return [
+                    c for c in observer.copy(observer.commands)[commands_before:] if any(c.effort)
+                ]
+
+            assert wait_for(lambda: bool(answers()), TIMEOUT)
+            restart = min(stamp_ns(c) for c in answers())
+
+            def picked_up() -> list[JointState]:
+                return [
+                    s
+                    for s in observer.copy(observer.states)
+                    if stamp_ns(s) > restart and torque_applied([s])
+                ]
+
+            assert wait_for(lambda: bool(picked_up()), TIMEOUT), (
+                "the restarted controller's torque never reached the simulator"
+            )
+            picked = min(stamp_ns(s) for s in picked_up())
+            assert second.running() and sim.running()
+    cycles = (picked - restart) // 1_000_000
+    print(
+        f"\ncontroller killed at t = {stamp_ns(killed) * 1e-9:.3f} s (penetration "
+        f"{killed.penetration * 1e3:.2f} mm); {len(held)} zero-torque states; the restarted "
+        f"controller's torque applied {cycles} cycles after its first command"
+    )
+    assert cycles <= PICK_UP_CYCLES
+    assert not any(c.diverged for c in observer.copy(observer.contacts))
+    assert all(finite(c.effort) for c in observer.copy(observer.commands))
+
+
+def test_simulator_restarted_controller_waits_and_resumes(observer: Observer, tmp_path) -> None:
+    """Lockstep: the simulator crashes (SIGKILL) -> the controller reports a state timeout and
+    keeps running; a new simulator (stamps from 0 again) is answered: its steps are commanded."""
+    with controller_process(tmp_path, "controller", "-p", "state_timeout:=0.2") as controller:
+        with sim_process(tmp_path, "sim1", "lockstep") as sim1:
+            assert wait_for(lambda: observer.count(observer.commands) > 50, TIMEOUT)
+            sim1.kill()
+        assert wait_for(
+            lambda: any(
+                s.status.startswith("state timeout") for s in observer.copy(observer.controller)
+            ),
+            TIMEOUT,
+        ), "controller did not notice the simulator was gone"
+        assert controller.running()
+        states_before = observer.count(observer.states)
+        commands_before = observer.count(observer.commands)
+        with sim_process(tmp_path, "sim2", "lockstep") as sim2:
+            assert wait_for(lambda: observer.count(observer.states) > states_before + 400, TIMEOUT)
+            # judged after discovery settled (the first states may time out before it matched)
+            settled = observer.copy(observer.states)[states_before + 200 :]
+            stamps = {stamp_ns(s) for s in settled}
+            answered = {
+                stamp_ns(c)
+                for c in observer.copy(observer.commands)[commands_before:]
+                if stamp_ns(c) in stamps
+            }
+            contact = observer.last_contact()
+            assert sim2.running() and controller.running()
+    # a lockstep step is taken on the command for its state, or after lockstep_timeout without
+    assert len(answered) >= 0.75 * len(stamps), (len(answered), len(stamps))
+    print(
+        f"\nrestarted simulator: {len(answered)} of {len(stamps)} states answered once "
+        f"discovery settled, {contact.timeout_steps} lockstep timeouts in all"
+    )
+    assert all(finite(c.effort) for c in observer.copy(observer.commands))
 
 
 def test_planner_killed_clients_time_out_cleanly(ros_context, spinner_factory, tmp_path) -> None:
@@ -120,7 +262,14 @@ def test_planner_killed_clients_time_out_cleanly(ros_context, spinner_factory, t
         planner.kill()
         with pytest.raises(SuiteError, match="no answer within"):
             client.plan(request, timeout=1.0)
-    assert good.success
+    # Restarted: DDS still lists the dead planner's endpoints (lease not expired), so the
+    # service looks ready at once and the first request goes out before the new planner's reader
+    # matched; it is lost, and only the client's resend of the (idempotent) request is answered.
+    with NodeProcess("impact_planner", "impact_planner", log_path=tmp_path / "p2.log"):
+        assert wait_for(client.plan_client.service_is_ready, TIMEOUT)
+        again = client.plan(request, timeout=TIMEOUT / 2)
+    assert good.success and again.success
+    assert list(again.configuration.position) == list(good.configuration.position)
     client.destroy_node()
 
 

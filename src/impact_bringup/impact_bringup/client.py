@@ -12,6 +12,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
@@ -56,8 +57,48 @@ def cdr_header_stamp_ns(data: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
+#: Seconds after which an unanswered idempotent request (/plan_impact) is sent again.
+RETRY_PERIOD = 2.0
+
+
 class SuiteError(RuntimeError):
     """A node did not answer, refused a request, or died."""
+
+
+def wait_for_answer(
+    future: Future,
+    timeout: float,
+    what: str,
+    *,
+    resend: Callable[[], Future] | None = None,
+    retry_period: float = RETRY_PERIOD,
+) -> Any:
+    """The result of ``future`` within ``timeout`` [s], else SuiteError.
+
+    With ``resend`` (only for idempotent requests) the request is sent again every
+    ``retry_period`` [s] while unanswered, and the first answer to any copy counts: a request
+    sent before a restarted server's reader matched is lost without an error (DDS still lists
+    the dead server's endpoints for its lease, so ``service_is_ready`` is already true).
+    """
+    deadline = time.monotonic() + timeout
+    futures = [future]
+    resend_at = time.monotonic() + retry_period
+    try:
+        while not (done := [f for f in futures if f.done()]):
+            now = time.monotonic()
+            if now > deadline:
+                raise SuiteError(f"{what}: no answer within {timeout:.1f} s")
+            if resend is not None and now >= resend_at:
+                futures.append(resend())
+                resend_at = now + retry_period
+            time.sleep(0.0005)
+    finally:
+        for f in futures:
+            if not f.done():
+                f.cancel()
+    if done[0].exception() is not None:
+        raise SuiteError(f"{what}: {done[0].exception()}")
+    return done[0].result()
 
 
 @dataclass
@@ -162,17 +203,7 @@ class SuiteClient(Node):
         return taken
 
     # --- service calls --------------------------------------------------------------------
-    @staticmethod
-    def _wait(future: Future, timeout: float, what: str) -> Any:
-        deadline = time.monotonic() + timeout
-        while not future.done():
-            if time.monotonic() > deadline:
-                future.cancel()
-                raise SuiteError(f"{what}: no answer within {timeout:.1f} s")
-            time.sleep(0.0005)
-        if future.exception() is not None:
-            raise SuiteError(f"{what}: {future.exception()}")
-        return future.result()
+    _wait = staticmethod(wait_for_answer)
 
     def wait_for_services(self, timeout: float = 20.0) -> None:
         """Wait until the planner, the reset service and the controller's parameters answer."""
@@ -186,8 +217,9 @@ class SuiteClient(Node):
             raise SuiteError("the controller's parameter services are not available")
 
     def plan(self, request: PlanImpact.Request, timeout: float = 10.0) -> PlanImpact.Response:
-        """Call /plan_impact; raise SuiteError when it fails."""
-        response = self._wait(self.plan_client.call_async(request), timeout, "/plan_impact")
+        """Call /plan_impact (idempotent: resent while unanswered); raise SuiteError on failure."""
+        send = partial(self.plan_client.call_async, request)
+        response = self._wait(send(), timeout, "/plan_impact", resend=send)
         if not response.success:
             raise SuiteError(f"/plan_impact refused: {response.message}")
         return response
