@@ -323,17 +323,85 @@ def _closed_loop(mode: str, duration: float) -> dict:
     }
 
 
-def _in_process_lockstep(duration: float) -> float:
-    """Steps per wall second, simulator and controller nodes in one SingleThreadedExecutor."""
+def _lockstep_unobserved(duration: float) -> dict:
+    """Lockstep simulator and controller processes with nobody else listening during the run.
+
+    The loop's rate is read from ``/clock`` at the start and at the end only: a subscription is
+    created, its first message stamped [sim s] with the wall time it arrived, and destroyed, so
+    no observer shares the two cores with the loop in between (the observed variant of
+    :func:`_closed_loop` subscribes to three topics at every step).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from impact_common.processes import NodeProcess
+
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+    node = Node("bench_lockstep_sampler")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def sample() -> tuple[float, float]:
+        got: list[tuple[float, float]] = []
+        sub = node.create_subscription(
+            Clock,
+            "/clock",
+            lambda m: got.append((m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())),
+            qos,
+        )
+        deadline = time.monotonic() + 30.0
+        while not got and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        node.destroy_subscription(sub)
+        if not got:
+            raise RuntimeError("lockstep loop did not publish /clock")
+        return got[0]
+
+    controller = NodeProcess("impact_control", "impact_controller", ["-p", "activation:=always"])
+    sim = NodeProcess("impact_sim", "simulator", ["-p", "mode:=lockstep"])
+    try:
+        controller.start()
+        _wait(lambda: node.count_subscribers("/joint_states") >= 1, 60.0)
+        sim.start()
+        sample()  # the loop runs
+        time.sleep(1.0)  # past the start-up transient
+        t0, w0 = sample()
+        time.sleep(duration)
+        t1, w1 = sample()
+    finally:
+        sim.stop()
+        controller.stop()
+        executor.shutdown()
+        node.destroy_node()
+    return {"steps_per_s": round((t1 - t0) * 1e3) / (w1 - w0)}
+
+
+def _in_process_lockstep(duration: float, hot_path: bool) -> float:
+    """Steps per wall second, simulator and controller nodes in one executor.
+
+    Args:
+        duration: measured wall time [s].
+        hot_path: :class:`impact_sim.lockstep.HotPathExecutor` serving the loop's two
+            subscriptions directly; else rclpy's SingleThreadedExecutor.
+    """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
     from impact_control.controller_node import ImpactControllerNode
+    from impact_sim.lockstep import HotPathExecutor
     from impact_sim.simulator_node import SimulatorNode
 
     controller = ImpactControllerNode(parameter_overrides=[Parameter("activation", value="always")])
     sim = SimulatorNode(parameter_overrides=[Parameter("mode", value="lockstep")])
-    executor = SingleThreadedExecutor()
+    if hot_path:
+        loop_topics = ("/joint_states", "/joint_commands")
+        executor = HotPathExecutor(
+            [s for n in (controller, sim) for s in n.subscriptions if s.topic_name in loop_topics]
+        )
+    else:
+        executor = SingleThreadedExecutor()
     executor.add_node(controller)
     executor.add_node(sim)
     try:
@@ -387,6 +455,78 @@ def _row(figure, value, unit, floor, floor_value, target, met) -> dict:
     }
 
 
+def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list[dict]:
+    """The lockstep rows: across processes (unobserved, observed) and in one process.
+
+    Args:
+        echo: the echo's round-trip figures (its ``rate`` is the cross-process floor).
+        loop_time: wall time of each cross-process loop [s].
+        in_process_time: wall time of each in-process loop [s].
+    """
+    unobserved = _lockstep_unobserved(loop_time)
+    lockstep = _closed_loop("lockstep", loop_time)
+    hot = _in_process_lockstep(in_process_time, hot_path=True)
+    single = _in_process_lockstep(in_process_time, hot_path=False)
+    return [
+        _row(
+            "lockstep across processes: simulated steps per wall second",
+            unobserved["steps_per_s"],
+            "1/s",
+            "echo round trips per second (1 / mean)",
+            echo["rate"],
+            ">= 2000",
+            unobserved["steps_per_s"] >= 2000,
+        ),
+        _row(
+            "lockstep across processes, observer on 3 topics every step",
+            lockstep["steps_per_s"],
+            "1/s",
+            "lockstep across processes, unobserved",
+            unobserved["steps_per_s"],
+            "informative",
+            True,
+        ),
+        _row(
+            "lockstep across processes: steps taken on lockstep_timeout",
+            lockstep["timeout_pct"],
+            "%",
+            "commands per step",
+            lockstep["commands_per_s"] / max(lockstep["steps_per_s"], 1e-9),
+            "informative (each costs lockstep_timeout of wall time)",
+            True,
+        ),
+        _row(
+            "lockstep, simulator and controller in one process (HotPathExecutor)",
+            hot,
+            "1/s",
+            "same nodes under rclpy's SingleThreadedExecutor",
+            single,
+            ">= 4000",
+            hot >= 4000,
+        ),
+    ]
+
+
+def _echo_floor(count: int) -> dict:
+    """The bare echo's round-trip figures alone (the floor of the cross-process lockstep)."""
+    return _round_trips(
+        {"echo": ("/echo", lambda: _self_process("--echo", "single", *_remap("/echo")))}, count
+    )["echo"]
+
+
+def run_lockstep(quick: bool = False) -> list[dict]:
+    """Only the lockstep rows, beside the echo floor measured in the same run."""
+    _isolate()
+    import rclpy
+
+    rclpy.init()
+    try:
+        echo = _echo_floor(2000 if quick else 5000)
+        return _lockstep_rows(echo, 3.0 if quick else 10.0, 2.0 if quick else 5.0)
+    finally:
+        rclpy.try_shutdown()
+
+
 def run(quick: bool = False) -> list[dict]:
     """All rows of the system benchmark (bounded: about a minute with ``quick``)."""
     _isolate()
@@ -420,8 +560,7 @@ def run(quick: bool = False) -> list[dict]:
             count // 4,
         )["events"]
         realtime = _closed_loop("realtime", loop_time)
-        lockstep = _closed_loop("lockstep", loop_time)
-        in_process = _in_process_lockstep(2.0 if quick else 5.0)
+        lockstep_rows = _lockstep_rows(echo, loop_time, 2.0 if quick else 5.0)
     finally:
         rclpy.try_shutdown()
     rss = _resident_memory()
@@ -480,33 +619,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 0.5 %",
             realtime["timeout_pct"] <= 0.5 and realtime["late_pct"] <= 0.5,
         ),
-        _row(
-            "lockstep across processes: simulated steps per wall second",
-            lockstep["steps_per_s"],
-            "1/s",
-            "echo round trips per second (1 / mean)",
-            echo["rate"],
-            ">= 2000",
-            lockstep["steps_per_s"] >= 2000,
-        ),
-        _row(
-            "lockstep across processes: steps taken on lockstep_timeout",
-            lockstep["timeout_pct"],
-            "%",
-            "commands per step",
-            lockstep["commands_per_s"] / max(lockstep["steps_per_s"], 1e-9),
-            "informative (each costs lockstep_timeout of wall time)",
-            True,
-        ),
-        _row(
-            "lockstep, simulator and controller in one process",
-            in_process,
-            "1/s",
-            "lockstep across processes",
-            lockstep["steps_per_s"],
-            ">= 4000",
-            in_process >= 4000,
-        ),
+        *lockstep_rows,
     ]
     for name in ("simulator", "controller", "planner"):
         rows.append(
@@ -528,13 +641,14 @@ def main() -> int:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--echo", choices=("single", "events"), help="run the echo node")
     parser.add_argument("--bare", action="store_true", help="run the bare node")
+    parser.add_argument("--lockstep", action="store_true", help="only the lockstep rows")
     parser.add_argument("--json", type=Path, default=Path("bench-results/system.json"))
     args, _ros_args = parser.parse_known_args()  # the echo takes --ros-args remappings
     if args.echo:
         return echo_main(args.echo)
     if args.bare:
         return bare_main()
-    rows = run(args.quick)
+    rows = run_lockstep(args.quick) if args.lockstep else run(args.quick)
     for row in rows:
         print(
             f"{row['figure']:<64} {row['value']:>10.3f} {row['unit']:<4} | floor "
