@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_common import table
 
 
 # --- control law -----------------------------------------------------------------------------
@@ -130,12 +131,7 @@ def main() -> int:
     parser.add_argument("--json", type=Path, default=Path("bench-results/control.json"))
     args = parser.parse_args()
     rows = run(args.quick)
-    for row in rows:
-        print(
-            f"{row['figure']:<66} {row['value']:>10.3f} {row['unit']:<4} | floor "
-            f"{row['floor_value']:>10.3f} ({row['floor']}) | target {row['target']} | "
-            f"{'met' if row['met'] else 'NOT met'}"
-        )
+    print(table(rows))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(rows, indent=2, default=str))
     return 0

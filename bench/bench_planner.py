@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_common import table
 
 POINT = (1.5, 0.5)
 NORMAL = (-1.0, 0.0)
@@ -188,13 +189,7 @@ def run(quick: bool = False) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     """Print the rows as a table."""
     argv = sys.argv[1:] if argv is None else argv
-    rows = run(quick="--quick" in argv)
-    for row in rows:
-        floor = "" if row["floor_value"] is None else f"{row['floor_value']:.4g}"
-        print(
-            f"{row['figure']:<58} {row['value']:>9.4g} {row['unit']:<3} "
-            f"floor {floor:>9} ({row['floor']})  target {row['target'] or '-'}  met {row['met']}"
-        )
+    print(table(run(quick="--quick" in argv)))
     return 0
 
 

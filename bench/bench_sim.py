@@ -20,22 +20,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from bench_common import row, table
+
 STEP_TARGET_US = 150.0
 RATE_TARGET = 995.0
 LATE_TARGET = 0.005
 FIFO_PRIORITY = 20
-
-
-def _row(figure, value, unit, floor, floor_value, target, met) -> dict:
-    return {
-        "figure": figure,
-        "value": value,
-        "unit": unit,
-        "floor": floor,
-        "floor_value": floor_value,
-        "target": target,
-        "met": met,
-    }
 
 
 def _realtime_rows(seconds: float, priority: int) -> list[dict]:
@@ -45,12 +35,12 @@ def _realtime_rows(seconds: float, priority: int) -> list[dict]:
     try:
         bare = bare_loop_lateness(seconds, priority)
     except PermissionError as exc:
-        return [_row(f"realtime mode, {label}", None, "", "", None, str(exc), None)]
+        return [row(f"realtime mode, {label}", None, "", "", None, str(exc), None)]
     rt = realtime_rate(seconds, "single", priority)
     rate = rt["steps_per_second"]
     late = rt["late_fraction"]
     return [
-        _row(
+        row(
             f"realtime mode {seconds:g} s, {label}: steps/s (SingleThreadedExecutor)",
             rate,
             "1/s",
@@ -59,7 +49,7 @@ def _realtime_rows(seconds: float, priority: int) -> list[dict]:
             f">= {RATE_TARGET:g}",
             rate >= RATE_TARGET,
         ),
-        _row(
+        row(
             f"realtime mode {seconds:g} s, {label}: late steps",
             100.0 * late,
             "%",
@@ -87,7 +77,7 @@ def run(quick: bool = False) -> list[dict]:
     cost = step_cost(arm, repeats=500 if quick else 2000)
     floor = f"{cost['evaluations_per_step']} aba calls alone"
     rows = [
-        _row(
+        row(
             "simulator peak penetration error vs DOP853",
             peak,
             "relative",
@@ -96,7 +86,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 1e-3",
             peak <= 1e-3,
         ),
-        _row(
+        row(
             "simulator time-of-peak error vs DOP853",
             t_peak,
             "ms",
@@ -105,7 +95,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 0.05",
             t_peak <= 0.05,
         ),
-        _row(
+        row(
             "simulator contact duration error vs DOP853",
             duration,
             "ms",
@@ -114,7 +104,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 0.05",
             duration <= 0.05,
         ),
-        _row(
+        row(
             "simulator energy drift, 10 s free flight",
             drift,
             "relative",
@@ -127,7 +117,7 @@ def run(quick: bool = False) -> list[dict]:
     for label in ("free", "contact"):
         value = cost[f"step_{label}_us"]
         rows.append(
-            _row(
+            row(
                 f"simulator cost per 1 ms step, {label}",
                 value,
                 "us",
@@ -138,7 +128,7 @@ def run(quick: bool = False) -> list[dict]:
             )
         )
         rows.append(
-            _row(
+            row(
                 f"simulator cost per 1 ms step, {label}, numpy version (comparison)",
                 cost[f"step_{label}_numpy_us"],
                 "us",
@@ -157,13 +147,7 @@ def run(quick: bool = False) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     """Print the rows as a table."""
     argv = sys.argv[1:] if argv is None else argv
-    for row in run(quick="--quick" in argv):
-        value = "" if row["value"] is None else f"{row['value']:.4g}"
-        floor = "" if row["floor_value"] is None else f"{row['floor_value']:.4g}"
-        print(
-            f"{row['figure']:<66} {value:>10} {row['unit']:<8} floor {floor:>9} "
-            f"({row['floor']})  target {row['target'] or '-'}  met {row['met']}"
-        )
+    print(table(run(quick="--quick" in argv)))
     return 0
 
 

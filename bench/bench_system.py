@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_common import row, table
 
 N_JOINTS = 3
 
@@ -443,18 +444,6 @@ def _resident_memory() -> dict[str, int]:
     return rss
 
 
-def _row(figure, value, unit, floor, floor_value, target, met) -> dict:
-    return {
-        "figure": figure,
-        "value": value,
-        "unit": unit,
-        "floor": floor,
-        "floor_value": floor_value,
-        "target": target,
-        "met": bool(met),
-    }
-
-
 def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list[dict]:
     """The lockstep rows: across processes (unobserved, observed) and in one process.
 
@@ -468,7 +457,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
     hot = _in_process_lockstep(in_process_time, hot_path=True)
     single = _in_process_lockstep(in_process_time, hot_path=False)
     return [
-        _row(
+        row(
             "lockstep across processes: simulated steps per wall second",
             unobserved["steps_per_s"],
             "1/s",
@@ -477,7 +466,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
             ">= 2000",
             unobserved["steps_per_s"] >= 2000,
         ),
-        _row(
+        row(
             "lockstep across processes, observer on 3 topics every step",
             lockstep["steps_per_s"],
             "1/s",
@@ -486,7 +475,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
             "informative",
             True,
         ),
-        _row(
+        row(
             "lockstep across processes: steps taken on lockstep_timeout",
             lockstep["timeout_pct"],
             "%",
@@ -495,7 +484,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
             "informative (each costs lockstep_timeout of wall time)",
             True,
         ),
-        _row(
+        row(
             "lockstep, simulator and controller in one process (HotPathExecutor)",
             hot,
             "1/s",
@@ -565,7 +554,7 @@ def run(quick: bool = False) -> list[dict]:
         rclpy.try_shutdown()
     rss = _resident_memory()
     rows = [
-        _row(
+        row(
             "state->command round trip p50, controller process",
             ctrl["p50_ms"],
             "ms",
@@ -574,7 +563,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 1.25x echo",
             ctrl["p50_ms"] <= 1.25 * echo["p50_ms"],
         ),
-        _row(
+        row(
             "state->command round trip p99, controller process",
             ctrl["p99_ms"],
             "ms",
@@ -583,7 +572,7 @@ def run(quick: bool = False) -> list[dict]:
             "<= 1 ms",
             ctrl["p99_ms"] <= 1.0,
         ),
-        _row(
+        row(
             "echo round trip p50 with EventsExecutor (executor choice)",
             echo_ev["p50_ms"],
             "ms",
@@ -592,7 +581,7 @@ def run(quick: bool = False) -> list[dict]:
             "informative",
             True,
         ),
-        _row(
+        row(
             "echo round trip p99 with EventsExecutor (executor choice)",
             echo_ev["p99_ms"],
             "ms",
@@ -601,7 +590,7 @@ def run(quick: bool = False) -> list[dict]:
             "informative",
             True,
         ),
-        _row(
+        row(
             f"realtime {loop_time:g} s: controller commands per second",
             realtime["commands_per_s"],
             "1/s",
@@ -610,7 +599,7 @@ def run(quick: bool = False) -> list[dict]:
             ">= 995",
             realtime["commands_per_s"] >= 995,
         ),
-        _row(
+        row(
             "realtime: steps held without a fresh command (controller late)",
             realtime["timeout_pct"],
             "%",
@@ -623,7 +612,7 @@ def run(quick: bool = False) -> list[dict]:
     ]
     for name in ("simulator", "controller", "planner"):
         rows.append(
-            _row(
+            row(
                 f"{name} process resident memory",
                 rss[name] / 1024,
                 "MiB",
@@ -649,12 +638,7 @@ def main() -> int:
     if args.bare:
         return bare_main()
     rows = run_lockstep(args.quick) if args.lockstep else run(args.quick)
-    for row in rows:
-        print(
-            f"{row['figure']:<64} {row['value']:>10.3f} {row['unit']:<4} | floor "
-            f"{row['floor_value']:>10.3f} ({row['floor']}) | target {row['target']} | "
-            f"{'met' if row['met'] else 'NOT met'}"
-        )
+    print(table(rows))
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(rows, indent=2, default=str))
     return 0

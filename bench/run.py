@@ -21,6 +21,10 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # the bench files import bench_common
+
+from bench_common import table  # noqa: E402
+
 AREAS = ("control", "sim", "planner", "system")
 
 
@@ -33,12 +37,6 @@ def _load(area: str):
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
-
-
-def _fmt(value) -> str:
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return "" if value is None else str(value)
 
 
 def machine() -> dict[str, str]:
@@ -78,13 +76,8 @@ def main(argv: list[str] | None = None) -> int:
         for row in module.run(quick=args.quick):
             rows.append({"area": area, **row})
         print(f"   {time.monotonic() - started:.1f} s", flush=True)
-    head = ("area", "figure", "value", "unit", "floor", "floor_value", "target", "met")
-    widths = [max(len(h), *(len(_fmt(r.get(h))) for r in rows)) if rows else len(h) for h in head]
     print()
-    print("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)))
-    print("  ".join("-" * w for w in widths))
-    for r in rows:
-        print("  ".join(_fmt(r.get(h)).ljust(w) for h, w in zip(head, widths, strict=True)))
+    print(table(rows, ("area", "figure", "value", "unit", "floor", "floor_value", "target", "met")))
     args.output.mkdir(parents=True, exist_ok=True)
     info = machine()
     out = args.output / f"{info['date'].replace(':', '')}.json"

@@ -1,0 +1,38 @@
+"""What every benchmark file shares: the row format and the table printer."""
+
+from __future__ import annotations
+
+from typing import Any
+
+COLUMNS = ("figure", "value", "unit", "floor", "floor_value", "target", "met")
+
+
+def row(figure: str, value: Any, unit: str, floor: str, floor_value: Any, target: Any, met: Any):
+    """One benchmark figure beside the floor measured in the same run."""
+    return {
+        "figure": figure,
+        "value": value,
+        "unit": unit,
+        "floor": floor,
+        "floor_value": floor_value,
+        "target": target,
+        "met": bool(met),
+    }
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return "" if value is None else str(value)
+
+
+def table(rows: list[dict], columns: tuple[str, ...] = COLUMNS) -> str:
+    """Rows as an aligned text table."""
+    widths = [max([len(c), *(len(_fmt(r.get(c))) for r in rows)]) for c in columns]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(columns, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    for r in rows:
+        lines.append(
+            "  ".join(_fmt(r.get(c)).ljust(w) for c, w in zip(columns, widths, strict=True))
+        )
+    return "\n".join(lines)
