@@ -59,6 +59,8 @@ def cdr_header_stamp_ns(data: bytes) -> int:
 
 #: Seconds after which an unanswered idempotent request (/plan_impact) is sent again.
 RETRY_PERIOD = 2.0
+#: How often [s] a wait for the suite calls its health check.
+CHECK_PERIOD = 0.1
 
 
 class SuiteError(RuntimeError):
@@ -72,6 +74,7 @@ def wait_for_answer(
     *,
     resend: Callable[[], Future] | None = None,
     retry_period: float = RETRY_PERIOD,
+    check: Callable[[], None] | None = None,
 ) -> Any:
     """The result of ``future`` within ``timeout`` [s], else SuiteError.
 
@@ -79,8 +82,11 @@ def wait_for_answer(
     ``retry_period`` [s] while unanswered, and the first answer to any copy counts: a request
     sent before a restarted server's reader matched is lost without an error (DDS still lists
     the dead server's endpoints for its lease, so ``service_is_ready`` is already true).
+    ``check`` is called every :data:`CHECK_PERIOD` [s] while waiting; it raises to give up early
+    (e.g. SuiteError when a node process has died).
     """
     deadline = time.monotonic() + timeout
+    check_at = time.monotonic() + CHECK_PERIOD
     futures = [future]
     resend_at = time.monotonic() + retry_period
     try:
@@ -88,6 +94,9 @@ def wait_for_answer(
             now = time.monotonic()
             if now > deadline:
                 raise SuiteError(f"{what}: no answer within {timeout:.1f} s")
+            if check is not None and now >= check_at:
+                check()
+                check_at = now + CHECK_PERIOD
             if resend is not None and now >= resend_at:
                 futures.append(resend())
                 resend_at = now + retry_period
@@ -143,6 +152,9 @@ class SuiteClient(Node):
         self.plan_client = self.create_client(PlanImpact, "/plan_impact")
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
         self.controller_params = AsyncParameterClient(self, "impact_controller")
+        #: Called while waiting for the suite; raises (SuiteError) to stop waiting, e.g. when a
+        #: node process died. None: wait out the timeouts.
+        self.health_check: Callable[[], None] | None = None
 
     # --- recording ------------------------------------------------------------------------
     def _recorder(self, topic: str) -> Callable[[bytes], None]:
@@ -170,10 +182,12 @@ class SuiteClient(Node):
         deadline = time.monotonic() + timeout
         with self._clock_event:
             while self._clock_ns < target_ns:
+                if self.health_check is not None:
+                    self.health_check()
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return False
-                self._clock_event.wait(remaining)
+                self._clock_event.wait(min(remaining, CHECK_PERIOD))
         return True
 
     def start_recording(self) -> None:
@@ -203,7 +217,8 @@ class SuiteClient(Node):
         return taken
 
     # --- service calls --------------------------------------------------------------------
-    _wait = staticmethod(wait_for_answer)
+    def _wait(self, future: Future, timeout: float, what: str, **kwargs: Any) -> Any:
+        return wait_for_answer(future, timeout, what, check=self.health_check, **kwargs)
 
     def wait_for_services(self, timeout: float = 20.0) -> None:
         """Wait until the planner, the reset service and the controller's parameters answer."""

@@ -20,6 +20,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict
 from datetime import UTC, datetime
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -206,6 +207,38 @@ class Progress:
         )
 
 
+def dead_nodes_error(suite: Suite) -> SuiteError | None:
+    """A SuiteError naming each exited node, its exit code and its log tail; None if all run."""
+    dead = suite.dead()
+    if not dead:
+        return None
+    parts = []
+    for name in dead:
+        code = suite.processes[name].process.returncode
+        how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit {code}"
+        parts.append(f"{name} ({how}); its log ends:\n{suite.log_tail(name, 10)}")
+    return SuiteError("node(s) died mid-run: " + "\n".join(parts))
+
+
+def check_alive(suite: Suite) -> None:
+    """Raise the :func:`dead_nodes_error` of ``suite`` if a node has died."""
+    error = dead_nodes_error(suite)
+    if error is not None:
+        raise error
+
+
+class CheckedProgress(Progress):
+    """Progress that also checks, after each impact, that every node is still running."""
+
+    def __init__(self, suite: Suite) -> None:
+        super().__init__()
+        self.suite = suite
+
+    def __call__(self, done: int, total: int, name: str) -> None:
+        super().__call__(done, total, name)
+        check_alive(self.suite)
+
+
 def wait_for_graph(client: SuiteClient, suite: Suite, timeout: float = 30.0) -> list[str]:
     """Wait until the client discovers every suite node; return the names seen."""
     wanted = {spec.node_name for spec in SUITE_NODES}
@@ -322,6 +355,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with suite:
             client = SuiteClient()
+            client.health_check = partial(check_alive, suite)
             executor = SingleThreadedExecutor()
             executor.add_node(client)
             with Spinner(executor):
@@ -336,17 +370,28 @@ def main(argv: Sequence[str] | None = None) -> int:
                     run_dir / "recording.mcap", {t: v[0] for t, v in RECORDED_TOPICS.items()}
                 )
                 (run_dir / "csv").mkdir()
-                runner = ExperimentRunner(client, recorder, run_dir / "csv", config, Progress())
+                runner = ExperimentRunner(
+                    client, recorder, run_dir / "csv", config, CheckedProgress(suite)
+                )
                 print(
                     f"running {runner.total} impacts: {', '.join(config.experiments)}", flush=True
                 )
-                results, seconds = run_experiments(runner)
+                try:
+                    results, seconds = run_experiments(runner)
+                except (SuiteError, ValueError, RuntimeError) as exc:
+                    # A dead node shows up as a timeout or a missed step: name the cause, while
+                    # the suite still runs (stopping it ends every node).
+                    dead = dead_nodes_error(suite)
+                    if dead is None or str(exc).startswith("node(s) died"):
+                        raise
+                    raise SuiteError(f"{dead}\n(seen as {type(exc).__name__}: {exc})") from exc
             client.destroy_node()
         code = 0
     except KeyboardInterrupt:
         error, code = "interrupted (Ctrl-C)", 130
     except (SuiteError, ValueError, RuntimeError) as exc:
         error, code = f"{type(exc).__name__}: {exc}", 1
+        print(f"error: {error}", file=sys.stderr, flush=True)
     finally:
         if recorder is not None:
             recorder.close()

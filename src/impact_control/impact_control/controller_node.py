@@ -304,7 +304,9 @@ class ImpactControllerNode(Node):
             normal3 = [0.0, 0.0, 0.0]
             normal3[self._axes[0]], normal3[self._axes[1]] = out.normal
             normal.x, normal.y, normal.z = normal3
-            state.condition = out.condition
+            # exactly singular: cond = inf; publish the largest finite float, never inf/NaN
+            cond = out.condition
+            state.condition = cond if math.isfinite(cond) else sys.float_info.max
             state.a_x = out.a_x
             state.effective_mass = out.effective_mass
             state.effective_mass_locked = out.effective_mass_locked

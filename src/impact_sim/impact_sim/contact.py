@@ -137,5 +137,6 @@ def check_substep(wall: Wall, inverse_mass: float, substep: float, period: float
         f"substep {substep:g} s is too large for the wall (K_e = {wall.stiffness:g} N/m, contact "
         f"rate {omega:.4g} rad/s, omega*h = {omega * substep:.3g} > {ACCURATE_OMEGA_STEP}): "
         f"RK4 stays accurate for substep <= {ACCURATE_OMEGA_STEP / omega:.4g} s; "
-        f"use substep {period / n:.6g} ({n} per publish period)"
+        # repr, not a rounded figure: the value must divide the period when copied as printed
+        f"use substep {period / n!r} ({n} per publish period)"
     )
