@@ -20,6 +20,8 @@ from pathlib import Path
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from impact_common.testing import domain_env
+
 CONTROLLER = "lib/impact_control/impact_controller"
 SUITE_EXECUTABLES = (
     "lib/impact_sim/simulator",
@@ -75,7 +77,9 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
         sys.executable, "-m", "impact_bringup.main", "--output", str(tmp_path),
         "--experiments", "fig6", "--h1", ",".join(["1"] * 40),
     ]  # fmt: skip
-    proc = subprocess.Popen(job, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        job, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(13)
+    )
     seen: list[str] = []
     suite_pids: list[int] = []
     try:

@@ -20,6 +20,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from impact_common.testing import domain_env
+
 TOPICS = {
     "/joint_states",
     "/wall/wrench",
@@ -51,7 +53,7 @@ def reduced_run(tmp_path_factory) -> Path:
     proc = subprocess.run(
         _job(out, "--experiments", "fig4,fig6,planner", "--fig4-h1", "0,2", "--h1", "0,1,4",
              "--duration", "0.06"),
-        capture_output=True, text=True, timeout=600,
+        capture_output=True, text=True, timeout=600, env=domain_env(11),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     (run_dir,) = list(out.iterdir())
@@ -134,7 +136,7 @@ def test_summary_numbers_follow_physics(reduced_run):
 def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     proc = subprocess.Popen(
         _job(tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40)),
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(12),
     )  # fmt: skip
     seen = []
     deadline = time.monotonic() + 180

@@ -8,6 +8,7 @@ The test's client does what `ros2 service call /plan_impact impact_interfaces/sr
 from __future__ import annotations
 
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -53,8 +54,14 @@ def test_service_call_from_a_separate_planner_process(client, tmp_path) -> None:
         log_path=tmp_path / "planner.log",
     ) as process:
         assert wait_for(client.service_is_ready, TIMEOUT), "service never appeared"
+        # service_is_ready turns true when the request reader matched; a request sent before the
+        # server matched our response reader is lost without an error, so an unanswered
+        # (idempotent) request is sent again.
         future = client.call_async(request)
-        assert wait_for(future.done, TIMEOUT), "no answer"
+        deadline = time.monotonic() + TIMEOUT
+        while not wait_for(future.done, 2.0) and time.monotonic() < deadline:
+            future = client.call_async(request)
+        assert future.done(), "no answer"
         response = future.result()
         assert process.running()
         bad = PlanImpact.Request()  # zero normal

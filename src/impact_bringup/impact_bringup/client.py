@@ -240,10 +240,16 @@ class SuiteClient(Node):
         return response
 
     def reset(
-        self, request: ResetSimulation.Request, timeout: float = 10.0
+        self, request: ResetSimulation.Request, timeout: float = 10.0, *, resend: bool = False
     ) -> ResetSimulation.Response:
-        """Call /impact_sim/reset; raise SuiteError when it fails."""
-        response = self._wait(self.reset_client.call_async(request), timeout, "/impact_sim/reset")
+        """Call /impact_sim/reset; raise SuiteError when it fails.
+
+        With ``resend`` an unanswered request is sent again (the first call after discovery may
+        be lost, see :func:`wait_for_answer`); only for resets whose stamp does not matter (the
+        warm-up), since a late answer to an earlier copy would name the earlier reset's stamp.
+        """
+        send = partial(self.reset_client.call_async, request)
+        response = self._wait(send(), timeout, "/impact_sim/reset", resend=send if resend else None)
         if not response.success:
             raise SuiteError(f"/impact_sim/reset refused: {response.message}")
         return response
@@ -251,16 +257,20 @@ class SuiteClient(Node):
     def set_controller(self, timeout: float = 10.0, **values: Any) -> None:
         """Set controller parameters (h1, h2, kd, torque_limit, ...) and check they were taken."""
         params = [Parameter(name, value=value) for name, value in values.items()]
-        result = self._wait(
-            self.controller_params.set_parameters(params), timeout, "controller parameters"
-        )
+        send = partial(self.controller_params.set_parameters, params)  # idempotent: resent
+        result = self._wait(send(), timeout, "controller parameters", resend=send)
         for name, outcome in zip(values, result.results, strict=True):
             if not outcome.successful:
                 raise SuiteError(f"controller refused {name}={values[name]!r}: {outcome.reason}")
 
     # --- one impact -----------------------------------------------------------------------
     def record_impact(
-        self, reset: ResetSimulation.Request, duration: float, timeout: float = 60.0
+        self,
+        reset: ResetSimulation.Request,
+        duration: float,
+        timeout: float = 60.0,
+        *,
+        resend_reset: bool = False,
     ) -> ImpactWindow:
         """Reset the simulator and record ``duration`` [s] of sim time from the reset.
 
@@ -268,7 +278,7 @@ class SuiteClient(Node):
         within [reset stamp, reset stamp + duration].
         """
         self.start_recording()
-        response = self.reset(reset)
+        response = self.reset(reset, resend=resend_reset)
         start_ns = _stamp_ns(response)
         end_ns = start_ns + round(duration * 1e9)
         if not self.wait_for_sim_time(end_ns, timeout):

@@ -254,7 +254,9 @@ class ExperimentRunner:
         """
         self.client.set_controller(h1=1.0, h2=1.0)
         for attempt in range(1, attempts + 1):
-            window = self.client.record_impact(self.reset_request(self.paper_q()), 0.02)
+            window = self.client.record_impact(
+                self.reset_request(self.paper_q()), 0.02, resend_reset=True
+            )
             states = window.messages["/impact_controller/state"]
             contact = window.messages["/impact_sim/contact"]
             timeouts = (

@@ -7,6 +7,8 @@ import re
 import subprocess
 import sys
 
+from impact_common.testing import domain_env
+
 
 def _alive(pid: int) -> bool:
     try:
@@ -24,6 +26,7 @@ def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path):
         capture_output=True,
         text=True,
         timeout=120,
+        env=domain_env(14),
     )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "discovered nodes: /impact_controller, /impact_planner, /impact_sim" in out.stdout

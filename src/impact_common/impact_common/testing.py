@@ -46,3 +46,17 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 10.0, period: float
             return True
         time.sleep(period)
     return bool(predicate())
+
+
+def domain_env(offset: int) -> dict[str, str]:
+    """``os.environ`` with ``ROS_DOMAIN_ID`` moved by ``offset`` (1..99) from the current one.
+
+    For a child job that must discover only its own nodes: no node left from another test of
+    the session (same domain) can answer its service calls or publish on its topics.
+    """
+    import os
+
+    if not 1 <= offset <= 99:
+        raise ValueError(f"offset must be in 1..99, got {offset}")
+    base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    return {**os.environ, "ROS_DOMAIN_ID": str((base + offset) % 100 + (base + offset >= 100))}
