@@ -6,9 +6,10 @@ net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/r
 is :class:`impact_dynamics.self_motion.SelfMotionPlanner`; this module only declares parameters
 and converts messages.
 
-Several clients may call at once: the service sits in a reentrant callback group and the
-executable spins a MultiThreadedExecutor; the planner is immutable (no shared Pinocchio data),
-so concurrent calls need no lock.
+Several clients may call at once: the request queue is deep and the executable answers them in
+turn (see :func:`main`). The service sits in a reentrant callback group and the planner is
+immutable (no shared Pinocchio data), so a multi-threaded executor, as a test uses, also works
+without a lock.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -254,10 +255,15 @@ def _or_default(value: float, default: float) -> float:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the executable (MultiThreadedExecutor, so concurrent calls overlap)."""
-    return run_node(
-        ImpactPlannerNode, args, executor_factory=lambda: MultiThreadedExecutor(num_threads=4)
-    )
+    """Entry point of the executable.
+
+    A SingleThreadedExecutor answers concurrent clients one after the other (the request queue
+    is deep, so none is dropped). Measured with bench/bench_planner.py on this 2-core machine it
+    halves the call latency of a 4-thread MultiThreadedExecutor (p50 5.6–6.8 ms vs 9.1–10.5 ms;
+    p99 14–22 ms vs 27–60 ms): a search takes ≈ 4 ms, so overlapping calls gains nothing under
+    the GIL, while the thread hand-offs cost.
+    """
+    return run_node(ImpactPlannerNode, args, executor_factory=SingleThreadedExecutor)
 
 
 if __name__ == "__main__":
