@@ -36,3 +36,12 @@ def table(rows: list[dict], columns: tuple[str, ...] = COLUMNS) -> str:
             "  ".join(_fmt(r.get(c)).ljust(w) for c, w in zip(columns, widths, strict=True))
         )
     return "\n".join(lines)
+
+
+def cli(run, argv: list[str] | None = None) -> int:
+    """Standalone entry of a bench file: ``python bench/bench_<area>.py [--quick]``."""
+    import sys
+
+    argv = sys.argv[1:] if argv is None else argv
+    print(table(run(quick="--quick" in argv)))
+    return 0

@@ -19,10 +19,9 @@ import os
 import random
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
-from bench_common import table
+from bench_common import cli
 
 POINT = (1.5, 0.5)
 NORMAL = (-1.0, 0.0)
@@ -186,13 +185,5 @@ def run(quick: bool = False) -> list[dict]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print the rows as a table."""
-    argv = sys.argv[1:] if argv is None else argv
-    print(table(run(quick="--quick" in argv)))
-    return 0
-
-
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    sys.exit(main())
+    sys.exit(cli(run))

@@ -18,9 +18,8 @@ Reuses :mod:`impact_sim.benchmark` (the functions behind ``python -m impact_sim.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-from bench_common import row, table
+from bench_common import cli, row
 
 STEP_TARGET_US = 150.0
 RATE_TARGET = 995.0
@@ -144,13 +143,5 @@ def run(quick: bool = False) -> list[dict]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print the rows as a table."""
-    argv = sys.argv[1:] if argv is None else argv
-    print(table(run(quick="--quick" in argv)))
-    return 0
-
-
 if __name__ == "__main__":
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    sys.exit(main())
+    sys.exit(cli(run))
