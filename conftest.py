@@ -6,6 +6,7 @@ localhost, so parallel runs on one machine never see each other's nodes.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 from collections.abc import Callable, Iterator
@@ -45,3 +46,53 @@ def spinner_factory() -> Iterator[Callable[[object], object]]:
     yield make
     for spinner in made:
         spinner.stop()
+
+
+@contextlib.contextmanager
+def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
+    """Simulator (lockstep) + controller (always on) + a test's probe node in one executor.
+
+    Yields (controller, simulator, probe, executor) with the executor spinning in a background
+    thread and the probe's reset client matched; everything is torn down on exit.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from impact_common.testing import Spinner, wait_for
+    from impact_control.controller_node import ImpactControllerNode
+    from impact_sim.simulator_node import SimulatorNode
+
+    context = Context()
+    rclpy.init(context=context)
+    nodes: list = []
+    try:
+        controller = ImpactControllerNode(
+            context=context, parameter_overrides=[Parameter("activation", value="always")]
+        )
+        sim = SimulatorNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("mode", value="lockstep"),
+                Parameter("lockstep_timeout", value=0.5),
+            ],
+        )
+        probe = make_probe(context)
+        nodes = [controller, sim, probe]
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        with Spinner(executor):
+            assert wait_for(probe.reset_client.service_is_ready, 20.0), "reset never matched"
+            yield controller, sim, probe, executor
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture(scope="session")
+def lockstep_rig() -> Callable[[Callable[[object], object]], contextlib.AbstractContextManager]:
+    """Factory of in-process lockstep loops (see :func:`_lockstep_rig`)."""
+    return _lockstep_rig

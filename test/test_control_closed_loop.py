@@ -15,15 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from impact_common.testing import Spinner, wait_for
+from impact_common.testing import wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
 from impact_interfaces.msg import ContactState
@@ -129,37 +127,10 @@ class Loop:
 
 
 @pytest.fixture(scope="module")
-def loop() -> Iterator[Loop]:
-    context = Context()
-    rclpy.init(context=context)
-    nodes: list[Node] = []
-    spinner = None
-    try:
-        controller = ImpactControllerNode(
-            context=context, parameter_overrides=[Parameter("activation", value="always")]
-        )
-        sim = SimulatorNode(
-            context=context,
-            parameter_overrides=[
-                Parameter("mode", value="lockstep"),
-                Parameter("lockstep_timeout", value=0.5),
-            ],
-        )
-        probe = Probe(context=context)
-        nodes = [controller, sim, probe]
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
-        spinner = Spinner(executor).__enter__()
-        assert wait_for(lambda: probe.reset_client.service_is_ready(), 20.0)
+def loop(lockstep_rig) -> Iterator[Loop]:
+    with lockstep_rig(lambda context: Probe(context=context)) as (controller, sim, probe, ex):
         assert wait_for(lambda: controller.commands_sent > 5, 20.0), "loop did not close"
-        yield Loop(sim, controller, probe, executor)
-    finally:
-        if spinner is not None:
-            spinner.stop()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        yield Loop(sim, controller, probe, ex)
 
 
 def test_peak_penetration_falls_as_h1_grows(loop: Loop) -> None:

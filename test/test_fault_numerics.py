@@ -14,7 +14,6 @@ import threading
 
 import numpy as np
 import pytest
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -22,7 +21,6 @@ from sensor_msgs.msg import JointState
 
 from impact_common.params import ParameterConfigError
 from impact_common.testing import wait_for
-from impact_control.controller_node import ImpactControllerNode
 from impact_dynamics import ArmModel
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import ResetSimulation
@@ -118,38 +116,9 @@ class Probe(Node):
 
 
 @pytest.fixture
-def loop():  # per test: a lockstep loop spinning in the background slows the rest
-    import rclpy
-    from rclpy.context import Context
-
-    from impact_common.testing import Spinner
-
-    context = Context()
-    rclpy.init(context=context)
-    nodes = []
-    try:
-        controller = ImpactControllerNode(
-            context=context, parameter_overrides=[Parameter("activation", value="always")]
-        )
-        sim = SimulatorNode(
-            context=context,
-            parameter_overrides=[
-                Parameter("mode", value="lockstep"),
-                Parameter("lockstep_timeout", value=0.5),
-            ],
-        )
-        probe = Probe(context)
-        nodes = [controller, sim, probe]
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
-        with Spinner(executor):
-            assert wait_for(probe.reset_client.service_is_ready, 20.0)
-            yield sim, probe
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+def loop(lockstep_rig):  # per test: a lockstep loop spinning in the background slows the rest
+    with lockstep_rig(Probe) as (_controller, sim, probe, _executor):
+        yield sim, probe
 
 
 def assert_all_finite(window: dict[str, list]) -> None:
