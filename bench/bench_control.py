@@ -14,14 +14,11 @@ resident memory) are in ``bench/bench_system.py``.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
-from bench_common import table
+from bench_common import cli
 
 
 # --- control law -----------------------------------------------------------------------------
@@ -125,17 +122,5 @@ def run(quick: bool = False) -> list[dict]:
     return bench_law(quick)
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--json", type=Path, default=Path("bench-results/control.json"))
-    args = parser.parse_args()
-    rows = run(args.quick)
-    print(table(rows))
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(rows, indent=2, default=str))
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli(run))
