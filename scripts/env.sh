@@ -1,9 +1,12 @@
 # Source this file to get the suite's environment: the .venv and the colcon install space.
 #   source scripts/env.sh        (from bash, at the repository root or anywhere)
+#   PYTHON=python3.12 source scripts/env.sh   (the spaces of another interpreter, see spaces.sh)
 # With --no-install the install space is not required yet (used by setup.sh before building).
 _impact_root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+# shellcheck source=scripts/spaces.sh
+source "$_impact_root/scripts/spaces.sh"
 # shellcheck disable=SC1091
-source "$_impact_root/.venv/bin/activate"
+source "$IMPACT_VENV/bin/activate"
 if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
   # The PyPI wheels install an ament prefix at the venv root.
   case ":${AMENT_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *)
@@ -11,16 +14,16 @@ if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
   case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *)
     export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}";; esac
 fi
-mkdir -p "$_impact_root/log"
-export ROS_LOG_DIR="${ROS_LOG_DIR:-$_impact_root/log/ros}"
+mkdir -p "$IMPACT_LOG"
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$IMPACT_LOG/ros}"
 if [ "${1:-}" != "--no-install" ]; then
-  if [ -f "$_impact_root/install/setup.bash" ]; then
+  if [ -f "$IMPACT_INSTALL/setup.bash" ]; then
     # colcon's scripts read unset variables
     set +u
     # shellcheck disable=SC1091
-    source "$_impact_root/install/setup.bash"
+    source "$IMPACT_INSTALL/setup.bash"
   else
-    echo "install/ missing: run scripts/setup.sh first" >&2
+    echo "$IMPACT_INSTALL missing: run scripts/setup.sh first" >&2
   fi
 fi
 unset _impact_root

@@ -2,6 +2,8 @@
 # One-command setup, idempotent: a project-local .venv with the pinned versions of
 # requirements.lock, then `colcon build` of src/ into build/ install/ log/ at the root.
 # Fast when nothing changed (both steps are skipped on a matching stamp).
+# PYTHON=<interpreter> chooses the Python (default python3); an interpreter of another minor
+# version than python3 gets its own .venv-pyX.Y, build-pyX.Y/, install-pyX.Y/ (scripts/spaces.sh).
 #
 # Where a system ROS 2 Jazzy is sourced (ROS_DISTRO=jazzy and its rclpy importable), the venv
 # sees the system site-packages and the PyPI ROS wheels are not installed.
@@ -9,14 +11,17 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 
-PYTHON=${PYTHON:-python3}
-VENV="$ROOT/.venv"
+_impact_root=$ROOT
+# shellcheck source=scripts/spaces.sh
+source "$ROOT/scripts/spaces.sh"
+PYTHON=$IMPACT_PYTHON
+VENV=$IMPACT_VENV
 LOCK="$ROOT/requirements.lock"
 log() { printf '[setup] %s\n' "$*" >&2; }
 
 # One setup at a time per checkout (parallel test runs share build/ and install/).
-mkdir -p "$ROOT/log"
-exec 9>"$ROOT/log/.setup.lock"
+mkdir -p "$IMPACT_LOG"
+exec 9>"$IMPACT_LOG/.setup.lock"
 flock 9
 
 system_ros=0
@@ -47,15 +52,17 @@ fi
 source "$ROOT/scripts/env.sh" --no-install
 
 src_stamp=$( { find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum; cat "$VENV/.impact-lock-stamp"; } | sha256sum | cut -d' ' -f1)
-if [ ! -f "$ROOT/install/setup.bash" ] || [ "$(cat "$ROOT/install/.impact-src-stamp" 2>/dev/null)" != "$src_stamp" ]; then
+if [ ! -f "$IMPACT_INSTALL/setup.bash" ] || [ "$(cat "$IMPACT_INSTALL/.impact-src-stamp" 2>/dev/null)" != "$src_stamp" ]; then
   start=$(date +%s)
-  log "colcon build"
-  if ! colcon build --base-paths src --event-handlers console_cohesion- summary- \
-        --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$ROOT/log/colcon-build.out" 2>&1; then
-    cat "$ROOT/log/colcon-build.out" >&2
+  log "colcon build (Python $IMPACT_PYVER)"
+  if ! colcon --log-base "$IMPACT_LOG" build --base-paths src \
+        --build-base "$IMPACT_BUILD" --install-base "$IMPACT_INSTALL" \
+        --event-handlers console_cohesion- summary- \
+        --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$IMPACT_LOG/colcon-build.out" 2>&1; then
+    cat "$IMPACT_LOG/colcon-build.out" >&2
     log "colcon build failed"
     exit 1
   fi
-  echo "$src_stamp" > "$ROOT/install/.impact-src-stamp"
+  echo "$src_stamp" > "$IMPACT_INSTALL/.impact-src-stamp"
   log "built in $(( $(date +%s) - start )) s"
 fi
