@@ -133,6 +133,50 @@ def test_summary_numbers_follow_physics(reduced_run):
     assert {c["verdict"] for c in summary["claims"]} <= {"held", "not held"}
 
 
+#: Walls other than the paper's (its wall is the reduced run above): an oblique one in front of
+#: the arm and one above it. The paper's test configuration touches neither.
+OTHER_WALLS = {
+    "oblique": ("1.6,0.8", "-0.8,-0.6"),
+    "above": ("0.5,2.4", "0,-1"),
+}
+
+
+@pytest.mark.parametrize("wall", sorted(OTHER_WALLS))
+def test_job_completes_for_another_wall(wall, tmp_path):
+    point, normal = OTHER_WALLS[wall]
+    proc = subprocess.run(
+        _job(tmp_path, "--experiments", "fig4,fig78,planner", "--fig4-h1", "0,2",
+             "--sweep-points", "3", "--duration", "0.06",
+             "--wall-point", point, "--wall-normal", normal),
+        capture_output=True, text=True, timeout=600, env=domain_env(13),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(tmp_path.iterdir())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is True and not (run_dir / "INCOMPLETE").exists()
+    # The paper's test configuration cannot reach this wall: skipped with the reason, before
+    # running, in the summary and in the printed table.
+    skipped = {s["name"]: s["reason"] for s in summary["skipped"]}
+    assert set(skipped) == {"fig4_h1_0", "fig4_h1_2", "planner_paper_configuration"}
+    assert all("from the wall" in reason for reason in skipped.values())
+    assert "planner_paper_configuration" in proc.stdout and "skipped: the tip starts" in proc.stdout
+    assert summary["experiments"]["fig4"] == []
+    # Both elbow branches of the self-motion ran, and the planner's two optima.
+    branches = {r["branch"] for r in summary["experiments"]["fig78"]}
+    assert branches == {1, -1}
+    assert len(summary["experiments"]["planner"]) == 2
+    for run in (*summary["experiments"]["fig78"], *summary["experiments"]["planner"]):
+        assert run["measured"]["peak_penetration"] > 0
+    pngs = {p.name for p in (run_dir / "figures").glob("*.png")}
+    assert pngs == {"fig7_penetration_vs_kx_over_mx.png", "fig8_penetration_vs_ax.png"}
+    verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
+    assert set(verdicts.values()) <= {"held", "not held", "not applicable"}
+    judged = [c for c in summary["claims"] if c["verdict"] in ("held", "not held")]
+    assert any("largest a_x" in c["claim"] and "Fig. 8" in c["claim"] for c in judged)
+    na = [c for c in summary["claims"] if c["verdict"] == "not applicable"]
+    assert na and all("not applicable here" in c["evidence"] for c in na)
+
+
 def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     proc = subprocess.Popen(
         _job(tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40)),

@@ -1,14 +1,36 @@
-"""The paper's claims, each checked against this run's simulated impacts: held / not held."""
+"""The paper's claims, each checked against this run's simulated impacts.
+
+Verdicts: ``held``, ``not held``, ``not checked`` (the run did not include the experiment) and
+``not applicable`` (the experiment's impacts were skipped because their configuration cannot
+touch this wall; the evidence gives the reason).
+"""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from impact_bringup.experiments import ImpactRun
+from impact_bringup.experiments import ImpactRun, SkippedImpact
+
+FIG6_MONOTONIC = "Increasing h1 (net damping) reduces penetration (Sections 3.4, 5.3; Fig. 6)"
+FIG6_SUNK = "At high h1 the end-effector stays sunk into the surface (Section 5.3)"
+FIG5_SLIGHT = "Increasing h2 increases penetration only slightly (Fig. 5)"
+FIG56_RATIO = "h2 changes penetration far less than the same kind of change in h1 (Figs. 5 and 6)"
+FIG8_AX = (
+    "The configuration with the largest a_x is globally the one with least penetration "
+    "(Section 5.4, Fig. 8)"
+)
+FIG7_KXMX = "The largest k_x/m_x does not quite give the least penetration (Fig. 7)"
+PLANNER_AX = (
+    "Choosing the configuration with the largest a_x reduces the impact force against the "
+    "paper's test configuration (Section 4)"
+)
+PLANNER_PEAK = (
+    "Choosing the configuration with the least predicted penetration (eq. 35 with a_x and "
+    "c_x) reduces the impact force (this suite)"
+)
 
 
 def _peaks(runs: Sequence[ImpactRun]) -> np.ndarray:
@@ -32,17 +54,42 @@ def claim(text: str, held: bool | None, evidence: str, **numbers: Any) -> dict[s
     return {"claim": text, "verdict": verdict, "evidence": evidence, "numbers": numbers}
 
 
-def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]:
-    """Verdicts on the paper's Section 5 claims from the runs of each experiment."""
+def not_applicable(text: str, skipped: Sequence[SkippedImpact]) -> dict[str, Any]:
+    """The verdict of a claim whose impacts were skipped, with the first reason."""
+    first = skipped[0]
+    return {
+        "claim": text,
+        "verdict": "not applicable",
+        "evidence": f"not applicable here: {len(skipped)} impact(s) skipped "
+        f"({first.name}: {first.reason})",
+        "numbers": {"skipped": [s.name for s in skipped]},
+    }
+
+
+def evaluate_claims(
+    results: dict[str, list[ImpactRun]], skipped: Sequence[SkippedImpact] = ()
+) -> list[dict[str, Any]]:
+    """Verdicts on the paper's Section 5 claims from the runs of each experiment; claims whose
+    impacts were ``skipped`` are "not applicable" with the reason."""
     out = []
+
+    def missing(*experiments: str, names: Sequence[str] = ()) -> list[SkippedImpact]:
+        return [
+            s for s in skipped if s.experiment in experiments and (not names or s.name in names)
+        ]
+
     fig6 = sorted(results.get("fig6", []), key=lambda r: r.h1)
     fig5 = sorted(results.get("fig5", []), key=lambda r: r.h2)
+    if len(fig6) < 2 and missing("fig6"):
+        out += [not_applicable(t, missing("fig6")) for t in (FIG6_MONOTONIC, FIG6_SUNK)]
+    if len(fig5) < 2 and missing("fig5"):
+        out += [not_applicable(t, missing("fig5")) for t in (FIG5_SLIGHT, FIG56_RATIO)]
     if len(fig6) >= 2:
         peaks = _peaks(fig6)
         decreasing = bool(np.all(np.diff(peaks) < 0))
         out.append(
             claim(
-                "Increasing h1 (net damping) reduces penetration (Sections 3.4, 5.3; Fig. 6)",
+                FIG6_MONOTONIC,
                 decreasing,
                 f"peak penetration {peaks[0] * 1e3:.4f} mm at h1={fig6[0].h1:g} → "
                 f"{peaks[-1] * 1e3:.4f} mm at h1={fig6[-1].h1:g}"
@@ -54,7 +101,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         last = fig6[-1]
         out.append(
             claim(
-                "At high h1 the end-effector stays sunk into the surface (Section 5.3)",
+                FIG6_SUNK,
                 not last.metrics.separated,
                 f"h1={last.h1:g}: "
                 + (
@@ -70,7 +117,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         peaks5 = _peaks(fig5)
         out.append(
             claim(
-                "Increasing h2 increases penetration only slightly (Fig. 5)",
+                FIG5_SLIGHT,
                 bool(peaks5[-1] >= peaks5[0] and _spread(peaks5) < 0.25),
                 f"h2 {fig5[0].h2:g} → {fig5[-1].h2:g}: peak {peaks5[0] * 1e3:.4f} → "
                 f"{peaks5[-1] * 1e3:.4f} mm ({_spread(peaks5) * 100:.1f} % spread)",
@@ -82,8 +129,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
             s5, s6 = _spread(peaks5), _spread(_peaks(fig6))
             out.append(
                 claim(
-                    "h2 changes penetration far less than the same kind of change in h1 "
-                    "(Figs. 5 and 6)",
+                    FIG56_RATIO,
                     bool(s5 < 0.5 * s6),
                     f"relative spread over the h2 range {s5 * 100:.1f} % vs over the h1 range "
                     f"{s6 * 100:.1f} %",
@@ -92,6 +138,8 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
                 )
             )
     sweep = results.get("fig78", [])
+    if len(sweep) < 3 and missing("fig78"):
+        out += [not_applicable(t, missing("fig78")) for t in (FIG8_AX, FIG7_KXMX)]
     if len(sweep) >= 3:
         peaks = _peaks(sweep)
         a_x = np.array([r.indices["a_x"] for r in sweep])
@@ -100,8 +148,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         best = int(np.argmin(peaks))
         out.append(
             claim(
-                "The configuration with the largest a_x is globally the one with least "
-                "penetration (Section 5.4, Fig. 8)",
+                FIG8_AX,
                 int(np.argmax(a_x)) == best,
                 f"least penetration {peaks[best] * 1e3:.4f} mm at {sweep[best].name} "
                 f"(a_x={a_x[best]:.2f} 1/s); largest a_x {a_x.max():.2f} 1/s at "
@@ -115,7 +162,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         )
         out.append(
             claim(
-                "The largest k_x/m_x does not quite give the least penetration (Fig. 7)",
+                FIG7_KXMX,
                 int(np.argmax(kxmx)) != best,
                 f"largest k_x/m_x at {sweep[int(np.argmax(kxmx))].name} "
                 f"({peaks[int(np.argmax(kxmx))] * 1e3:.4f} mm) vs least penetration at "
@@ -124,18 +171,12 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         )
     planner = {r.name: r for r in results.get("planner", [])}
     paper = planner.get("planner_paper_configuration")
-    for criterion, text in (
-        (
-            "a_x",
-            "Choosing the configuration with the largest a_x reduces the impact force "
-            "against the paper's test configuration (Section 4)",
-        ),
-        (
-            "peak_penetration",
-            "Choosing the configuration with the least predicted penetration "
-            "(eq. 35 with a_x and c_x) reduces the impact force (this suite)",
-        ),
-    ):
+    for criterion, text in (("a_x", PLANNER_AX), ("peak_penetration", PLANNER_PEAK)):
+        name = f"planner_{criterion}_optimum"
+        gone = missing("planner", names=(name, "planner_paper_configuration"))
+        if gone and (paper is None or name not in planner):
+            out.append(not_applicable(text, gone))
+            continue
         best = planner.get(f"planner_{criterion}_optimum")
         if best is None or paper is None:
             continue
@@ -170,4 +211,4 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
                 worst_error=float(errors[np.argmax(np.abs(errors))]),
             )
         )
-    return [c for c in out if not (isinstance(c["numbers"], float) and math.isnan(c["numbers"]))]
+    return out

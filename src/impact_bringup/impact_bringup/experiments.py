@@ -26,9 +26,16 @@ from impact_bringup.recording import McapRecorder, write_csv
 from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
 from impact_dynamics.self_motion import indices_batch
 from impact_interfaces.srv import PlanImpact, ResetSimulation
+from impact_sim.contact import Wall
+from impact_sim.stepper import validate_reset
 
 EXPERIMENTS = ("fig4", "fig5", "fig6", "fig78", "planner")
 JOINT_NAMES = ("joint1", "joint2", "joint3")
+
+#: An impact configuration must bring the tip to the wall within this fraction of the recorded
+#: window at the approach speed (the gap ≤ fraction × v₀ × duration), so that the impact itself
+#: is recorded; the paper's tests start with the tip on the wall (gap 0).
+MAX_APPROACH_FRACTION = 0.25
 
 
 @dataclass
@@ -39,7 +46,7 @@ class JobConfig:
     wall_point: tuple[float, float] = (2.0, 0.0)
     wall_normal: tuple[float, float] = (-1.0, 0.0)
     approach_speed: float = 0.1
-    paper_q_deg: tuple[float, float, float] = (60.0, -60.0, -60.0)
+    paper_q_deg: tuple[float, float, float] = (60.0, -60.0, -60.0)  # Figs. 4-6, planner baseline
     fig4_h1: tuple[float, ...] = (0.0, 1.0, 5.0, 20.0)
     h1_values: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
     h2_values: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0)
@@ -60,6 +67,25 @@ class JobConfig:
             "planner": 3,
         }
         return sum(count[name] for name in self.experiments)
+
+
+@dataclass(frozen=True)
+class SkippedImpact:
+    """An impact that was not run because its configuration cannot give one, and why."""
+
+    name: str
+    experiment: str
+    q: list[float]
+    reason: str
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-friendly summary."""
+        return {
+            "name": self.name,
+            "experiment": self.experiment,
+            "q_deg": [math.degrees(v) for v in self.q],
+            "reason": self.reason,
+        }
 
 
 @dataclass
@@ -195,7 +221,40 @@ class ExperimentRunner:
         self.total = config.planned_impacts()
         self.done = 0
         self.runs: list[ImpactRun] = []
+        self.skipped: list[SkippedImpact] = []
         self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), 2)
+        self.wall = Wall(
+            point=config.wall_point, normal=tuple(self.normal), stiffness=config.wall_stiffness
+        )
+
+    # --- feasibility --------------------------------------------------------------------
+    def why_not(self, q: np.ndarray) -> str | None:
+        """Why an impact from q cannot happen in this window, or None when it can.
+
+        Checks what the simulator's reset checks (joint limits, tip not inside the wall, an
+        approach velocity exists) and that the tip reaches the wall early in the window: its
+        gap to the wall must be at most MAX_APPROACH_FRACTION × v₀ × duration.
+        """
+        cfg = self.config
+        try:
+            validate_reset(self.arm, self.wall, q, None, cfg.approach_speed)
+        except ValueError as exc:
+            return str(exc)
+        gap = -self.wall.penetration(self.arm.tip_position(q))
+        reach = MAX_APPROACH_FRACTION * cfg.approach_speed * cfg.duration
+        if gap > reach:
+            return (
+                f"the tip starts {gap:.4g} m from the wall; at {cfg.approach_speed:g} m/s it "
+                f"covers only {reach:.4g} m in the first {MAX_APPROACH_FRACTION:.0%} of the "
+                f"{cfg.duration:g} s window"
+            )
+        return None
+
+    def skip(self, name: str, experiment: str, q: np.ndarray, reason: str) -> None:
+        """Record an impact that is not run (counted as done for progress)."""
+        self.skipped.append(SkippedImpact(name, experiment, [float(v) for v in q], reason))
+        self.done += 1
+        self.progress(self.done, self.total, f"{name} (skipped)")
 
     # --- prediction ---------------------------------------------------------------------
     def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
@@ -253,10 +312,11 @@ class ExperimentRunner:
             SuiteError: the loop never closed.
         """
         self.client.set_controller(h1=1.0, h2=1.0)
+        q = self.paper_q()
+        if self.why_not(q) is not None:  # another wall: warm up where an impact happens
+            q = np.asarray(self.client.plan(self.plan_request()).configuration.position)
         for attempt in range(1, attempts + 1):
-            window = self.client.record_impact(
-                self.reset_request(self.paper_q()), 0.02, resend_reset=True
-            )
+            window = self.client.record_impact(self.reset_request(q), 0.02, resend_reset=True)
             states = window.messages["/impact_controller/state"]
             contact = window.messages["/impact_sim/contact"]
             timeouts = (
@@ -271,9 +331,17 @@ class ExperimentRunner:
 
     def run_impact(
         self, name: str, experiment: str, q: np.ndarray, h1: float, h2: float, **extra: Any
-    ) -> ImpactRun:
-        """Set h1/h2, reset at q with the net-only approach, record, measure, predict."""
+    ) -> ImpactRun | None:
+        """Set h1/h2, reset at q with the net-only approach, record, measure, predict.
+
+        Returns None, with the impact recorded in :attr:`skipped`, when q cannot give an
+        impact on this wall (:meth:`why_not`); nothing is sent to the suite then.
+        """
         cfg = self.config
+        reason = self.why_not(np.asarray(q, dtype=float))
+        if reason is not None:
+            self.skip(name, experiment, q, reason)
+            return None
         taken = {run.name for run in self.runs}
         if name in taken:  # repeated settings: keep every impact's CSV and metadata apart
             name = next(
@@ -441,7 +509,7 @@ def run_experiments(
     seconds["warm_up"] = time.monotonic() - started
     for name in runner.config.experiments:
         started = time.monotonic()
-        results[name] = getattr(runner, name)()
+        results[name] = [run for run in getattr(runner, name)() if run is not None]
         seconds[name] = time.monotonic() - started
     return results, seconds
 
@@ -452,5 +520,6 @@ __all__ = [
     "ExperimentRunner",
     "ImpactRun",
     "JobConfig",
+    "SkippedImpact",
     "run_experiments",
 ]

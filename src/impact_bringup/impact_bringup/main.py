@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import shutil
 import signal
 import sys
@@ -24,6 +25,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -35,14 +37,40 @@ from impact_bringup.experiments import (
     ExperimentRunner,
     ImpactRun,
     JobConfig,
+    SkippedImpact,
     run_experiments,
 )
 from impact_bringup.figures import write_figures
 from impact_bringup.recording import McapRecorder
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.testing import Spinner, wait_for
+from impact_dynamics import ArmModel
+from impact_dynamics.self_motion import PlanningError, SelfMotionPlanner
 
 INCOMPLETE = "INCOMPLETE"
+#: Exit status for options the job refuses before starting anything (as argparse does).
+EXIT_USAGE = 2
+
+#: Options whose value is a comma-separated list of numbers.
+VECTOR_OPTIONS = ("--wall-point", "--wall-normal", "--h1", "--h2", "--fig4-h1", "--test-q-deg")
+#: A token that starts like a negative number ("-0.8,-0.6", "-.5"): an option's value, not an
+#: option (argparse alone takes "-0.8,-0.6" for an unknown option).
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--opt -0.8,-0.6`` → ``--opt=-0.8,-0.6`` for the :data:`VECTOR_OPTIONS`."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        if token in VECTOR_OPTIONS and i + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[i + 1]):
+            out.append(f"{token}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(token)
+            i += 1
+    return out
 
 
 def _floats(text: str) -> tuple[float, ...]:
@@ -59,6 +87,13 @@ def _pair(text: str) -> tuple[float, float]:
     values = _floats(text)
     if len(values) != 2:
         raise argparse.ArgumentTypeError(f"expected two numbers X,Y, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    values = _floats(text)
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers A,B,C, got {text!r}")
     return values  # type: ignore[return-value]
 
 
@@ -80,6 +115,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         description="Start simulator, controller and planner as separate processes, plan the "
         "impact configuration, run impacts with impact control (simulator in lockstep), record "
         "them (MCAP + CSV) and reproduce the paper's Figures 4-8 with a summary of its claims.",
+        epilog="Vector options take comma-separated numbers; negative components work in both "
+        "spellings: --wall-normal -0.8,-0.6 or --wall-normal=-0.8,-0.6. Impacts whose "
+        "configuration cannot reach the wall (e.g. the paper's test configuration against "
+        "another wall) are skipped with the reason; a contact point the arm cannot reach is "
+        "refused before anything starts.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument(
@@ -96,6 +136,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         type=_pair,
         default=d.wall_normal,
         help="outward wall normal (toward the arm) NX,NY",
+    )
+    p.add_argument(
+        "--test-q-deg",
+        type=_triple,
+        default=d.paper_q_deg,
+        help="test configuration of Figs. 4-6 and the planner's baseline [deg]",
     )
     p.add_argument(
         "--approach-speed",
@@ -129,7 +175,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="only start the three nodes, show that they see each other, stop them",
     )
-    args = p.parse_args(argv)
+    args = p.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
     if args.approach_speed <= 0 or not math.isfinite(args.approach_speed):
         p.error("--approach-speed must be > 0")
     if args.duration <= 0.005 or not math.isfinite(args.duration):
@@ -157,7 +203,28 @@ def config_from_args(args: argparse.Namespace) -> JobConfig:
         fig6_h2=args.fig6_h2,
         sweep_points=args.sweep_points,
         duration=args.duration,
+        paper_q_deg=args.test_q_deg,
     )
+
+
+def unreachable_wall(config: JobConfig) -> str | None:
+    """Why no configuration of the arm can touch the wall at its point, or None if one can.
+
+    The planner's own search (pure, a few ms) over the self-motion of ``wall_point``: a point
+    outside the workspace, or one every configuration of which leaves the joint limits or is
+    singular, is refused.
+    """
+    planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
+    try:
+        planner.plan(
+            np.asarray(config.wall_point, dtype=float),
+            np.asarray(config.wall_normal, dtype=float),
+            approach_speed=config.approach_speed,
+            wall_stiffness=config.wall_stiffness,
+        )
+    except PlanningError as exc:
+        return str(exc)
+    return None
 
 
 def new_run_dir(parent: Path) -> Path:
@@ -259,8 +326,10 @@ def wait_for_graph(client: SuiteClient, suite: Suite, timeout: float = 30.0) -> 
     return sorted(wanted & set(client.get_node_names()))
 
 
-def table_lines(results: dict[str, list[ImpactRun]]) -> list[str]:
-    """The measured (and predicted) numbers of every impact, as text lines."""
+def table_lines(
+    results: dict[str, list[ImpactRun]], skipped: Sequence[SkippedImpact] = ()
+) -> list[str]:
+    """The measured (and predicted) numbers of every impact, then the skipped ones and why."""
     head = (
         f"{'impact':<34s} {'h1':>6s} {'h2':>6s} {'peak [mm]':>10s} {'1-D [mm]':>9s} "
         f"{'force [N]':>9s} {'contact [ms]':>12s} {'a_x [1/s]':>9s}"
@@ -275,6 +344,8 @@ def table_lines(results: dict[str, list[ImpactRun]]) -> list[str]:
                 f"{r.name:<34s} {r.h1:6g} {r.h2:6g} {m.peak_penetration * 1e3:10.4f} "
                 f"{pred * 1e3:9.4f} {m.peak_force:9.2f} {contact} {r.indices['a_x']:9.2f}"
             )
+    for skip in skipped:
+        lines.append(f"{skip.name:<34s} skipped: {skip.reason}")
     return lines
 
 
@@ -287,8 +358,10 @@ def write_summary(
     complete: bool,
     error: str | None,
     counts: dict[str, int],
+    skipped: Sequence[SkippedImpact] = (),
 ) -> Path:
-    """``summary.json``: parameters, each impact's numbers, the claims, completeness."""
+    """``summary.json``: parameters, each impact's numbers, the skipped impacts and why, the
+    claims, completeness."""
     summary = {
         "complete": complete,
         "error": error,
@@ -296,7 +369,8 @@ def write_summary(
         "seconds": seconds,
         "recording": {"file": str(run_dir / "recording.mcap"), "messages": counts},
         "experiments": {name: [r.summary() for r in runs] for name, runs in results.items()},
-        "claims": evaluate_claims(results) if complete or results else [],
+        "skipped": [skip.summary() for skip in skipped],
+        "claims": evaluate_claims(results, skipped) if complete or results else [],
     }
     path = run_dir / "summary.json"
     path.write_text(json.dumps(summary, indent=2, default=str))
@@ -338,6 +412,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the main job; exit code 0 on success, 1 on failure, 130 on Ctrl-C."""
     args = parse_args(argv)
     config = config_from_args(args)
+    refused = unreachable_wall(config)
+    if refused is not None:
+        print(
+            f"error: the arm cannot touch the wall at --wall-point "
+            f"{config.wall_point[0]:g},{config.wall_point[1]:g} (normal "
+            f"{config.wall_normal[0]:g},{config.wall_normal[1]:g}): {refused}",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
     run_dir = new_run_dir(args.output)
     (run_dir / INCOMPLETE).write_text("this run has not finished\n")
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
@@ -404,14 +487,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         for run in runner.runs:
             results.setdefault(run.experiment, []).append(run)
     counts = recorder.counts if recorder else {}
+    skipped = runner.skipped if runner is not None else []
     figures = write_figures(results, run_dir / "figures") if results else []
     summary = write_summary(
-        run_dir, config, results, seconds, complete=code == 0, error=error, counts=counts
+        run_dir,
+        config,
+        results,
+        seconds,
+        complete=code == 0,
+        error=error,
+        counts=counts,
+        skipped=skipped,
     )
     if code == 0:
         (run_dir / INCOMPLETE).unlink()
     claims = json.loads(summary.read_text())["claims"]
-    lines = table_lines(results)
+    lines = table_lines(results, skipped)
     print()
     print("\n".join(lines))
     print()
