@@ -150,11 +150,15 @@ BAD_REQUESTS = [
     (make_request(point=(math.nan, 0.0, 0.0)), "contact_point must be finite"),
     (make_request(point=(1.5, 0.5, 0.1)), "x-y plane"),
     (make_request(criterion="max_force"), "unknown 'max_force'"),
-    (make_request(approach_speed=-1.0), "approach_speed must be >= 0"),
+    (make_request(approach_speed=-1.0), "approach_speed must be in [0, 100]"),
     (make_request(approach_speed=math.inf), "approach_speed must be finite"),
-    (make_request(h1=-2.0), "h1 must be > 0"),
+    (make_request(approach_speed=1e308), "approach_speed must be in [0, 100]"),
+    (make_request(h1=-2.0), "h1 must be in [1e-06, 1000]"),
     (make_request(h1=math.nan), "h1 must be finite"),
-    (make_request(wall_stiffness=-5.0), "wall_stiffness must be > 0"),
+    (make_request(wall_stiffness=-5.0), "wall_stiffness must be in [1, 1e+10]"),
+    (make_request(point=(1e308, 1e308, 0.0)), "contact_point coordinates must be in"),
+    (make_request(normal=(-1e308, -1e308, 0.0)), None),  # huge but a direction: normalised
+    (make_request(normal=(-5e-324, 0.0, 0.0)), "wall_normal must be non-zero"),  # |n| < 1e-9
 ]
 
 
@@ -175,8 +179,13 @@ def test_bad_requests_answer_with_a_reason_and_the_node_lives_on(planner: Planne
     assert planner.node.failures == sum(words is not None for _, words in BAD_REQUESTS)
 
 
+#: The whole float64 range, its extremes and its special values.
 finite_or_not = st.one_of(
-    st.floats(-4.0, 4.0), st.sampled_from([0.0, math.nan, math.inf, -math.inf, 1e300, -1e-300])
+    st.floats(-4.0, 4.0),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(
+        [0.0, -0.0, math.nan, math.inf, -math.inf, 1e300, -1e-300, 1e308, -1e308, 5e-324]
+    ),
 )
 
 
@@ -193,7 +202,7 @@ finite_or_not = st.one_of(
     ),
     speed=finite_or_not,
     h1=finite_or_not,
-    stiffness=st.one_of(st.floats(-1e6, 1e7), st.just(math.nan)),
+    stiffness=st.one_of(st.floats(-1e6, 1e7), st.floats(), st.just(math.nan)),
     sweep=st.booleans(),
 )
 def test_any_request_gets_an_answer(
@@ -211,6 +220,9 @@ def test_any_request_gets_an_answer(
         )
     )
     assert response.message
+    # every refusal names its reason; "internal error" is a bug in the planner
+    assert "internal error" not in response.message, response.message
+    assert planner.node.guard.total == 0, planner.node.guard.last_error
     if response.success:
         values = [
             response.a_x,

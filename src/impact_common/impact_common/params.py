@@ -145,6 +145,14 @@ def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]
         raise ParameterConfigError("invalid parameters: " + "; ".join(problems))
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
+        try:
+            return check_all(params)
+        except Exception as exc:  # a validator bug must not end the node: refuse the change
+            return SetParametersResult(
+                successful=False, reason=f"internal error while validating: {exc!r}"
+            )
+
+    def check_all(params: list[Parameter]) -> SetParametersResult:
         for param in params:
             spec = by_name.get(param.name)
             if spec is None:

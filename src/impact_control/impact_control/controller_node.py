@@ -9,6 +9,13 @@ this module only converts messages and keeps counters.
 
 Run-time parameters: ``h1``, ``h2``, ``kd``, ``torque_limit`` (``ros2 param set``; invalid values
 are refused with a reason and the old value stays).
+
+Refused at the door, counted and never fed to the maths: joint states with wrong names or
+lengths, non-finite values, positions outside the URDF limits or speeds above
+``max_joint_speed`` (``dropped_states``); wrenches that are not finite or exceed
+``max_wall_force`` (``dropped_wrenches``). An exception while handling a state (a bug, or an
+overflow the checks did not foresee) is caught at the node's edge: that state is answered with
+zero torque, counted in ``dropped_states`` and named in the state's ``status``.
 """
 
 from __future__ import annotations
@@ -28,9 +35,11 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from impact_common.guard import CallbackGuard, RateLimitedLog
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParamSpec,
+    at_most,
     declare_parameters,
     finite,
     length,
@@ -45,6 +54,10 @@ from impact_interfaces.msg import ImpactControllerState
 from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
 
 N_JOINTS = 3
+#: Largest accepted K_D entry [N m s/rad] and h1, h2: far above any useful value, low enough
+#: that no torque of the law can overflow.
+MAX_KD = 1e6
+MAX_SCALE = 1e3
 
 #: Depth-1 best-effort input: only the newest state matters, and a best-effort reader matches
 #: both reliable and best-effort publishers.
@@ -67,10 +80,22 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         [200.0, 150.0, 100.0],
         "diagonal of K_D [N m s/rad] (eq. 16, Table 1)",
         read_only=False,
-        checks=(length(N_JOINTS), positive),
+        checks=(length(N_JOINTS), positive, at_most(MAX_KD)),
     ),
-    ParamSpec("h1", 1.0, "net damping scale (eq. 18)", read_only=False, checks=(non_negative,)),
-    ParamSpec("h2", 1.0, "null damping scale (eq. 19)", read_only=False, checks=(non_negative,)),
+    ParamSpec(
+        "h1",
+        1.0,
+        "net damping scale (eq. 18)",
+        read_only=False,
+        checks=(non_negative, at_most(MAX_SCALE)),
+    ),
+    ParamSpec(
+        "h2",
+        1.0,
+        "null damping scale (eq. 19)",
+        read_only=False,
+        checks=(non_negative, at_most(MAX_SCALE)),
+    ),
     ParamSpec(
         "torque_limit",
         [1000.0, 1000.0, 1000.0],
@@ -109,16 +134,27 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "wall normal (outward, task axes) used for a_x before any contact [unit vector]",
         checks=(length(2), finite, lambda v: None if math.hypot(*v) > 1e-9 else "must be != 0"),
     ),
+    ParamSpec(
+        "max_joint_speed",
+        0.0,
+        "joint states with a |speed| above this are dropped [rad/s]; 0: the URDF's velocity "
+        "limits (10 rad/s for the paper's arm), 50 rad/s where the URDF gives none",
+        checks=(non_negative,),
+    ),
+    ParamSpec(
+        "max_wall_force",
+        1e4,
+        "wrenches with a force magnitude above this are dropped [N]",
+        checks=(positive,),
+    ),
     ParamSpec("urdf_path", "", "arm URDF; empty for the paper's arm (impact_dynamics)"),
 )
-
-#: Seconds between two identical warnings about dropped input.
-WARN_PERIOD = 2.0
 
 
 STATUS_OK = "ok"
 STATUS_DAMPED = "damped pseudoinverse (near singular)"
 STATUS_TIMEOUT = "state timeout: zero torque, waiting for joint states"
+STATUS_ERROR = "internal error, zero torque for this state"
 
 
 class ImpactControllerNode(Node):
@@ -146,7 +182,25 @@ class ImpactControllerNode(Node):
         self.gate = ContactGate(
             values["activation"], values["contact_force_threshold"], values["release_time"]
         )
-        self.reader = JointStateReader(self.arm.joint_names)
+        speed = self.arm.speed_limits(values["max_joint_speed"])
+        self.reader = JointStateReader(
+            self.arm.joint_names,
+            bounds={
+                "position": (self.arm.lower_limits, self.arm.upper_limits),
+                "velocity": (-speed, speed),
+            },
+        )
+        self._bounds = tuple(
+            zip(
+                self.arm.lower_limits.tolist(),
+                self.arm.upper_limits.tolist(),
+                speed.tolist(),
+                strict=True,
+            )
+        )
+        self.max_wall_force = float(values["max_wall_force"])
+        self.guard = CallbackGuard(self.get_logger())
+        self._log = RateLimitedLog(self.get_logger())
         self.state_timeout = float(values["state_timeout"])
         n = math.hypot(*values["default_normal"])
         self.normal: tuple[float, float] = (
@@ -160,7 +214,6 @@ class ImpactControllerNode(Node):
         self.last_output: ControlOutput | None = None
         self._last_valid = time.monotonic()
         self._timed_out = False
-        self._last_warn: dict[str, float] = {}
         self._axes = self.arm.task_axes
 
         self._command = JointState()
@@ -170,7 +223,9 @@ class ImpactControllerNode(Node):
         self._state_msg = ImpactControllerState()
         self._state_msg.header.frame_id = "world"
 
-        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.add_post_set_parameters_callback(
+            self.guard.call("parameters", self._apply_parameters)
+        )
         self.command_pub = self.create_publisher(JointState, "/joint_commands", OUTPUT_QOS)
         self.state_pub = self.create_publisher(
             ImpactControllerState, "/impact_controller/state", OUTPUT_QOS
@@ -189,10 +244,15 @@ class ImpactControllerNode(Node):
         self._wrench_sub = self._wrench_node.create_subscription(
             WrenchStamped, "/wall/wrench", self._on_wrench, INPUT_QOS
         )
-        self.create_subscription(JointState, "/joint_states", self._on_state, INPUT_QOS)
+        self.create_subscription(
+            JointState,
+            "/joint_states",
+            self.guard.message("joint_states", self._on_state, self._answer_failed_state),
+            INPUT_QOS,
+        )
         self.create_timer(
             min(0.1, self.state_timeout / 2.0),
-            self._on_timer,
+            self.guard.call("timeout_timer", self._on_timer),
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
         self.get_logger().info(
@@ -209,19 +269,17 @@ class ImpactControllerNode(Node):
             self.get_logger().info(f"gains changed: {gains}")
 
     # --- input ---------------------------------------------------------------------------
-    def _warn(self, key: str, text: str) -> None:
-        now = time.monotonic()
-        if now - self._last_warn.get(key, -math.inf) >= WARN_PERIOD:
-            self._last_warn[key] = now
-            self.get_logger().warning(text)
-
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f = msg.wrench.force
         fx, fy, fz = f.x, f.y, f.z
         magnitude = math.sqrt(fx * fx + fy * fy + fz * fz)  # inf when a component overflows
-        if not math.isfinite(magnitude):
+        if not magnitude <= self.max_wall_force:  # also NaN
             self.dropped_wrenches += 1
-            self._warn("wrench", f"dropped wrench with non-finite force ({fx}, {fy}, {fz})")
+            self._log.warn(
+                "wrench",
+                f"dropped wrench ({self.dropped_wrenches} so far): force ({fx}, {fy}, {fz}) N "
+                f"is not finite or above max_wall_force = {self.max_wall_force:g} N",
+            )
             return
         self.in_contact = self.gate.in_contact(magnitude)
         if self.in_contact:
@@ -234,10 +292,10 @@ class ImpactControllerNode(Node):
     def _read_state(self, msg: JointState) -> tuple[np.ndarray, Sequence[float]]:
         """θ [rad] as the float64 array Pinocchio needs and θ̇ [rad/s], in model order.
 
-        Fast path for what the simulator sends (names in model order, n finite values): the
-        message's own array.array fields, one finiteness check on their sum (finite exactly
-        when every term is, overflow aside). Anything else goes through the
-        :class:`JointStateReader`, which reorders names or raises with the reason.
+        Fast path for what the simulator sends (names in model order, n values inside the
+        position limits and below the speed limits): the message's own array.array fields.
+        Anything else goes through the :class:`JointStateReader`, which reorders names or
+        raises with the reason (NaN fails every comparison, so it never takes the fast path).
 
         Raises:
             InvalidMessage: the state must be dropped.
@@ -247,7 +305,10 @@ class ImpactControllerNode(Node):
             msg.name == self._names
             and len(position) == self.arm.n
             and len(velocity) == self.arm.n
-            and math.isfinite(sum(position) + sum(velocity))
+            and all(
+                lo <= p <= hi and -vmax <= v <= vmax
+                for p, v, (lo, hi, vmax) in zip(position, velocity, self._bounds, strict=True)
+            )
         ):
             return np.array(position, dtype=float), velocity
         return self.reader.read(msg, "position"), self.reader.read(msg, "velocity").tolist()
@@ -267,7 +328,7 @@ class ImpactControllerNode(Node):
             q, dq = self._read_state(msg)
         except InvalidMessage as exc:
             self.dropped_states += 1
-            self._warn("state", f"dropped joint state: {exc}")
+            self._log.warn("state", f"dropped joint state ({self.dropped_states} so far): {exc}")
             return
         self._last_valid = time.monotonic()
         self._timed_out = False
@@ -282,8 +343,24 @@ class ImpactControllerNode(Node):
         self.last_output = out
         self._publish_state(stamp, out, active, time.perf_counter() - received)
 
+    def _answer_failed_state(self, msg: JointState, reason: str) -> None:
+        """The safe answer to a state whose handling raised: zero torque for its stamp, counted
+        in ``dropped_states``, the reason in the state's ``status``."""
+        self.dropped_states += 1
+        command = self._command
+        command.header.stamp = msg.header.stamp
+        command.effort = self._zero
+        self.command_pub.publish(command)
+        self.commands_sent += 1
+        self._publish_state(msg.header.stamp, None, False, 0.0, f"{STATUS_ERROR}: {reason}")
+
     def _publish_state(
-        self, stamp: object, out: ControlOutput | None, active: bool, latency: float
+        self,
+        stamp: object,
+        out: ControlOutput | None,
+        active: bool,
+        latency: float,
+        status: str = STATUS_TIMEOUT,
     ) -> None:
         """Fill the reused ImpactControllerState message and publish it."""
         state = self._state_msg
@@ -314,12 +391,12 @@ class ImpactControllerNode(Node):
             state.latency = latency
             state.status = STATUS_DAMPED if out.damped else STATUS_OK
         else:
-            # a timeout: no cycle ran, so nothing of the last one is reported
+            # a timeout or a failed cycle: nothing of the last cycle is reported
             fresh = ImpactControllerState()
             fresh.header = state.header
             fresh.in_contact = self.in_contact
             fresh.tau_command = self._zero
-            fresh.status = STATUS_TIMEOUT
+            fresh.status = status
             state = fresh
         state.commands_sent = self.commands_sent
         state.dropped_states = self.dropped_states

@@ -18,6 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 DEFAULT_TIP_FRAME = "tip"
+#: Joint speed limit [rad/s] for joints whose URDF gives no velocity limit.
+DEFAULT_MAX_JOINT_SPEED = 50.0
 PLANAR_AXES: tuple[int, ...] = (0, 1)
 
 
@@ -104,6 +106,19 @@ class ArmModel:
         self.lower_limits = np.array(self.model.lowerPositionLimit, dtype=float)
         self.upper_limits = np.array(self.model.upperPositionLimit, dtype=float)
         self.effort_limits = np.array(self.model.effortLimit, dtype=float)
+        self.velocity_limits = np.array(self.model.velocityLimit, dtype=float)
+
+    def speed_limits(self, max_joint_speed: float = 0.0) -> np.ndarray:
+        """Largest plausible |θ̇| of each joint [rad/s].
+
+        ``max_joint_speed`` > 0 sets every joint; 0 takes the URDF's velocity limits, and
+        :data:`DEFAULT_MAX_JOINT_SPEED` for joints whose URDF gives none (0 or not finite).
+        """
+        if max_joint_speed > 0:
+            return np.full(self.n, float(max_joint_speed))
+        limits = self.velocity_limits.copy()
+        limits[~(np.isfinite(limits) & (limits > 0))] = DEFAULT_MAX_JOINT_SPEED
+        return limits
 
     # --- checks -------------------------------------------------------------------------
     def _q(self, q: np.ndarray) -> np.ndarray:

@@ -75,6 +75,14 @@ PLANE_TOLERANCE = 1e-6
 
 #: Samples per bracket and stage of the refinement (odd, so the centre is a sample).
 REFINE_POINTS = 33
+#: Accepted ranges of a request's numbers (inclusive). Far beyond any real impact, and narrow
+#: enough that nothing in the search overflows: a request outside them is refused by name.
+REQUEST_RANGES: dict[str, tuple[float, float]] = {
+    "approach_speed": (0.0, 100.0),  # [m/s]
+    "h1": (1e-6, 1e3),
+    "wall_stiffness": (1.0, 1e10),  # [N/m]
+    "contact_point": (-1e6, 1e6),  # [m], each coordinate
+}
 
 
 class PlanningError(ValueError):
@@ -721,18 +729,19 @@ def _check_request(
     ):
         if not math.isfinite(value):
             raise PlanningError(f"{name} must be finite, got {value!r}")
-    if approach_speed < 0.0:
-        raise PlanningError(f"approach_speed must be >= 0 [m/s], got {approach_speed}")
-    if h1 <= 0.0:
-        raise PlanningError(f"h1 must be > 0, got {h1}")
-    if wall_stiffness <= 0.0:
-        raise PlanningError(f"wall_stiffness must be > 0 [N/m], got {wall_stiffness}")
+        low, high = REQUEST_RANGES[name]
+        if not low <= value <= high:
+            raise PlanningError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
     n = np.asarray(wall_normal, dtype=float).ravel()
     if n.size not in (2, 3) or not np.all(np.isfinite(n)):
         raise PlanningError(f"wall_normal must be finite, got {n.tolist()}")
-    norm = float(np.linalg.norm(n))
+    # |n| of huge components overflows, of tiny ones underflows: scale by the largest first
+    scale = float(np.max(np.abs(n)))
+    if scale > 0.0:
+        n = n / scale
+    norm = float(np.linalg.norm(n)) * scale
     if norm < 1e-9:
-        raise PlanningError(f"wall_normal must be non-zero, got {n.tolist()}")
+        raise PlanningError(f"wall_normal must be non-zero, got {(n * scale).tolist()}")
     if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * norm:
         raise PlanningError(
             f"wall_normal must lie in the arm's x-y plane (z = 0), got {n.tolist()}"
@@ -740,6 +749,11 @@ def _check_request(
     p = np.asarray(contact_point, dtype=float).ravel()
     if p.size not in (2, 3) or not np.all(np.isfinite(p)):
         raise PlanningError(f"contact_point must be finite, got {p.tolist()}")
+    low, high = REQUEST_RANGES["contact_point"]
+    if not np.all((p >= low) & (p <= high)):
+        raise PlanningError(
+            f"contact_point coordinates must be in [{low:g}, {high:g}] m, got {p.tolist()}"
+        )
     if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
         raise PlanningError(
             f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"

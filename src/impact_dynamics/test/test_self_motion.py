@@ -7,6 +7,7 @@ the search is checked against brute-force grids evaluated by those independent f
 from __future__ import annotations
 
 import math
+import re
 import threading
 
 import numpy as np
@@ -267,17 +268,19 @@ def test_concurrent_plans_agree_with_serial_ones(planner: SelfMotionPlanner) -> 
         ({"contact_point": (1.0, math.inf, 0.0)}, "contact_point must be finite"),
         ({"contact_point": (1.0, 0.0, 0.2)}, "x-y plane"),
         ({"criterion": "max_force"}, "unknown 'max_force'"),
-        ({"approach_speed": -0.1}, "approach_speed must be >= 0"),
+        ({"approach_speed": -0.1}, "approach_speed must be in [0, 100]"),
+        ({"approach_speed": 1e308}, "approach_speed must be in [0, 100]"),
+        ({"contact_point": (1e308, 1e308, 0.0)}, "contact_point coordinates must be in"),
         ({"approach_speed": math.nan}, "approach_speed must be finite"),
-        ({"h1": 0.0}, "h1 must be > 0"),
-        ({"wall_stiffness": -1.0}, "wall_stiffness must be > 0"),
+        ({"h1": 0.0}, "h1 must be in [1e-06, 1000]"),
+        ({"wall_stiffness": -1.0}, "wall_stiffness must be in [1, 1e+10]"),
     ],
 )
 def test_bad_requests_raise_planning_error_naming_the_field(
     planner: SelfMotionPlanner, kwargs: dict, words: str
 ) -> None:
     request = {"contact_point": (1.5, 0.5, 0.0), "wall_normal": (-1.0, 0.0, 0.0), **kwargs}
-    with pytest.raises(PlanningError, match=words.replace("(", r"\(")):
+    with pytest.raises(PlanningError, match=re.escape(words)):
         planner.plan(request.pop("contact_point"), request.pop("wall_normal"), **request)
 
 

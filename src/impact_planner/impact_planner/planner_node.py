@@ -24,6 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from impact_common.guard import CallbackGuard
 from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel
@@ -140,13 +141,16 @@ class ImpactPlannerNode(Node):
         self._arm = arm if arm is not None else ArmModel()
         self._joint_names = list(self._arm.joint_names)
         self._planner = self._build_planner(self._values)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.guard = CallbackGuard(self.get_logger())
+        self.add_post_set_parameters_callback(
+            self.guard.call("parameters", self._on_parameters_set)
+        )
         self.calls = 0
         self.failures = 0
         self._service = self.create_service(
             PlanImpact,
             SERVICE_NAME,
-            self._handle,
+            self.guard.service("plan_impact", self._handle),
             qos_profile=SERVICE_QOS,
             callback_group=ReentrantCallbackGroup(),
         )
@@ -185,7 +189,10 @@ class ImpactPlannerNode(Node):
     def _handle(
         self, request: PlanImpact.Request, response: PlanImpact.Response
     ) -> PlanImpact.Response:
-        """Answer one request; bad input gives success=false and a message, never a raise."""
+        """Answer one request; bad input gives success=false and a message naming the field.
+
+        An exception other than :class:`PlanningError` is a bug: the guard answers it with
+        ``success = false`` and "internal error: ..." and the node keeps serving."""
         self.calls += 1
         values, planner = self._values, self._planner
         try:
@@ -202,12 +209,6 @@ class ImpactPlannerNode(Node):
             self.failures += 1
             response.success = False
             response.message = str(exc)
-            return response
-        except Exception as exc:  # a bug must not kill the node: answer and log it
-            self.failures += 1
-            self.get_logger().error(f"planning failed: {exc!r}")
-            response.success = False
-            response.message = f"internal error while planning: {exc!r}"
             return response
         self._fill(response, plan)
         return response

@@ -25,6 +25,11 @@ CONTACT_MODELS: tuple[str, ...] = ("ideal_spring", "kelvin_voigt", "hunt_crossle
 ACCURATE_OMEGA_STEP = 0.5
 
 
+#: Farthest accepted wall point from the origin [m] per coordinate: any wall the arm could
+#: touch is far inside; beyond it sums of coordinates could overflow.
+MAX_WALL_COORDINATE = 1e6
+
+
 def _unit_normal(normal: Sequence[float]) -> tuple[float, float]:
     n = np.asarray(normal, dtype=float)
     if n.shape != (2,) or not np.all(np.isfinite(n)):
@@ -62,6 +67,10 @@ class Wall:
         point = tuple(float(v) for v in self.point)
         if len(point) != 2 or not all(math.isfinite(v) for v in point):
             raise ValueError(f"wall point must be 2 finite numbers, got {list(self.point)!r}")
+        if max(abs(v) for v in point) > MAX_WALL_COORDINATE:
+            raise ValueError(
+                f"wall point {list(point)!r} m is outside ±{MAX_WALL_COORDINATE:g} m"
+            )
         object.__setattr__(self, "point", point)
         object.__setattr__(self, "normal", _unit_normal(self.normal))
         if not (math.isfinite(self.stiffness) and self.stiffness > 0):

@@ -9,6 +9,13 @@ frame ``world``), ``/impact_sim/contact`` (ContactState), ``/clock`` (sim time f
 Subscribes ``/joint_commands`` (torques in effort, stamp = stamp of the state answered).
 Service ``/impact_sim/reset`` (ResetSimulation).
 
+Refused, counted in ``dropped_commands`` (ContactState) and never applied: commands with wrong
+names or lengths, non-finite torques, torques above the URDF's effort limits, stamps in the
+future. Resets outside the joint limits, above ``max_joint_speed``, with the tip inside the wall
+or a wall point beyond ±1e6 m are refused with the reason and change nothing. An exception
+while handling a command, a reset or a timer is caught at the node's edge (the command is
+dropped and counted; the reset answers ``success = false``), logged, and the node keeps running.
+
 Modes:
 
 - ``realtime``: a wall-clock timer keeps ``steps = elapsed × real_time_factor / period``,
@@ -37,6 +44,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from impact_common.guard import CallbackGuard
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParameterConfigError,
@@ -137,6 +145,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "divergence guard: deepest accepted penetration [m]",
         checks=(positive,),
     ),
+    ParamSpec(
+        "max_joint_speed",
+        0.0,
+        "resets with a joint |speed| above this are refused [rad/s]; 0: the URDF's velocity "
+        "limits (10 rad/s for the paper's arm), 50 rad/s where the URDF gives none",
+        checks=(non_negative,),
+    ),
     ParamSpec("urdf_path", "", "URDF of the arm (empty: the installed config/arm.urdf)"),
     ParamSpec(
         "realtime_priority",
@@ -191,7 +206,15 @@ class SimulatorNode(Node):
                 max_penetration=p["max_penetration"],
             )
             self._initial_q = np.radians(p["initial_position_deg"])
-            q, dq = validate_reset(self._arm, wall, self._initial_q, None, p["approach_speed"])
+            self._speed_limits = self._arm.speed_limits(p["max_joint_speed"])
+            q, dq = validate_reset(
+                self._arm,
+                wall,
+                self._initial_q,
+                None,
+                p["approach_speed"],
+                speed_limits=self._speed_limits,
+            )
             self._check_substep(wall, q)
         except (ValueError, FileNotFoundError) as exc:
             raise ParameterConfigError(f"invalid parameters: {exc}") from exc
@@ -200,8 +223,10 @@ class SimulatorNode(Node):
         self._period_ns = round(p["publish_period"] * 1e9)
         self._command_timeout_ns = round(p["command_timeout"] * 1e9)
         self._lockstep_timeout = float(p["lockstep_timeout"])
-        self._reader = JointStateReader(self._arm.joint_names)
+        effort = np.where(self._arm.effort_limits > 0, self._arm.effort_limits, np.inf)
+        self._reader = JointStateReader(self._arm.joint_names, bounds={"effort": (-effort, effort)})
         self._zero = np.zeros(self._arm.n)
+        self.guard = CallbackGuard(self.get_logger())
 
         # counters and command state
         self.dropped_commands = 0
@@ -224,8 +249,17 @@ class SimulatorNode(Node):
         self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", out_qos)
         self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", out_qos)
         self._pub_clock = self.create_publisher(Clock, "/clock", out_qos)
-        self.create_subscription(JointState, "/joint_commands", self._on_command, qos)
-        self.create_service(ResetSimulation, "/impact_sim/reset", self._on_reset)
+        self.create_subscription(
+            JointState,
+            "/joint_commands",
+            self.guard.message(
+                "joint_commands", self._on_command, lambda _msg, reason: self._drop(reason)
+            ),
+            qos,
+        )
+        self.create_service(
+            ResetSimulation, "/impact_sim/reset", self.guard.service("reset", self._on_reset)
+        )
         self._init_messages()
 
         self._publish()
@@ -237,10 +271,15 @@ class SimulatorNode(Node):
             self._rate_report_period = float(p["rate_report_period"])
             self.achieved_rate = 0.0
             self._priority = int(p["realtime_priority"])
-            self.create_timer(self._wall_period, self._on_realtime_timer)
+            self.create_timer(
+                self._wall_period, self.guard.call("realtime_timer", self._on_realtime_timer)
+            )
         else:
             self._published_at = time.monotonic()
-            self.create_timer(self._lockstep_timeout / 4.0, self._on_lockstep_timer)
+            self.create_timer(
+                self._lockstep_timeout / 4.0,
+                self.guard.call("lockstep_timer", self._on_lockstep_timer),
+            )
         self.get_logger().info(
             f"{self._mode} simulation, {self._stepper.n_substeps} RK4 substeps of "
             f"{self._stepper.substep * 1e3:.3g} ms per {p['publish_period'] * 1e3:.3g} ms step, "
@@ -446,7 +485,9 @@ class SimulatorNode(Node):
                 else self._reader.read(state, "position")
             )
             dq = self._reader.read(state, "velocity", allow_empty=True)
-            q, dq = validate_reset(self._arm, wall, q, dq, request.approach_speed)
+            q, dq = validate_reset(
+                self._arm, wall, q, dq, request.approach_speed, speed_limits=self._speed_limits
+            )
             self._check_substep(wall, q)
         except (ValueError, InvalidMessage) as exc:
             response.success = False

@@ -336,6 +336,7 @@ def validate_reset(
     approach_speed: float,
     *,
     contact_tolerance: float = 1e-9,
+    speed_limits: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Check a reset request and return (θ [rad], θ̇ [rad/s]).
 
@@ -344,10 +345,13 @@ def validate_reset(
         dq: joint rates [rad/s], or None to start with net motion only at ``approach_speed``.
         approach_speed: tip speed along −n [m/s], ≥ 0 (used when ``dq`` is None).
         contact_tolerance: penetration [m] still accepted as "touching".
+        speed_limits: largest |θ̇| of each joint [rad/s] (given or from ``approach_speed``);
+            None: no limit.
 
     Raises:
         ValueError: non-finite or wrong-size values, joints outside limits, negative speed,
-            the tip already inside the wall, or a singular configuration with an approach speed.
+            joint rates above ``speed_limits``, the tip already inside the wall, or a singular
+            configuration with an approach speed.
     """
     q = np.asarray(q, dtype=float)
     if q.shape != (arm.n,):
@@ -375,4 +379,9 @@ def validate_reset(
             raise ValueError(f"velocity needs {arm.n} values (or none), got {dq.size}")
         if not np.all(np.isfinite(dq)):
             raise ValueError(f"velocity must be finite, got {dq.tolist()}")
+    if speed_limits is not None and not np.all(np.abs(dq) <= speed_limits):
+        raise ValueError(
+            f"joint rates {np.asarray(dq).tolist()} rad/s exceed the speed limits "
+            f"{np.asarray(speed_limits).tolist()} rad/s (max_joint_speed)"
+        )
     return q.copy(), np.array(dq, dtype=float)
