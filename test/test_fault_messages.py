@@ -339,3 +339,135 @@ def test_simulator_survives_a_10x_command_flood(sim_rig) -> None:
         f"{sim.dropped_commands - dropped0} bad ones counted, sim time advanced "
         f"{(sim.stamp_ns - start) * 1e-9:.3f} s, late steps {sim.late_steps}"
     )
+
+
+# --- implausible but finite input: refused at the door, counted ---------------------------
+IMPLAUSIBLE_STATES: list[tuple[str, dict]] = [
+    ("1e308 everywhere", {"position": [1e308] * 3, "velocity": [1e308] * 3}),
+    ("1e200 velocity", {"velocity": [1e200, 0.0, 0.0]}),
+    ("position past the upper limit", {"position": [math.pi + 1e-3, 0.0, 0.0]}),
+    ("position past the lower limit", {"position": [0.0, 0.0, -math.pi - 1e-3]}),
+    ("speed above the URDF's 10 rad/s", {"velocity": [0.0, 10.5, 0.0]}),
+    ("-1e308 position", {"position": [-1e308, 0.0, 0.0]}),
+]
+
+
+def test_controller_refuses_implausible_states_and_keeps_serving(controller_rig) -> None:
+    controller, rogue = controller_rig
+    stamp = 50_000_000
+    for count, (label, fields) in enumerate(IMPLAUSIBLE_STATES, start=1):
+        stamp += 1_000_000
+        rogue.state_pub.publish(joint_state(stamp, **fields))
+        assert wait_for(lambda n=count: controller.dropped_states == n, TIMEOUT), label
+        assert rogue.answer_for(stamp, timeout=0.2) is None, f"{label} was answered"
+    assert controller.guard.total == 0, controller.guard.last_error  # refused, not failed
+    stamp += 1_000_000
+    arm = controller.arm
+    edge = [arm.upper_limits[0], 0.0, arm.lower_limits[2]]  # on the limits: plausible
+    rogue.state_pub.publish(joint_state(stamp, position=edge, velocity=[9.9, -9.9, 0.0]))
+    answer = rogue.answer_for(stamp)
+    assert answer is not None and finite(answer.effort)
+    assert max(abs(v) for v in answer.effort) <= max(controller.law.torque_limit)
+
+
+def test_controller_refuses_wrenches_above_max_wall_force(controller_rig) -> None:
+    controller, rogue = controller_rig
+    limit = controller.max_wall_force
+    rogue.wrench_pub.publish(rogue.wrench(-limit * 1.01))
+    assert wait_for(lambda: controller.dropped_wrenches == 1, TIMEOUT)
+    rogue.wrench_pub.publish(rogue.wrench(-limit * 0.99))  # below: taken, contact
+    time.sleep(0.05)
+    rogue.state_pub.publish(joint_state(70_000_000))
+    assert rogue.answer_for(70_000_000) is not None
+    assert controller.dropped_wrenches == 1 and controller.in_contact
+
+
+def test_simulator_refuses_torques_above_the_effort_limits(sim_rig) -> None:
+    sim, rogue = sim_rig(mode="lockstep", lockstep_timeout=60.0, approach_speed=0.0)
+    now = sim.stamp_ns
+    limit = float(sim._arm.effort_limits[0])
+    for count, effort in enumerate(([limit * 1.001, 0.0, 0.0], [0.0, -1e308, 0.0]), start=1):
+        rogue.command_pub.publish(joint_state(now, (), (), (), effort=effort))
+        assert wait_for(lambda n=count: sim.dropped_commands == n, TIMEOUT), effort
+        assert sim.stamp_ns == now, "an implausible torque stepped the simulator"
+    rogue.command_pub.publish(joint_state(now, (), (), (), effort=[limit, 0.0, 0.0]))
+    assert wait_for(lambda: sim.stamp_ns > now, TIMEOUT), "the limit itself is plausible"
+    assert sim.guard.total == 0
+
+
+# --- an exception inside any kind of callback: handled at the node's edge -----------------
+class Injected(RuntimeError):
+    """The fault these tests inject."""
+
+
+def _raise(*_args: object, **_kwargs: object) -> None:
+    raise Injected("injected fault")
+
+
+def test_exception_in_the_controller_state_callback_answers_zero_torque(
+    controller_rig, monkeypatch
+) -> None:
+    controller, rogue = controller_rig
+    monkeypatch.setattr(controller.law, "compute", _raise)
+    rogue.state_pub.publish(joint_state(80_000_000))
+    answer = rogue.answer_for(80_000_000)
+    assert answer is not None and list(answer.effort) == [0.0, 0.0, 0.0]
+    assert controller.dropped_states == 1 and controller.guard.errors == {"joint_states": 1}
+
+    def failed_state() -> ImpactControllerState | None:
+        with rogue.lock:
+            return next((s for s in rogue.controller_states if stamp_ns(s) == 80_000_000), None)
+
+    assert wait_for(lambda: failed_state() is not None, TIMEOUT)
+    state = failed_state()
+    assert "internal error" in state.status and "injected fault" in state.status
+    assert state.dropped_states == 1 and not state.active
+    monkeypatch.undo()  # the node serves on: the next state gets the law's torque
+    rogue.state_pub.publish(joint_state(81_000_000))
+    good = rogue.answer_for(81_000_000)
+    expected = controller.law.compute(Q, DQ.tolist(), controller.normal).tau_command
+    np.testing.assert_allclose(good.effort, expected, rtol=1e-12)
+
+
+def test_exception_in_the_controller_timer_and_parameter_callbacks(
+    controller_rig, monkeypatch
+) -> None:
+    controller, rogue = controller_rig
+    monkeypatch.setattr(controller, "_check_timeout", _raise)
+    assert wait_for(lambda: controller.guard.errors.get("timeout_timer", 0) >= 2, TIMEOUT)
+    monkeypatch.setattr(controller.law, "set_gains", _raise)
+    results = controller.set_parameters([Parameter("h1", value=3.0)])
+    assert results[0].successful  # validated; applying it failed and was logged
+    assert controller.guard.errors.get("parameters") == 1
+    monkeypatch.undo()
+    rogue.state_pub.publish(joint_state(90_000_000))
+    assert rogue.answer_for(90_000_000) is not None, "the controller stopped serving"
+
+
+def test_exception_in_the_simulator_callbacks_keeps_it_stepping(sim_rig, monkeypatch) -> None:
+    from impact_interfaces.srv import ResetSimulation
+
+    sim, rogue = sim_rig(mode="lockstep", lockstep_timeout=0.2, approach_speed=0.0)
+    # the command callback: the command is dropped and counted
+    monkeypatch.setattr(sim._stepper, "step", _raise)
+    now = sim.stamp_ns
+    rogue.command_pub.publish(joint_state(now, (), (), (), effort=[1.0, 0.0, 0.0]))
+    assert wait_for(lambda: sim.guard.errors.get("joint_commands") == 1, TIMEOUT)
+    assert sim.dropped_commands == 1
+    # the lockstep timer steps with zero torque: it fails too, and is logged
+    assert wait_for(lambda: sim.guard.errors.get("lockstep_timer", 0) >= 1, TIMEOUT)
+    monkeypatch.undo()
+    assert wait_for(lambda: sim.stamp_ns > now, TIMEOUT), "the simulator stopped stepping"
+    # the reset service: success = false with the reason, the state unchanged
+    monkeypatch.setattr(sim, "_check_substep", _raise)
+    client = rogue.create_client(ResetSimulation, "/impact_sim/reset")
+    assert client.wait_for_service(timeout_sec=TIMEOUT)
+    q_before = sim.stepper.q.copy()
+    future = client.call_async(ResetSimulation.Request())
+    assert wait_for(future.done, TIMEOUT)
+    response = future.result()
+    assert not response.success and response.message.startswith("internal error")
+    np.testing.assert_array_equal(sim.stepper.q[:3], q_before[:3])
+    monkeypatch.undo()
+    future = client.call_async(ResetSimulation.Request())
+    assert wait_for(future.done, TIMEOUT) and future.result().success

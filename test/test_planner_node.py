@@ -294,3 +294,25 @@ def test_run_time_parameters(planner: Planner) -> None:
     assert result.successful
     doubled = planner.call(make_request(criterion="k_x_over_m_x"))
     assert doubled.k_x_over_m_x == pytest.approx(2.0 * before.k_x_over_m_x, rel=1e-9)
+
+
+class _Broken:
+    """Stands in for the search and fails inside it, as a bug would."""
+
+    def plan(self, *_args: object, **_kwargs: object) -> None:
+        raise RuntimeError("injected fault")
+
+
+def test_an_exception_inside_the_service_answers_and_the_node_serves_on(
+    planner: Planner, monkeypatch
+) -> None:
+    good = planner.call(make_request())
+    monkeypatch.setattr(planner.node, "_planner", _Broken())
+    failed = planner.call(make_request())
+    assert not failed.success
+    assert failed.message.startswith("internal error") and "injected fault" in failed.message
+    assert planner.node.guard.errors == {"plan_impact": 1}
+    monkeypatch.undo()
+    again = planner.call(make_request())
+    assert again.success
+    np.testing.assert_array_equal(again.configuration.position, good.configuration.position)

@@ -54,7 +54,7 @@ class JointStateReader:
         if outside.size:
             i = int(outside[0])
             raise InvalidMessage(
-                f"{field} of {self.joint_names[i]} = {values[i]!r} is outside "
+                f"{field} of {self.joint_names[i]} = {float(values[i])!r} is outside "
                 f"[{lo[i]:g}, {hi[i]:g}]"
             )
 
