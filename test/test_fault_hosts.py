@@ -135,10 +135,11 @@ def test_simulator_and_controller_on_two_hosts_close_the_loop(link, tmp_path) ->
         log_path=tmp_path / "controller.log",
         wrapper=net.wrapper(net.ctl),
     )
+    probe_log = open(tmp_path / "probe.log", "wb")  # noqa: SIM115 - closed with the process
     probe = subprocess.Popen(
         [*net.wrapper(net.sim), sys.executable, __file__, str(out), str(PROBE_SECONDS)],
         env={**os.environ, **env["sim"]},
-        stdout=open(tmp_path / "probe.log", "wb"),  # noqa: SIM115 - closed with the process
+        stdout=probe_log,
         stderr=subprocess.STDOUT,
     )
     try:
@@ -159,7 +160,7 @@ def test_simulator_and_controller_on_two_hosts_close_the_loop(link, tmp_path) ->
         if probe.poll() is None:
             probe.kill()
         probe.wait()
-        probe.stdout and probe.stdout.close()
+        probe_log.close()
     logs = {p.name: p.read_text()[-1500:] for p in tmp_path.glob("*.log")}
     assert probe.returncode == 0 and out.exists(), logs
     assert pinger.returncode == 0, (pinger.stdout[-1500:], pinger.stderr[-1500:])
