@@ -146,14 +146,13 @@ def test_peak_penetration_falls_as_h1_grows(loop: Loop) -> None:
     assert peaks[-1] < 0.6 * peaks[0]
 
 
-def test_large_h1_stays_sunk(loop: Loop) -> None:
-    """Large net damping takes the rebound out: the tip comes to rest at the wall.
+def test_large_h1_takes_out_the_rebound_but_the_tip_still_leaves(loop: Loop) -> None:
+    """Large net damping takes the rebound out, yet the tip does not stay sunk (README).
 
     The 1-D model (eq. 35) predicts no separation at all once a_x > 2 sqrt(c_x) (h1 ≳ 4.4 here).
-    The full planar arm on a frictionless wall does leave the wall after ≈ 25 ms even then,
-    through the tangential coupling of A (an independent linearised joint-space ODE of the same
-    arm agrees, see the closing note of issue 4), but only by a hair: the rebound distance is a
-    small fraction of the undamped one, where the tip bounces off.
+    The full planar arm on a frictionless wall does leave the wall even then, through the
+    tangential coupling of A, but only by a hair: the rebound distance is a small fraction of
+    the undamped one, where the tip bounces off.
     """
     bouncing = loop.run(0.0, 1.0, run_time=0.1)
     sunk = loop.run(10.0, 1.0, run_time=0.1)
@@ -163,6 +162,9 @@ def test_large_h1_stays_sunk(loop: Loop) -> None:
     assert rebound_sunk < 0.05 * rebound_free, (rebound_sunk, rebound_free)
     # and in contact at least as long as the bouncing tip
     assert sunk.in_contact.sum() >= bouncing.in_contact.sum()
+    # but it does leave: contact ends within the run, not the paper's "stays sunk"
+    first = int(np.argmax(sunk.in_contact))
+    assert sunk.in_contact[first] and not sunk.in_contact[first:].all()
 
 
 def test_h2_matters_far_less_than_h1(loop: Loop) -> None:

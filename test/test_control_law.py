@@ -191,6 +191,16 @@ def test_saturation_random_cases_respect_limits_and_order() -> None:
         assert sat.null_scale == 0.0 or sat.net_scale == 1.0  # null goes first
         if sat.saturated:  # nothing was given up that could have been kept
             assert np.any(np.abs(cmd) >= limits * (1 - 1e-9))
+            # the scale given up is the largest that fits: a little more breaks a limit
+            more = 1e-6
+            if sat.net_scale == 1.0:
+                bigger = net + (sat.null_scale + more) * null
+            else:
+                bigger = (sat.net_scale + more) * net
+            assert np.any(np.abs(bigger) > limits), (sat.net_scale, sat.null_scale)
+        else:
+            assert sat.net_scale == 1.0 and sat.null_scale == 1.0
+            np.testing.assert_allclose(cmd, net + null, rtol=1e-12)
 
 
 def test_saturation_rejects_bad_input() -> None:

@@ -317,7 +317,11 @@ def test_best_effort_command_loss_keeps_the_loop_stable(ros_context, spinner_fac
     assert relay.dropped > 20 and relay.forwarded > 100
     # every lost command shows as a zero-torque (timeout) step; late answers add to it
     assert sim.timeout_steps >= relay.dropped - 2, (sim.timeout_steps, relay.dropped)
-    assert contacts[-1].timeout_steps == sim.timeout_steps or contacts[-1].timeout_steps > 0
+    # the published counter is the node's, sampled: never decreasing, never ahead of the node,
+    # and it saw most of the losses (the last ones may fall after the copy was taken)
+    published = [c.timeout_steps for c in contacts]
+    assert published == sorted(published)
+    assert relay.dropped // 2 <= published[-1] <= sim.timeout_steps, (published[-1], relay.dropped)
     assert not sim.stepper.diverged and all(
         finite((c.penetration, c.normal_force)) for c in contacts
     )

@@ -9,6 +9,7 @@ is readable and the folder is marked incomplete.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import signal
 import subprocess
@@ -16,11 +17,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from impact_common.testing import domain_env
+from impact_dynamics import ArmModel
 
 TOPICS = {
     "/joint_states",
@@ -124,13 +127,31 @@ def test_summary_numbers_follow_physics(reduced_run):
     fig6 = sorted(summary["experiments"]["fig6"], key=lambda r: r["h1"])
     undamped = fig6[0]
     assert undamped["h1"] == 0.0
-    # No damping: v0 sqrt(m/K) with the mass the frictionless wall feels (within 1 %).
-    m = undamped["indices"]["effective_mass"]
+    # No damping: v0 sqrt(m/K) with the mass the frictionless wall feels, 1/(uᵀ J H⁻¹ Jᵀ u)
+    # at the paper's configuration, from Pinocchio here, not from the job (within 1 %).
+    arm = ArmModel()
+    kin = arm.kinematics(np.radians(undamped["q_deg"]))
+    u = np.array([1.0, 0.0])  # the paper's wall: n = (−1, 0)
+    m = 1.0 / float(u @ kin.J @ kin.H_inv @ kin.J.T @ u)
+    assert m == pytest.approx(4.465, abs=1e-3)
     expected = 0.1 * (m / 1e5) ** 0.5
     assert undamped["measured"]["peak_penetration"] == pytest.approx(expected, rel=0.01)
     peaks = [r["measured"]["peak_penetration"] for r in fig6]
     assert peaks == sorted(peaks, reverse=True)
-    assert {c["verdict"] for c in summary["claims"]} <= {"held", "not held"}
+    # Each verdict follows from the measured numbers, recomputed here.
+    verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
+    (monotonic,) = [v for k, v in verdicts.items() if k.startswith("Increasing h1")]
+    decreasing = all(a > b for a, b in itertools.pairwise(peaks))
+    assert monotonic == ("held" if decreasing else "not held")
+    planner = {
+        r["name"]: r["measured"]["peak_penetration"] for r in summary["experiments"]["planner"]
+    }
+    paper = planner["planner_paper_configuration"]
+    for criterion, words in (("a_x", "a_x reduces"), ("peak_penetration", "least predicted")):
+        (verdict,) = [v for k, v in verdicts.items() if words in k]
+        better = planner[f"planner_{criterion}_optimum"] < paper
+        assert verdict == ("held" if better else "not held"), (criterion, verdict)
+    assert set(verdicts.values()) <= {"held", "not held"}
 
 
 #: Walls other than the paper's (its wall is the reduced run above): an oblique one in front of

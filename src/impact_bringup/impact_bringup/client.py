@@ -10,7 +10,7 @@ from __future__ import annotations
 import struct
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -300,8 +300,3 @@ class SuiteClient(Node):
         for messages in window.messages.values():
             messages.sort(key=lambda m: m.stamp_ns)
         return window
-
-
-def node_names_seen(node: Node) -> Sequence[str]:
-    """Names of the nodes this node currently discovers."""
-    return node.get_node_names()

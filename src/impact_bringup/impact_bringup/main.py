@@ -43,7 +43,7 @@ from impact_bringup.experiments import (
 from impact_bringup.figures import write_figures
 from impact_bringup.recording import McapRecorder
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
-from impact_common.testing import Spinner, wait_for
+from impact_common.background import Spinner, wait_for
 from impact_dynamics import ArmModel
 from impact_dynamics.self_motion import PlanningError, SelfMotionPlanner
 
