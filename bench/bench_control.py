@@ -70,11 +70,11 @@ def bench_law(quick: bool) -> list[dict]:
     import pinocchio as pin
 
     from impact_control.law import ImpactControlLaw
-    from impact_dynamics import ArmModel
+    from impact_dynamics import ArmModel, paper
 
     arm = ArmModel()
     law = ImpactControlLaw(arm, torque_limit=(1000.0,) * 3)
-    q = np.radians([60.0, -60.0, -60.0])
+    q = np.radians(paper.TEST_Q_DEG)
     dq = [0.02, -0.06, 0.17]
     dq_np = np.array(dq)
     kd = np.array(law.kd)

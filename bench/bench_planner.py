@@ -23,9 +23,11 @@ import time
 import numpy as np
 from bench_common import cli
 
+from impact_dynamics import paper
+
 POINT = (1.5, 0.5)
-NORMAL = (-1.0, 0.0)
-KD = (200.0, 150.0, 100.0)
+NORMAL = paper.WALL_NORMAL
+KD = paper.KD
 TARGET_MS = 10.0
 
 

@@ -35,6 +35,8 @@ from pathlib import Path
 import numpy as np
 from bench_common import row, table
 
+from impact_dynamics import paper
+
 N_JOINTS = 3
 
 
@@ -186,7 +188,7 @@ def _round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[
     executor.add_node(node)
     state = JointState()
     state.name = [f"joint{i + 1}" for i in range(N_JOINTS)]
-    state.position = array("d", np.radians([60.0, -60.0, -60.0]).tolist())
+    state.position = array("d", np.radians(paper.TEST_Q_DEG).tolist())
     state.velocity = array("d", [0.02, -0.06, 0.17])
     state.effort = array("d", [0.0] * N_JOINTS)
     wrench = WrenchStamped()

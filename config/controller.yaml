@@ -12,5 +12,7 @@ impact_controller:
     release_time: 0.05                   # out of contact this long -> free motion [s, stamp time]
     state_timeout: 0.5                   # no valid state this long -> one zero command [s, steady]
     default_normal: [-1.0, 0.0]          # wall normal for a_x before any contact (outward)
+    max_joint_speed: 0.0                 # [rad/s] faster states are dropped; 0: the URDF's limits
+    max_wall_force: 10000.0              # [N] larger wrenches are dropped
     urdf_path: ""                        # empty: the paper's arm
     use_sim_time: false                  # true when the simulator publishes /clock

@@ -14,9 +14,12 @@ impact_sim:
     publish_period: 0.001                        # [s] one step: 1 kHz
     substep: 0.0001                              # [s] RK4 step; must divide publish_period
     mode: realtime                               # realtime | lockstep
+    command_reliability: best_effort             # /joint_commands QoS: reliable | best_effort
     real_time_factor: 1.0                        # realtime: sim seconds per wall second
     command_timeout: 0.005                       # [s sim time] realtime: older command -> zero torque
     lockstep_timeout: 0.05                       # [s wall] lockstep: no command -> step with zero torque
     max_penetration: 0.05                        # [m] divergence guard
+    max_joint_speed: 0.0                         # [rad/s] faster resets are refused; 0: the URDF's limits
     urdf_path: ""                                # empty: the installed config/arm.urdf
+    realtime_priority: 0                         # realtime: SCHED_FIFO priority 1..99 of the timer thread (0: normal)
     rate_report_period: 5.0                      # [s wall] realtime: how often the achieved rate is logged

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
-from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
+from impact_dynamics import ArmModel, paper, planar_3r_from_arm, predict_impact, unit_direction
 from impact_dynamics.self_motion import indices_batch
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.contact import Wall
@@ -43,10 +43,10 @@ class JobConfig:
     """Parameters of one main-job run (SI units, radians unless the name says ``_deg``)."""
 
     experiments: tuple[str, ...] = EXPERIMENTS
-    wall_point: tuple[float, float] = (2.0, 0.0)
-    wall_normal: tuple[float, float] = (-1.0, 0.0)
-    approach_speed: float = 0.1
-    paper_q_deg: tuple[float, float, float] = (60.0, -60.0, -60.0)  # Figs. 4-6, planner baseline
+    wall_point: tuple[float, float] = paper.WALL_POINT
+    wall_normal: tuple[float, float] = paper.WALL_NORMAL
+    approach_speed: float = paper.APPROACH_SPEED
+    paper_q_deg: tuple[float, float, float] = paper.TEST_Q_DEG  # Figs. 4-6, planner baseline
     fig4_h1: tuple[float, ...] = (0.0, 1.0, 5.0, 20.0)
     h1_values: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
     h2_values: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0)
@@ -54,8 +54,8 @@ class JobConfig:
     fig6_h2: float = 1.0
     sweep_points: int = 20
     duration: float = 0.1
-    kd: tuple[float, float, float] = (200.0, 150.0, 100.0)
-    wall_stiffness: float = 1e5
+    kd: tuple[float, float, float] = paper.KD
+    wall_stiffness: float = paper.WALL_STIFFNESS
 
     def planned_impacts(self) -> int:
         """How many impacts the chosen experiments run (for progress)."""

@@ -48,7 +48,7 @@ from impact_common.params import (
     positive,
 )
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel
+from impact_dynamics import ArmModel, paper
 from impact_interfaces.msg import ImpactControllerState
 
 from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
@@ -77,21 +77,21 @@ RUNTIME_GAINS = ("kd", "h1", "h2", "torque_limit")
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "kd",
-        [200.0, 150.0, 100.0],
+        list(paper.KD),
         "diagonal of K_D [N m s/rad] (eq. 16, Table 1)",
         read_only=False,
         checks=(length(N_JOINTS), positive, at_most(MAX_KD)),
     ),
     ParamSpec(
         "h1",
-        1.0,
+        paper.H1,
         "net damping scale (eq. 18)",
         read_only=False,
         checks=(non_negative, at_most(MAX_SCALE)),
     ),
     ParamSpec(
         "h2",
-        1.0,
+        paper.H2,
         "null damping scale (eq. 19)",
         read_only=False,
         checks=(non_negative, at_most(MAX_SCALE)),

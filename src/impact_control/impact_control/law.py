@@ -25,13 +25,13 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from impact_dynamics import ArmModel
+from impact_dynamics import ArmModel, paper
 from impact_dynamics.closed_form_2d import damping_cycle_2d
 from impact_dynamics.operational import SINGULAR_CONDITION
 from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
 
 #: The wall normal assumed before any contact was seen: a wall facing −x (paper Figure 3).
-DEFAULT_NORMAL: tuple[float, float] = (-1.0, 0.0)
+DEFAULT_NORMAL: tuple[float, float] = paper.WALL_NORMAL
 
 ACTIVATIONS = ("on_contact", "always")
 
@@ -116,7 +116,7 @@ class ImpactControlLaw:
         self,
         arm: ArmModel,
         *,
-        kd: Sequence[float] = (200.0, 150.0, 100.0),
+        kd: Sequence[float] = paper.KD,
         h1: float = 1.0,
         h2: float = 1.0,
         torque_limit: Sequence[float] | None = None,

@@ -11,6 +11,7 @@ and radians. Modules:
 - :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle.
 """
 
+from . import paper
 from .arm import ArmModel, Kinematics, default_urdf_path
 from .damping import TorqueSplit, damping_torque, scaled_damping_torque, split_net_null
 from .impact_1d import ImpactPrediction, predict_impact
@@ -53,6 +54,7 @@ __all__ = [
     "effective_stiffness_ratio",
     "inverse_task_mass",
     "operational_inertia",
+    "paper",
     "planar_3r_from_arm",
     "predict_impact",
     "scaled_damping_torque",

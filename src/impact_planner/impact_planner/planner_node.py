@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from impact_common.guard import CallbackGuard
 from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel
+from impact_dynamics import ArmModel, paper
 from impact_dynamics.self_motion import (
     DEFAULT_CANDIDATES,
     DEFAULT_SAMPLES,
@@ -73,28 +73,28 @@ def _greater_than(limit: float) -> Check:
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "kd",
-        [200.0, 150.0, 100.0],
+        list(paper.KD),
         "K_D diagonal [N m s/rad] (Table 1) used for a_x and k_x/m_x",
         read_only=False,
         checks=(length(3), positive),
     ),
     ParamSpec(
         "wall_stiffness",
-        100000.0,
+        paper.WALL_STIFFNESS,
         "default wall stiffness K_e [N/m] when a request gives 0",
         read_only=False,
         checks=(positive,),
     ),
     ParamSpec(
         "approach_speed",
-        0.1,
+        paper.APPROACH_SPEED,
         "default approach speed v0 along -n [m/s] when a request gives 0",
         read_only=False,
         checks=(positive,),
     ),
     ParamSpec(
         "h1",
-        1.0,
+        paper.H1,
         "default net damping scale h1 (eq. 18) when a request gives 0",
         read_only=False,
         checks=(positive,),

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from impact_dynamics import ArmModel
+from impact_dynamics import ArmModel, paper
 
 from .accuracy import reference_impact, simulated_impact
 from .contact import Wall
 from .stepper import Stepper, validate_reset
 
-PAPER_Q = np.radians([60.0, -60.0, -60.0])
+PAPER_Q = np.radians(paper.TEST_Q_DEG)
 
 CASES = (
     ("ideal spring, paper start (tip on the wall, 0.1 m/s)", 2.0, 0.1, "ideal_spring", {}),

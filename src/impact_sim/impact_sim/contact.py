@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impact_dynamics import paper
+
 CONTACT_MODELS: tuple[str, ...] = ("ideal_spring", "kelvin_voigt", "hunt_crossley")
 
 #: Largest ω·h at which classical RK4 keeps the contact oscillation accurate (amplitude error per
@@ -58,7 +60,7 @@ class Wall:
 
     point: tuple[float, float]
     normal: tuple[float, float]
-    stiffness: float = 1e5
+    stiffness: float = paper.WALL_STIFFNESS
     model: str = "ideal_spring"
     damping: float = 0.0
     hunt_crossley_damping: float = 0.0

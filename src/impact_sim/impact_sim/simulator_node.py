@@ -57,7 +57,7 @@ from impact_common.params import (
     positive,
 )
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel, inverse_task_mass
+from impact_dynamics import ArmModel, inverse_task_mass, paper
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
@@ -85,24 +85,26 @@ def _nonzero_vector(value: Any) -> str | None:
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "initial_position_deg",
-        [60.0, -60.0, -60.0],
+        list(paper.TEST_Q_DEG),
         "joint angles at start and for resets without a position [deg]",
         checks=(length(3), finite),
     ),
     ParamSpec(
         "approach_speed",
-        0.1,
+        paper.APPROACH_SPEED,
         "tip speed along -n at start [m/s], net motion only (theta_dot = J_H+ v u)",
         checks=(non_negative,),
     ),
-    ParamSpec("wall_point", [2.0, 0.0], "a point on the wall [m]", checks=(length(2), finite)),
+    ParamSpec(
+        "wall_point", list(paper.WALL_POINT), "a point on the wall [m]", checks=(length(2), finite)
+    ),
     ParamSpec(
         "wall_normal",
-        [-1.0, 0.0],
+        list(paper.WALL_NORMAL),
         "outward normal of the wall, toward the arm (normalised)",
         checks=(length(2), finite, _nonzero_vector),
     ),
-    ParamSpec("wall_stiffness", 1e5, "K_e [N/m]", checks=(positive,)),
+    ParamSpec("wall_stiffness", paper.WALL_STIFFNESS, "K_e [N/m]", checks=(positive,)),
     ParamSpec(
         "contact_model",
         "ideal_spring",
