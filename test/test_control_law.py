@@ -124,11 +124,10 @@ def test_singular_configuration_uses_damped_inverse(arm: ArmModel) -> None:
     assert out.damped
     values = [*out.tau_command, *out.tau_net, *out.tau_null, out.a_x, out.effective_mass]
     assert all(math.isfinite(v) for v in values)
-    # the same damping through the numpy reference
+    # the same damping rule through the numpy reference
     kin = arm.kinematics(q)
-    lam_max = float(np.max(np.linalg.eigvalsh(kin.J @ kin.H_inv @ kin.J.T)))
     op = operational_inertia(
-        kin.J, kin.H_inv, damping=lam_max / law.max_condition, max_condition=law.max_condition
+        kin.J, kin.H_inv, allow_damping=True, max_condition=law.max_condition
     )
     ref = split_net_null(
         damping_torque(np.array(KD), np.array([0.3, -0.2, 0.5])), kin.J, op.J_H_pinv

@@ -23,7 +23,7 @@ import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
-from .operational import SINGULAR_CONDITION
+from .operational import SINGULAR_CONDITION, damping_lambda2
 
 
 class DampingCycle2D(NamedTuple):
@@ -100,9 +100,7 @@ def damping_cycle_2d(
     condition = lam_max / lam_min if lam_min > 0.0 else math.inf
     damped = not condition <= max_condition
     if damped:
-        lam2 = max(lam_max, 0.0) / max_condition
-        if lam2 <= 0.0:
-            lam2 = 1.0 / max_condition
+        lam2 = damping_lambda2(lam_max, max_condition)
         a_d, d_d = a + lam2, d + lam2
     else:
         a_d, d_d = a, d

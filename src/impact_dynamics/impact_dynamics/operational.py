@@ -48,11 +48,22 @@ def inverse_task_mass(J: np.ndarray, H_inv: np.ndarray) -> np.ndarray:
     return J @ H_inv @ J.T
 
 
+def damping_lambda2(largest_eigenvalue: float, max_condition: float) -> float:
+    """λ² [1/kg] of the damped inverse (M⁻¹ + λ² I)⁻¹ of an ill-conditioned M⁻¹.
+
+    The one damping rule of the suite: λ² = λ_max(M⁻¹) / max_condition, so the damped matrix's
+    condition stays near ``max_condition`` whatever the arm's scale; 1/max_condition when M⁻¹
+    vanishes altogether.
+    """
+    lam2 = max(float(largest_eigenvalue), 0.0) / max_condition
+    return lam2 if lam2 > 0.0 else 1.0 / max_condition
+
+
 def operational_inertia(
     J: np.ndarray,
     H_inv: np.ndarray,
     *,
-    damping: float | None = None,
+    allow_damping: bool = False,
     max_condition: float = SINGULAR_CONDITION,
 ) -> OperationalInertia:
     """Task-space mass M and J_H⁺ (eqs. 6, 8).
@@ -60,8 +71,8 @@ def operational_inertia(
     Args:
         J: m×n tip Jacobian [m/rad].
         H_inv: n×n inverse joint inertia [1/(kg m²)].
-        damping: when given, ill-conditioned M⁻¹ (condition above ``max_condition``) is inverted
-            as (M⁻¹ + λ² I)⁻¹ with λ² = ``damping`` [1/kg] instead of raising.
+        allow_damping: invert an ill-conditioned M⁻¹ (condition above ``max_condition``) as
+            (M⁻¹ + λ² I)⁻¹ with λ² of :func:`damping_lambda2` instead of raising.
         max_condition: threshold on cond(M⁻¹).
 
     Raises:
@@ -74,11 +85,12 @@ def operational_inertia(
     condition = float(np.linalg.cond(M_inv))
     damped = not np.isfinite(condition) or condition > max_condition
     if damped:
-        if damping is None:
+        if not allow_damping:
             raise SingularConfigurationError(
                 f"singular configuration: cond(J H^-1 J^T) = {condition:.3g} > {max_condition:.3g}"
             )
-        M = np.linalg.inv(M_inv + damping * np.eye(M_inv.shape[0]))
+        lam2 = damping_lambda2(float(np.linalg.eigvalsh(M_inv)[-1]), max_condition)
+        M = np.linalg.inv(M_inv + lam2 * np.eye(M_inv.shape[0]))
     else:
         M = np.linalg.inv(M_inv)
     M = 0.5 * (M + M.T)

@@ -20,6 +20,7 @@ from impact_dynamics import (
     split_net_null,
     task_space_damping,
 )
+from impact_dynamics.operational import SINGULAR_CONDITION, damping_lambda2
 
 KD = np.array([200.0, 150.0, 100.0])
 PAPER_Q = np.deg2rad([60.0, -60.0, -60.0])
@@ -215,8 +216,13 @@ def test_singular_configuration_raises_or_damps(arm):
     k = arm.kinematics(np.zeros(3))  # arm stretched out: J has rank 1
     with pytest.raises(SingularConfigurationError, match="singular"):
         operational_inertia(k.J, k.H_inv)
-    damped = operational_inertia(k.J, k.H_inv, damping=1e-3)
+    damped = operational_inertia(k.J, k.H_inv, allow_damping=True)
     assert damped.damped and np.all(np.isfinite(damped.M)) and np.all(np.isfinite(damped.J_H_pinv))
+    # the damping rule: (M⁻¹ + λ² I)⁻¹ with λ² = λ_max / max_condition
+    lam_max = float(np.linalg.eigvalsh(damped.M_inv)[-1])
+    expected = np.linalg.inv(damped.M_inv + lam_max / SINGULAR_CONDITION * np.eye(2))
+    np.testing.assert_allclose(damped.M, expected, rtol=1e-12)
+    assert damping_lambda2(0.0, 1e4) == pytest.approx(1e-4)  # M⁻¹ = 0: still invertible
 
 
 def test_bad_inputs_raise_value_error(arm):
