@@ -11,6 +11,10 @@ if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
   case ":${CMAKE_PREFIX_PATH:-}:" in *":$VIRTUAL_ENV:"*) ;; *)
     export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}";; esac
 fi
+# One BLAS thread: the suite's linear algebra is on matrices of 3 to 7 rows, where OpenBLAS's
+# thread pool only costs (measured on this shared 2-core machine: scipy's 7x7 matrix exponential
+# 37 us single-threaded, 140-1900 us with the default pool under load).
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 mkdir -p "$_impact_root/log"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$_impact_root/log/ros}"
 if [ "${1:-}" != "--no-install" ]; then

@@ -12,6 +12,16 @@ geometry_msgs/Point wall_point  # a point on the wall surface [m]
 geometry_msgs/Vector3 wall_normal  # outward unit normal of the wall
 float64 wall_stiffness          # K_e [N/m]
 
+# The largest penetration and force reached *within* the step that ended at this state (from
+# the simulator's RK4 substeps, refined between them by the cubic Hermite through x and its
+# rate), not only at its end: a 1 ms sample misses the top of a pulse lasting a few ms. For a
+# reset state (no step integrated) they are the current values at the stamp.
+float64 peak_penetration        # [m] (< 0 when the tip stayed outside the wall)
+float64 peak_penetration_time   # simulated time of that peak [s], the clock of header.stamp
+float64 peak_force              # [N]: exact for the ideal spring (f at the penetration peak);
+                                # rate-dependent walls: the largest of that and the substeps
+float64 peak_force_time         # [s], the clock of header.stamp
+
 bool diverged                   # the divergence guard stopped integration
 string status                   # human-readable state ("ok", or why integration stopped)
 

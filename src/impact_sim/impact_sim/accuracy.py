@@ -10,6 +10,7 @@ inside one integration step. Both sides report the same :class:`ImpactMetrics` o
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -180,3 +181,100 @@ def simulated_impact(
         r = stepper.reading()
         t[i], x[i], v[i] = stepper.time, r.penetration, r.normal_velocity
     return metrics_from_samples(t, x, v)
+
+
+def reference_controlled_impact(
+    arm: ArmModel,
+    wall: Wall,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    torque: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    *,
+    period: float = 1e-3,
+    t_end: float = 0.1,
+    rtol: float = 1e-12,
+    atol: float = 1e-14,
+) -> ImpactMetrics:
+    """Metrics of the first impact under a sampled controller, by DOP853 with event detection.
+
+    Every ``period`` [s] the torque ``torque(q, dq)`` [N m] is evaluated at the current state
+    and held until the next sample (the 1 kHz controller in lockstep with the simulator). Each
+    period is integrated separately, the wall force switched on and off at the events x = 0,
+    so neither the torque change nor the non-smooth wall force sits inside an integration step.
+    The full nonlinear dynamics (eq. 21 with the wall force) through ArmModel's
+    ``forward_dynamics``, ``jacobian`` and ``tip_position``: no code shared with the stepper.
+
+    Raises:
+        RuntimeError: an integration failed, or no contact or no peak before ``t_end``.
+    """
+    from scipy.integrate import solve_ivp
+
+    n = arm.n
+    normal = np.asarray(wall.normal)
+
+    def penetration(y: np.ndarray) -> float:
+        return wall.penetration(arm.tip_position(y[:n]))
+
+    def rate(y: np.ndarray) -> float:
+        return wall.penetration_rate(arm.jacobian(y[:n]) @ y[n:])
+
+    def rhs(in_contact: bool, tau: np.ndarray):
+        def f(_t: float, y: np.ndarray) -> np.ndarray:
+            q, dq = y[:n], y[n:]
+            force = None
+            if in_contact:
+                force = wall.force(max(penetration(y), 0.0), rate(y)) * normal
+            return np.concatenate([dq, arm.forward_dynamics(q, dq, tau, force)])
+
+        return f
+
+    def crossing(_t: float, y: np.ndarray) -> float:
+        return penetration(y)
+
+    crossing.terminal = True
+
+    def peak(_t: float, y: np.ndarray) -> float:
+        return rate(y)
+
+    peak.terminal = False
+    peak.direction = -1.0
+
+    y = np.concatenate([q0, dq0]).astype(float)
+    t = 0.0
+    contact = penetration(y) >= 0.0 and rate(y) > 0.0
+    start = 0.0 if contact else math.nan
+    x_peak, t_peak = (penetration(y), 0.0) if contact else (-math.inf, math.nan)
+    for k in range(round(t_end / period)):
+        tau = np.asarray(torque(y[:n], y[n:]), dtype=float)
+        t_next = (k + 1) * period
+        while t < t_next:
+            crossing.direction = -1.0 if contact else 1.0
+            sol = solve_ivp(
+                rhs(contact, tau),
+                (t, t_next),
+                y,
+                method="DOP853",
+                rtol=rtol,
+                atol=atol,
+                events=(crossing, peak) if contact else crossing,
+            )
+            if sol.status < 0:
+                raise RuntimeError(f"reference integration failed: {sol.message}")
+            if contact:
+                for tp, yp in zip(sol.t_events[1], sol.y_events[1], strict=True):
+                    if penetration(yp) > x_peak:
+                        x_peak, t_peak = penetration(yp), float(tp)
+                x_end = penetration(sol.y[:, -1])
+                if x_end > x_peak:
+                    x_peak, t_peak = x_end, float(sol.t[-1])
+            if sol.status == 1:  # crossed x = 0: switch the wall force
+                t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
+                if contact:
+                    return ImpactMetrics(x_peak, t_peak, start, t)
+                contact, start = True, t
+                x_peak, t_peak = 0.0, t
+            else:
+                t, y = t_next, sol.y[:, -1]
+    if not contact or not math.isfinite(t_peak):
+        raise RuntimeError(f"no impact before t = {t_end} s")
+    return ImpactMetrics(x_peak, t_peak, start, math.nan)

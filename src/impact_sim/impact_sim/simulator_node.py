@@ -299,6 +299,11 @@ class SimulatorNode(Node):
         contact.wall_point.x, contact.wall_point.y = wall.point
         contact.wall_normal.x, contact.wall_normal.y = wall.normal
         contact.wall_stiffness = wall.stiffness
+        peak = s.step_peak()
+        contact.peak_penetration = peak.penetration
+        contact.peak_penetration_time = peak.time
+        contact.peak_force = peak.force
+        contact.peak_force_time = peak.force_time
         contact.diverged = s.diverged
         contact.status = s.status
         contact.dropped_commands = self.dropped_commands

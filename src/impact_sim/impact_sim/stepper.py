@@ -9,6 +9,13 @@ in fixed substeps (0.1 ms by default), the torque τ held constant over the peri
 hold). A divergence guard refuses a period that ends non-finite or deeper than
 ``max_penetration`` and keeps the last valid state. No ROS import here.
 
+Besides the state at the end of each period, a step records the largest penetration reached
+*within* it (:class:`StepPeak`): x and ẋ at every substep, and between the two substeps where ẋ
+turns from positive to non-positive the maximum of the cubic Hermite through their x and ẋ
+(:func:`impact_dynamics.hermite.hermite_peak`; error ≈ (ωh)⁴/384 of the peak for a contact
+oscillation ω at substep h, about 1e-7 here). A 1 ms sample misses the top of a pulse that
+lasts a few milliseconds; this does not.
+
 Two implementations of the same RK4 period: for a planar 3R chain (the paper's arm) the stage
 arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
 :class:`impact_dynamics.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
@@ -23,11 +30,13 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, operational_inertia
+from impact_dynamics.hermite import hermite_peak
 from impact_dynamics.planar_tip import PlanarTip3R
 
 from .contact import Wall
@@ -64,6 +73,23 @@ class ContactReading:
     def in_contact(self) -> bool:
         """True while the tip is inside the wall."""
         return self.penetration > 0.0
+
+
+class StepPeak(NamedTuple):
+    """The largest penetration and wall force within one step (a named tuple, built at 1 kHz).
+
+    Attributes:
+        penetration: largest x reached within the step [m] (may be < 0: no contact).
+        time: when [s] (simulated time, the clock of :attr:`Stepper.time`).
+        force: largest wall force f within the step [N]: f at the penetration peak for the
+            ideal spring (exact), else the largest of that and the substep samples.
+        force_time: when [s].
+    """
+
+    penetration: float
+    time: float
+    force: float
+    force_time: float
 
 
 def substeps_per_period(period: float, substep: float) -> int:
@@ -135,6 +161,8 @@ class Stepper:
         self.steps = 0
         self.diverged = False
         self.status = "ok"
+        self._peak: StepPeak | None = None
+        self._samples: tuple[list[float], list[float]] = ([], [])
 
     @property
     def uses_closed_form(self) -> bool:
@@ -171,6 +199,7 @@ class Stepper:
         self.tau = np.zeros(self.arm.n)
         self.diverged = False
         self.status = "ok"
+        self._peak = None
 
     # --- dynamics -------------------------------------------------------------------------
     def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -235,6 +264,10 @@ class Stepper:
         h6 = h / 6.0
         q0, q1, q2 = self.q.tolist()
         d0, d1, d2 = self.dq.tolist()
+        # x and ẋ at the start and after every substep, for the peak within the step
+        px, py, j0, j1, j2 = tip_and_jn(q0, q1, q2, n0, n1)
+        xs = [n0 * (w0 - px) + n1 * (w1 - py)]
+        vs = [-(j0 * d0 + j1 * d1 + j2 * d2)]
         for _ in range(self.n_substeps):
             a10, a11, a12 = acc(q0, q1, q2, d0, d1, d2)
             v20, v21, v22 = d0 + h2 * a10, d1 + h2 * a11, d2 + h2 * a12
@@ -249,7 +282,52 @@ class Stepper:
             d0 += h6 * (a10 + 2.0 * (a20 + a30) + a40)
             d1 += h6 * (a11 + 2.0 * (a21 + a31) + a41)
             d2 += h6 * (a12 + 2.0 * (a22 + a32) + a42)
+            px, py, j0, j1, j2 = tip_and_jn(q0, q1, q2, n0, n1)
+            xs.append(n0 * (w0 - px) + n1 * (w1 - py))
+            vs.append(-(j0 * d0 + j1 * d1 + j2 * d2))
+        self._samples = (xs, vs)
         return np.array((q0, q1, q2)), np.array((d0, d1, d2))
+
+    def _penetration_and_rate(self, q: np.ndarray, dq: np.ndarray) -> tuple[float, float]:
+        """x [m] and ẋ [m/s] at θ, θ̇ (Pinocchio; the numpy version's read-out)."""
+        J = pin.computeFrameJacobian(
+            self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        p = self._data.oMf[self._frame].translation
+        n0, n1 = self._n0, self._n1
+        x = n0 * (self._w0 - p[self._ax0]) + n1 * (self._w1 - p[self._ax1])
+        rate = -float((n0 * J[self._ax0] + n1 * J[self._ax1]) @ dq)
+        return float(x), rate
+
+    def _peak_of_samples(self, xs: list[float], vs: list[float], start: float) -> StepPeak:
+        """The :class:`StepPeak` of one step from x, ẋ at its substeps (start time [s])."""
+        h = self.substep
+        best, at = xs[0], 0.0
+        for i in range(len(xs) - 1):
+            x0, v0, x1, v1 = xs[i], vs[i], xs[i + 1], vs[i + 1]
+            if v0 > 0.0 >= v1:
+                s, x_peak = hermite_peak(x0, v0, x1, v1, h)
+                if x_peak > best:
+                    best, at = x_peak, i + s
+            if x1 > best:
+                best, at = x1, float(i + 1)
+        wall = self._wall
+        force, force_at = wall.force(best, 0.0), at
+        if self._uses_rate:  # the peak of f(x, ẋ) is not the peak of x: the samples
+            for i, (x, v) in enumerate(zip(xs, vs, strict=True)):
+                f = wall.force(x, v)
+                if f > force:
+                    force, force_at = f, float(i)
+        return StepPeak(best, start + at * h, force, start + force_at * h)
+
+    def step_peak(self) -> StepPeak:
+        """The largest penetration and force within the last step (at the current state and
+        time when no step was integrated since :meth:`set_state`, or the last one diverged)."""
+        if self._peak is not None:
+            return self._peak
+        x, rate = self._penetration_and_rate(self.q, self.dq)
+        force = self._wall.force(x, rate)
+        return StepPeak(x, self.time, force, self.time)
 
     def step(self, tau: np.ndarray) -> None:
         """Advance one period with the torque τ [N m] held; time advances even when diverged.
@@ -263,12 +341,19 @@ class Stepper:
         if self.diverged:
             return
         tau = np.array(tau, dtype=float)  # a copy: the caller may reuse its array
+        self._peak = None
         if self._planar is not None:
             q, dq = self._period_floats(tau)
+            xs, vs = self._samples
         else:
             q, dq = self.q, self.dq
+            x, rate = self._penetration_and_rate(q, dq)
+            xs, vs = [x], [rate]
             for _ in range(self.n_substeps):
                 q, dq = self._rk4(q, dq, tau)
+                x, rate = self._penetration_and_rate(q, dq)
+                xs.append(x)
+                vs.append(rate)
         reason = None
         if not all(math.isfinite(v) for v in (*q.tolist(), *dq.tolist())):
             reason = "non-finite state"
@@ -281,6 +366,7 @@ class Stepper:
             self.status = f"diverged at t = {self.time:.3f} s: {reason}; integration stopped"
             raise DivergenceError(self.status)
         self.q, self.dq, self.tau = q, dq, tau
+        self._peak = self._peak_of_samples(xs, vs, self.time - self.period)
 
     # --- measurements ---------------------------------------------------------------------
     def _tip(self, q: np.ndarray) -> tuple[float, float]:

@@ -246,3 +246,70 @@ def test_step_keeps_its_own_copy_of_the_torque(arm: ArmModel, wall: Wall) -> Non
     stepper.step(tau)
     tau[:] = 0.0
     np.testing.assert_array_equal(stepper.tau, [1.0, 2.0, 3.0])
+
+
+# --- the peak within a step ----------------------------------------------------------------
+def _largest_step_peak(stepper: Stepper, steps: int) -> tuple[float, float, float]:
+    best = (-math.inf, math.nan, math.nan)
+    for _ in range(steps):
+        stepper.step(np.zeros(3))
+        peak = stepper.step_peak()
+        if peak.penetration > best[0]:
+            best = (peak.penetration, peak.time, peak.force)
+    return best
+
+
+@pytest.mark.parametrize("stiffness", [1e5, 1e7])
+def test_step_peak_is_the_reference_peak(arm: ArmModel, stiffness: float) -> None:
+    """A 1 ms step against DOP853 with a peak event: exact, where the 1 ms samples are not
+    (K_e = 1e7: a 4 ms pulse; the substep is made fine enough for the stiffer wall)."""
+    wall = Wall((2.0, 0.0), (-1.0, 0.0), stiffness=stiffness)
+    q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.1)
+    ref = reference_impact(arm, wall, q, dq)
+    stepper = Stepper(arm, wall, substep=1e-4 if stiffness < 1e6 else 2.5e-5)
+    stepper.set_state(q, dq)
+    peak, time, force = _largest_step_peak(stepper, 30)
+    assert peak == pytest.approx(ref.peak_penetration, rel=1e-9 if stiffness < 1e6 else 1e-7)
+    assert time == pytest.approx(ref.time_of_peak, abs=1e-8)
+    assert force == pytest.approx(stiffness * peak, rel=1e-12)
+
+
+def test_step_peak_numpy_version_matches_float_version(arm: ArmModel) -> None:
+    wall = Wall((2.0, 0.0), (-1.0, 0.0), model="kelvin_voigt", damping=300.0)
+    fast = Stepper(arm, wall)
+    slow = Stepper(arm, wall, closed_form=False)
+    q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.1)
+    fast.set_state(q, dq)
+    slow.set_state(q, dq)
+    for _ in range(25):
+        fast.step(np.zeros(3))
+        slow.step(np.zeros(3))
+        np.testing.assert_allclose(fast.step_peak(), slow.step_peak(), rtol=1e-9, atol=1e-12)
+    # a rate-dependent wall: the force peak comes before the penetration peak
+    stepper = Stepper(arm, wall)
+    stepper.set_state(q, dq)
+    peaks = []
+    for _ in range(25):
+        stepper.step(np.zeros(3))
+        peaks.append(stepper.step_peak())
+    top_x = max(peaks, key=lambda p: p.penetration)
+    top_f = max(peaks, key=lambda p: p.force)
+    assert top_f.force_time < top_x.time
+    assert top_f.force >= wall.force(top_x.penetration, 0.0)
+
+
+def test_step_peak_after_reset_and_divergence_is_the_current_state(arm: ArmModel) -> None:
+    wall = Wall((2.0, 0.0), (-1.0, 0.0))
+    stepper = Stepper(arm, wall, max_penetration=2e-4)
+    q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.1)
+    stepper.set_state(q, dq)
+    peak = stepper.step_peak()
+    assert peak.penetration == pytest.approx(stepper.reading().penetration, abs=1e-15)
+    assert peak.time == stepper.time
+    with pytest.raises(DivergenceError):
+        for _ in range(20):
+            stepper.step(np.zeros(3))
+    stepper.step(np.zeros(3))
+    after = stepper.step_peak()
+    assert after.time == stepper.time
+    assert after.penetration == pytest.approx(stepper.reading().penetration)
