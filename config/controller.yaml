@@ -13,4 +13,6 @@ impact_controller:
     state_timeout: 0.5                   # no valid state this long -> one zero command [s, steady]
     default_normal: [-1.0, 0.0]          # wall normal for a_x before any contact (outward)
     urdf_path: ""                        # empty: the paper's arm
+    wall_stiffness: 100000.0             # K_e assumed by the sampled-loop stability check [N/m]
+    control_period: 0.001                # state period = torque hold, for that check [s]
     use_sim_time: false                  # true when the simulator publishes /clock

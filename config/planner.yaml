@@ -6,6 +6,9 @@ impact_planner:
     wall_stiffness: 100000.0             # default K_e [N/m] when a request gives 0
     approach_speed: 0.1                  # default v0 along -n [m/s] when a request gives 0
     h1: 1.0                              # default net damping scale (eq. 18) when a request gives 0
+    h2: 1.0                              # default null scale (eq. 19) of the linear model, request 0
+    control_period: 0.001                # default controller period [s] of the linear model
+                                         # (0: the continuous law), when a request gives 0
     samples: 720                         # grid samples per elbow branch over a full turn of phi
     tolerance: 1.0e-6                    # refinement tolerance on the last link's angle [rad]
     max_condition: 10000.0               # cond(J H^-1 J^T) above this counts as singular

@@ -277,3 +277,49 @@ def test_bad_start_parameters_raise(ros_context, overrides: dict) -> None:
             context=ros_context,
             parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()],
         )
+
+
+def test_stability_limit_is_reported_and_h1_beyond_it_warned(rig_factory) -> None:
+    """h1 beyond the sampled loop's limit is taken (a warning, not a refusal) and the state
+    reports the limit and a margin below 1; the limit is the pure function's."""
+    from impact_dynamics.sampled_impact import SampledImpactModel, stable_h1_limit
+
+    controller, rig = rig_factory(activation="always")
+    rig.send_state()
+    assert wait_for(lambda: controller._last_q is not None, 10.0)
+    model = SampledImpactModel.from_arm(
+        ArmModel(),
+        Q,
+        (1.0, 0.0),
+        (200.0, 150.0, 100.0),
+        h1=1.0,
+        h2=1.0,
+        wall_stiffness=1e5,
+        period=1e-3,
+    )
+    expected = stable_h1_limit(model).h1_limit
+    warnings: list[str] = []
+    logger = controller.get_logger()
+    original = logger.warning
+    logger.warning = lambda text, *a, **k: (warnings.append(text), original(text, *a, **k))
+    try:
+        assert all(r.successful for r in rig.set_params(h1=1.05 * expected))
+        assert wait_for(lambda: any("beyond the stable limit" in w for w in warnings), 10.0)
+    finally:
+        logger.warning = original
+    assert controller.law.h1 == pytest.approx(1.05 * expected)
+    assert controller.h1_stable_limit == pytest.approx(expected, rel=1e-3)
+    stamp = rig.send_state()
+    assert rig.command_for(stamp) is not None
+
+    def state_for(s: int) -> ImpactControllerState | None:
+        with rig.lock:
+            return next(
+                (m for m in rig.states if m.header.stamp.nanosec + m.header.stamp.sec * 10**9 == s),
+                None,
+            )
+
+    assert wait_for(lambda: state_for(stamp) is not None, 10.0)
+    state = state_for(stamp)
+    assert state.h1_stable_limit == pytest.approx(expected, rel=1e-3)
+    assert state.stability_margin == pytest.approx(1 / 1.05, rel=1e-3)

@@ -105,6 +105,31 @@ def test_answers_like_the_pure_search(planner: Planner, reference: SelfMotionPla
         assert len(response.sweep_a_x) == 0
 
 
+def test_linear_model_and_stability_margin_in_the_answer(
+    planner: Planner, reference: SelfMotionPlanner
+) -> None:
+    """The request's h2 and control period reach the linear model and the stability limit;
+    0 takes the parameters' defaults (h2 = 1, 1 ms)."""
+    for fields, h2, period in (({}, 1.0, 1e-3), ({"h2": 0.5, "control_period": 2e-3}, 0.5, 2e-3)):
+        response = planner.call(make_request(criterion="peak_penetration", h1=2.0, **fields))
+        assert response.success, response.message
+        plan = reference.plan(
+            (1.5, 0.5),
+            (-1.0, 0.0),
+            criterion="peak_penetration",
+            h1=2.0,
+            h2=h2,
+            control_period=period,
+        )
+        assert response.criterion_value == pytest.approx(plan.linear.peak_penetration, rel=1e-12)
+        assert response.predicted_linear_peak_penetration == response.criterion_value
+        assert response.predicted_linear_time_to_peak == pytest.approx(plan.linear.time_of_peak)
+        assert response.predicted_linear_peak_force == pytest.approx(plan.linear.peak_force)
+        assert response.h1_stable_limit == pytest.approx(plan.stability.h1_limit, rel=1e-12)
+        assert response.stability_margin == pytest.approx(plan.stability.h1_limit / 2.0)
+        assert response.stability_margin > 1.0
+
+
 def test_sweep_arrays(planner: Planner) -> None:
     response = planner.call(make_request(return_sweep=True))
     assert response.success, response.message

@@ -5,7 +5,15 @@
 - ``fig6``: peak penetration vs h1 (Figure 6);
 - ``fig78``: peak penetration vs k_x/m_x and vs a_x over the self-motion of the contact point,
   both elbow branches (Figures 7 and 8), each beside the 1-D model's prediction;
-- ``planner``: the planner's a_x-optimal configuration against the paper's test configuration.
+- ``planner``: the planner's a_x-optimal configuration against the paper's test configuration,
+  and its least-penetration configuration (the sampled linear model) checked by simulating it,
+  its neighbours on the self-motion and the best sample of its sweep;
+- ``stability``: one impact just beyond the stability limit of the sampled (1 kHz) loop.
+
+Every impact is measured on the simulator's exact within-step peaks and predicted twice: by
+the paper's 1-D model (eq. 35) and by the sampled linear model of
+:mod:`impact_dynamics.sampled_impact`, whose effects switched off one by one split the 1-D
+model's error into its causes.
 """
 
 from __future__ import annotations
@@ -24,10 +32,16 @@ from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient, Su
 from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
+from impact_dynamics.sampled_impact import (
+    SampledImpactModel,
+    StabilityLimit,
+    error_budget,
+    stable_h1_limit,
+)
 from impact_dynamics.self_motion import indices_batch
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 
-EXPERIMENTS = ("fig4", "fig5", "fig6", "fig78", "planner")
+EXPERIMENTS = ("fig4", "fig5", "fig6", "fig78", "planner", "stability")
 JOINT_NAMES = ("joint1", "joint2", "joint3")
 
 
@@ -49,15 +63,24 @@ class JobConfig:
     duration: float = 0.1
     kd: tuple[float, float, float] = (200.0, 150.0, 100.0)
     wall_stiffness: float = 1e5
+    #: the simulator's publish period = the lockstep controller's period [s]
+    control_period: float = 1e-3
+    #: Fig. 6 is extended by these fractions of the stability limit on h1 (paper configuration)
+    fig6_limit_fractions: tuple[float, ...] = (0.9, 0.97)
+    #: the ``stability`` experiment's h1, as a fraction of the limit (> 1: unstable)
+    beyond_limit_fraction: float = 1.03
+    #: the planner's least-penetration answer is compared with its neighbours at ± this [rad]
+    planner_neighbour_step: float = math.radians(0.5)
 
     def planned_impacts(self) -> int:
         """How many impacts the chosen experiments run (for progress)."""
         count = {
             "fig4": len(self.fig4_h1),
             "fig5": len(self.h2_values),
-            "fig6": len(self.h1_values),
+            "fig6": len(self.h1_values) + len(self.fig6_limit_fractions),
             "fig78": 2 * self.sweep_points,
-            "planner": 3,
+            "planner": 6,
+            "stability": 1,
         }
         return sum(count[name] for name in self.experiments)
 
@@ -80,6 +103,8 @@ class ImpactRun:
     counts: dict[str, int] = field(default_factory=dict)
     trace_t: list[float] = field(default_factory=list)
     trace_penetration: list[float] = field(default_factory=list)
+    predicted_linear: dict[str, Any] = field(default_factory=dict)
+    error_budget: dict[str, float] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-friendly summary (no traces)."""
@@ -92,6 +117,8 @@ class ImpactRun:
             "sim_start_time": self.start_time,
             "measured": self.metrics.as_dict(),
             "predicted_1d": self.predicted,
+            "predicted_linear": self.predicted_linear,
+            "error_budget_1d": self.error_budget,
             "indices": self.indices,
             "csv": self.csv,
             "messages": self.counts,
@@ -232,6 +259,51 @@ class ExperimentRunner:
             predicted = {"error": str(exc)}
         return indices, predicted
 
+    def linear_model(self, q: np.ndarray, h1: float, h2: float) -> SampledImpactModel:
+        """The sampled linear impact model at q for the job's wall, K_D and control period."""
+        cfg = self.config
+        return SampledImpactModel.from_arm(
+            self.arm,
+            q,
+            -self.normal,
+            cfg.kd,
+            h1=h1,
+            h2=h2,
+            wall_stiffness=cfg.wall_stiffness,
+            period=cfg.control_period,
+        )
+
+    def linear_prediction(
+        self, q: np.ndarray, h1: float, h2: float, simulated_peak: float
+    ) -> tuple[dict[str, Any], dict[str, float]]:
+        """The linear model's prediction at q and the 1-D model's error split into causes
+        (each relative to ``simulated_peak``; see :class:`~impact_dynamics.sampled_impact.
+        ErrorBudget`)."""
+        try:
+            model = self.linear_model(q, h1, h2)
+            impact = model.simulate(approach_speed=self.config.approach_speed)
+            budget = error_budget(model, self.config.approach_speed)
+        except ValueError as exc:
+            return {"error": str(exc)}, {}
+        predicted = {
+            k: impact.as_dict()[k]
+            for k in (
+                "peak_penetration",
+                "time_of_peak",
+                "peak_force",
+                "contact_duration",
+                "separation_velocity",
+                "restitution",
+            )
+        }
+        causes = budget.causes(simulated_peak)
+        causes["total"] = budget.one_d / simulated_peak - 1.0
+        return predicted, causes
+
+    def stability_limit(self, q: np.ndarray | None = None, h2: float = 1.0) -> StabilityLimit:
+        """The h1 limit of the sampled loop at q (the paper's configuration by default)."""
+        return stable_h1_limit(self.linear_model(self.paper_q() if q is None else q, 1.0, h2))
+
     # --- one impact ---------------------------------------------------------------------
     def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
         """Reset at q with the net-only approach of the configured speed, wall moved there."""
@@ -302,11 +374,31 @@ class ExperimentRunner:
         t = np.array([(m.stamp_ns - window.start_ns) / 1e9 for m in contact])
         pen = np.array([m.msg.penetration for m in contact])
         force = np.array([m.msg.normal_force for m in contact])
-        metrics = impact_metrics(t, pen, force)
+        start = window.start_ns / 1e9
+        metrics = impact_metrics(
+            t,
+            pen,
+            force,
+            rate=np.array([m.msg.normal_velocity for m in contact]),
+            step_peaks=(
+                np.array([m.msg.peak_penetration for m in contact]),
+                np.array([m.msg.peak_penetration_time - start for m in contact]),
+                np.array([m.msg.peak_force for m in contact]),
+            ),
+        )
+        sampled = impact_metrics(t, pen, force)
+        extra = {
+            **extra,
+            "peak_penetration_sampled": sampled.peak_penetration,
+            "joint_speed_growth": joint_speed_growth(window),
+        }
         rows = window_rows(window)
         csv_path = self.csv_dir / f"{name}.csv"
         write_csv(csv_path, CSV_HEADER, rows)
         indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
+        linear, budget = self.linear_prediction(
+            np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
+        )
         run = ImpactRun(
             name=name,
             experiment=experiment,
@@ -322,6 +414,8 @@ class ExperimentRunner:
             counts={topic: len(msgs) for topic, msgs in window.messages.items()},
             trace_t=t.tolist(),
             trace_penetration=pen.tolist(),
+            predicted_linear=linear,
+            error_budget=budget,
         )
         self.runs.append(run)
         self.done += 1
@@ -351,15 +445,54 @@ class ExperimentRunner:
     def fig6(self) -> list[ImpactRun]:
         """Peak penetration vs h1 at h2 = fig6_h2 (Figure 6)."""
         h2 = self.config.fig6_h2
-        return [
+        runs = [
             self.run_impact(f"fig6_h1_{h1:g}", "fig6", self.paper_q(), h1, h2)
             for h1 in self.config.h1_values
         ]
+        # extended up to the stability limit of the sampled loop (not beyond: see `stability`)
+        limit = self.stability_limit(h2=h2).h1_limit
+        for fraction in self.config.fig6_limit_fractions if math.isfinite(limit) else ():
+            h1 = round(fraction * limit, 2)
+            runs.append(
+                self.run_impact(
+                    f"fig6_h1_{h1:g}",
+                    "fig6",
+                    self.paper_q(),
+                    h1,
+                    h2,
+                    h1_limit=limit,
+                    limit_fraction=fraction,
+                )
+            )
+        return runs
+
+    def stability(self) -> list[ImpactRun]:
+        """One impact beyond the h1 limit of the sampled loop at the paper's configuration:
+        the loop is unstable there (the joint rates grow until the torque saturates)."""
+        limit = self.stability_limit(h2=self.config.fig6_h2)
+        if not math.isfinite(limit.h1_limit):
+            self.total -= 1
+            return []
+        h1 = round(self.config.beyond_limit_fraction * limit.h1_limit, 2)
+        return [
+            self.run_impact(
+                f"stability_h1_{h1:g}",
+                "stability",
+                self.paper_q(),
+                h1,
+                self.config.fig6_h2,
+                h1_limit=limit.h1_limit,
+                h1_limit_free=limit.h1_limit_free,
+                limit_fraction=self.config.beyond_limit_fraction,
+            )
+        ]
 
     def plan_request(self, criterion: str = "a_x", sweep: bool = False) -> PlanImpact.Request:
-        """A /plan_impact request for the configured wall."""
+        """A /plan_impact request for the configured wall (h1 = h2 = 1, the job's period)."""
         cfg = self.config
         request = PlanImpact.Request()
+        request.h2 = 1.0
+        request.control_period = float(cfg.control_period)
         request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
         request.contact_point.x, request.contact_point.y = map(float, cfg.wall_point)
         request.criterion = criterion
@@ -421,13 +554,66 @@ class ExperimentRunner:
                         "a_x": answer.a_x,
                         "effective_mass": answer.effective_mass,
                         "predicted_peak_penetration": answer.predicted_peak_penetration,
+                        "predicted_linear_peak_penetration": (
+                            answer.predicted_linear_peak_penetration
+                        ),
+                        "h1_stable_limit": answer.h1_stable_limit,
+                        "stability_margin": answer.stability_margin,
                     },
                 )
             )
         runs.append(
             self.run_impact("planner_paper_configuration", "planner", self.paper_q(), 1.0, 1.0)
         )
+        runs.extend(self.planner_check())
         return runs
+
+    def planner_check(self) -> list[ImpactRun]:
+        """The least-penetration answer's neighbours on the self-motion (φ ± a step) and the
+        best sample of the planner's own sweep, simulated: the answer should penetrate least."""
+        answer = self.client.plan(self.plan_request("peak_penetration", sweep=True))
+        planar = planar_3r_from_arm(self.arm)
+        point = np.asarray(self.config.wall_point, dtype=float)
+        step = self.config.planner_neighbour_step
+        runs = []
+        for sign, label in ((-1, "minus"), (1, "plus")):
+            phi = answer.link_angle + sign * step
+            runs.append(
+                self.run_impact(
+                    f"planner_neighbour_{label}",
+                    "planner",
+                    planar.inverse(point, phi, int(answer.branch)),
+                    1.0,
+                    1.0,
+                    link_angle=phi,
+                    branch=int(answer.branch),
+                )
+            )
+        penetration = np.asarray(answer.sweep_predicted_penetration)
+        best = int(np.argmin(penetration))
+        phi, branch = float(answer.sweep_link_angle[best]), int(answer.sweep_branch[best])
+        runs.append(
+            self.run_impact(
+                "planner_sweep_best",
+                "planner",
+                planar.inverse(point, phi, branch),
+                1.0,
+                1.0,
+                link_angle=phi,
+                branch=branch,
+                predicted_by_planner=float(penetration[best]),
+            )
+        )
+        return runs
+
+
+def joint_speed_growth(window: ImpactWindow, samples: int = 10) -> float:
+    """max |θ̇| over the window's last ``samples`` joint states / over its first ones: < 1 when
+    the motion dies out, ≫ 1 when the loop is unstable."""
+    speeds = [max(map(abs, m.msg.velocity), default=0.0) for m in window.messages["/joint_states"]]
+    if len(speeds) < 2 * samples or max(speeds[:samples]) == 0.0:
+        return math.nan
+    return max(speeds[-samples:]) / max(speeds[:samples])
 
 
 def run_experiments(

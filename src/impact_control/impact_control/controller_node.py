@@ -9,6 +9,16 @@ this module only converts messages and keeps counters.
 
 Run-time parameters: ``h1``, ``h2``, ``kd``, ``torque_limit`` (``ros2 param set``; invalid values
 are refused with a reason and the old value stays).
+
+Stability of the sampled loop: the torque is held for a control period, and beyond some h1 the
+1 kHz loop is unstable (:func:`impact_dynamics.sampled_impact.stable_h1_limit`; 32.6 at the
+paper's configuration). The node computes that limit at the last state's configuration every
+second and on every gain change, publishes it with the margin h1_limit / h1 in
+``/impact_controller/state``, and **warns** (it does not refuse) when h1 is beyond it: the limit
+depends on the configuration, which changes while the arm moves, and on the wall's stiffness,
+which the controller only assumes (parameter ``wall_stiffness``); refusing a gain on that basis
+would refuse valid gains for a softer wall, and a deliberate run beyond the limit is how the
+main job shows it.
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from impact_common.params import (
 )
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel
+from impact_dynamics.sampled_impact import SampledImpactModel, stable_h1_limit
 from impact_interfaces.msg import ImpactControllerState
 
 from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
@@ -110,7 +121,27 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         checks=(length(2), finite, lambda v: None if math.hypot(*v) > 1e-9 else "must be != 0"),
     ),
     ParamSpec("urdf_path", "", "arm URDF; empty for the paper's arm (impact_dynamics)"),
+    ParamSpec(
+        "wall_stiffness",
+        1e5,
+        "wall stiffness K_e [N/m] assumed by the stability check of the sampled loop",
+        read_only=False,
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "control_period",
+        1e-3,
+        "period at which joint states arrive (the torque is held that long) [s], for the "
+        "stability check of the sampled loop",
+        read_only=False,
+        checks=(positive,),
+    ),
 )
+
+#: Parameters that change the stability limit of the sampled loop.
+STABILITY_INPUTS = ("kd", "h1", "h2", "wall_stiffness", "control_period")
+#: Steady-clock seconds between two stability checks.
+STABILITY_CHECK_PERIOD = 1.0
 
 #: Seconds between two identical warnings about dropped input.
 WARN_PERIOD = 2.0
@@ -153,6 +184,10 @@ class ImpactControllerNode(Node):
             values["default_normal"][0] / n,
             values["default_normal"][1] / n,
         )
+        self.wall_stiffness = float(values["wall_stiffness"])
+        self.control_period = float(values["control_period"])
+        self.h1_stable_limit = math.nan
+        self._last_q: np.ndarray | None = None
         self.in_contact = False
         self.commands_sent = 0
         self.dropped_states = 0
@@ -195,6 +230,11 @@ class ImpactControllerNode(Node):
             self._on_timer,
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
+        self.create_timer(
+            STABILITY_CHECK_PERIOD,
+            self.check_stability,
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         self.get_logger().info(
             f"impact control: kd={list(self.law.kd)} h1={self.law.h1} h2={self.law.h2} "
             f"torque_limit={list(self.law.torque_limit)} activation={values['activation']}"
@@ -207,6 +247,43 @@ class ImpactControllerNode(Node):
         if gains:
             self.law.set_gains(**gains)
             self.get_logger().info(f"gains changed: {gains}")
+        for p in params:
+            if p.name in ("wall_stiffness", "control_period"):
+                setattr(self, p.name, float(p.value))
+        if any(p.name in STABILITY_INPUTS for p in params):
+            self.check_stability()
+
+    # --- stability of the sampled loop ---------------------------------------------------
+    def check_stability(self) -> None:
+        """The h1 limit of the sampled loop at the last state's configuration (module
+        docstring); a warning when h1 is beyond it. Nothing before the first state."""
+        q = self._last_q
+        if q is None:
+            return
+        law = self.law
+        try:
+            model = SampledImpactModel.from_arm(
+                self.arm,
+                q,
+                (-self.normal[0], -self.normal[1]),
+                law.kd,
+                h1=law.h1,
+                h2=law.h2,
+                wall_stiffness=self.wall_stiffness,
+                period=self.control_period,
+            )
+            self.h1_stable_limit = stable_h1_limit(model, tolerance=1e-4).h1_limit
+        except ValueError:  # singular configuration: no limit to state
+            self.h1_stable_limit = math.nan
+            return
+        if law.h1 > self.h1_stable_limit:
+            self._warn(
+                "stability",
+                f"h1 = {law.h1:g} is beyond the stable limit {self.h1_stable_limit:.4g} of the "
+                f"sampled loop here (control_period {self.control_period:g} s, wall_stiffness "
+                f"{self.wall_stiffness:g} N/m, h2 = {law.h2:g}): in contact the held torque "
+                "makes the loop oscillate and grow",
+            )
 
     # --- input ---------------------------------------------------------------------------
     def _warn(self, key: str, text: str) -> None:
@@ -271,6 +348,7 @@ class ImpactControllerNode(Node):
             return
         self._last_valid = time.monotonic()
         self._timed_out = False
+        self._last_q = q
         stamp = msg.header.stamp
         active = self.gate.update(self.in_contact, stamp.sec + 1e-9 * stamp.nanosec)
         out = self.law.compute(q, dq, self.normal)
@@ -310,6 +388,12 @@ class ImpactControllerNode(Node):
             state.a_x = out.a_x
             state.effective_mass = out.effective_mass
             state.effective_mass_locked = out.effective_mass_locked
+            limit = self.h1_stable_limit
+            known = math.isfinite(limit)
+            state.h1_stable_limit = limit if known else -1.0
+            state.stability_margin = (
+                (limit / self.law.h1 if self.law.h1 > 0 else -1.0) if known else -1.0
+            )
             state.compute_time = out.compute_time
             state.latency = latency
             state.status = STATUS_DAMPED if out.damped else STATUS_OK

@@ -480,23 +480,27 @@ class StabilityLimit:
             up to the searched maximum.
         h1_limit_free: the same for free flight (θ̇ alone).
         radius: ρ(F) in contact at the model's own h1.
+        h1: the model's own h1.
     """
 
     h1_limit: float
     h1_limit_free: float
     radius: float
+    h1: float
 
-    def margin(self, h1: float) -> float:
-        """h1_limit / h1: > 1 stable, ≤ 1 unstable (inf for h1 = 0)."""
+    def margin(self, h1: float | None = None) -> float:
+        """h1_limit / h1 (the model's h1 by default): > 1 stable, ≤ 1 unstable (inf for 0)."""
+        h1 = self.h1 if h1 is None else h1
         return self.h1_limit / h1 if h1 > 0.0 else math.inf
 
 
 def _radii(model: SampledImpactModel, h1: np.ndarray, contact: bool) -> np.ndarray:
     """ρ of the held loop's one-period map for each value of h1 (the rest of ``model`` kept).
 
-    D is linear in h1 (D = h1 P K_D + h2 (I − P) K_D), so all the maps come from one batched
-    matrix exponential. Free flight needs none: with no wall the held torque just adds
-    T H⁻¹ τ to θ̇, so the map of θ̇ is I − T H⁻¹ D.
+    The held law's generator does not contain D (only the reset τ = −D θ̇ does), so one
+    matrix exponential serves every h1; D is linear in h1 (D = h1 P K_D + h2 (I − P) K_D).
+    Free flight needs none: with no wall the held torque just adds T H⁻¹ τ to θ̇, so the map of
+    θ̇ is I − T H⁻¹ D.
     """
     n = model.n
     kd = np.asarray(model.kd)
@@ -508,17 +512,16 @@ def _radii(model: SampledImpactModel, h1: np.ndarray, contact: bool) -> np.ndarr
     if not contact:
         F = np.eye(n)[None] - T * (model.H_inv[None] @ D)
         return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
-    G = np.broadcast_to(model.generator(True), (h1.size, 2 * n + 1, 2 * n + 1))
-    E = expm(G * T)
-    F = E[:, : n + 1, : n + 1] - E[:, : n + 1, n + 1 :] @ np.concatenate(
+    E = expm(model.generator(True) * T)
+    F = E[None, : n + 1, : n + 1] - E[None, : n + 1, n + 1 :] @ np.concatenate(
         (np.zeros((h1.size, n, 1)), D), axis=2
     )
     return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
 
 
 #: Grid of the stability scan and points per bisection stage.
-_SCAN_POINTS = 64
-_SECTION_POINTS = 16
+_SCAN_POINTS = 48
+_SECTION_POINTS = 24
 
 
 def _first_unstable(
@@ -552,11 +555,12 @@ def stable_h1_limit(
     refines the bracket to relative ``tolerance``. The continuous law (period 0) is passive: inf.
     """
     if not model.held:
-        return StabilityLimit(math.inf, math.inf, model.spectral_radius(True))
+        return StabilityLimit(math.inf, math.inf, model.spectral_radius(True), model.h1)
     return StabilityLimit(
         h1_limit=_first_unstable(model, True, h1_max, tolerance),
         h1_limit_free=_first_unstable(model, False, h1_max, tolerance),
         radius=model.spectral_radius(True),
+        h1=model.h1,
     )
 
 

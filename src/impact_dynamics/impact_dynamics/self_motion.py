@@ -8,7 +8,10 @@ for one criterion:
 - ``a_x`` (max): effective damping uᵀ A u, A = h1 J H⁻¹ K_D J_H⁺ (eqs. 33–35) [1/s];
 - ``k_x_over_m_x`` (max): (uᵀ K_T u)/(uᵀ M u) with K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eqs. 36–37) [1/s];
 - ``effective_mass`` (min): the mass a frictionless wall feels, 1/(uᵀ M⁻¹ u) [kg];
-- ``peak_penetration`` (min): the peak of ẍ + a_x ẋ + c_x x = 0 from x = 0, ẋ = v₀ (eq. 35) [m].
+- ``peak_penetration`` (min): the peak penetration [m] of the sampled linear impact model
+  (:mod:`.sampled_impact`: joint space at the configuration, the controller's torque held over
+  each control period, null motion and sliding kept), for h1, h2 and the control period of the
+  request; the paper's eq. 35 (ẍ + a_x ẋ + c_x x = 0) is still reported beside it.
 
 u = −n is the impact direction for the wall's outward normal n.
 
@@ -29,7 +32,7 @@ Everything here is pure and thread-safe: no Pinocchio ``data`` is shared, only i
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,6 +52,13 @@ from .operational import (
     operational_inertia,
 )
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
+from .sampled_impact import (
+    LinearImpact,
+    SampledImpactModel,
+    StabilityLimit,
+    peak_penetration_sampled_batch,
+    stable_h1_limit,
+)
 
 if TYPE_CHECKING:
     from .arm import ArmModel
@@ -362,6 +372,8 @@ class ImpactPlan:
         prediction: the 1-D model's peak penetration, time to peak and separation (eq. 35).
         peak_force: K_e × peak penetration [N].
         sweep: the grid samples when requested, else None.
+        linear: the sampled linear model's impact at q (h1, h2, control period of the plan).
+        stability: the h1 limit of the sampled loop at q (its h2, K_D, wall and period).
     """
 
     q: np.ndarray
@@ -379,6 +391,8 @@ class ImpactPlan:
     prediction: ImpactPrediction
     peak_force: float
     sweep: SelfMotionSweep | None
+    linear: LinearImpact | None = None
+    stability: StabilityLimit | None = None
 
 
 @dataclass(frozen=True)
@@ -464,11 +478,17 @@ class SelfMotionPlanner:
         h1: float,
         wall_stiffness: float,
         approach_speed: float,
+        h2: float = 1.0,
+        control_period: float = 1e-3,
+        linear: bool = False,
     ) -> tuple[np.ndarray, IndicesBatch, np.ndarray]:
         """Configurations, indices and validity of samples (φ [rad], branch ±1) of the self-motion.
 
         A sample is valid when its wrist is reachable, it is inside the joint limits, it is not
-        singular (cond(J H⁻¹ Jᵀ) ≤ ``max_condition``) and every index is finite.
+        singular (cond(J H⁻¹ Jᵀ) ≤ ``max_condition``) and every index is finite. With
+        ``linear`` the indices' ``peak_penetration`` is the sampled linear model's (h1, h2,
+        ``control_period``; :func:`.sampled_impact.peak_penetration_sampled_batch`) instead
+        of eq. 35's.
         """
         q, reachable = inverse_kinematics_batch(self.geometry, point, link_angle, branch)
         H, J, _ = self.dynamics.kinematics_batch(q)
@@ -484,6 +504,20 @@ class SelfMotionPlanner:
         lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
         valid = reachable & np.all((q >= lower) & (q <= upper), axis=1)
         valid &= ind.condition <= self.max_condition
+        if linear:
+            penetration = np.full(valid.size, np.nan)
+            penetration[valid] = peak_penetration_sampled_batch(
+                H[valid],
+                J[valid],
+                u,
+                self.kd,
+                h1=h1,
+                h2=h2,
+                wall_stiffness=wall_stiffness,
+                approach_speed=approach_speed,
+                period=control_period,
+            )
+            ind = replace(ind, peak_penetration=penetration)
         for values in (ind.a_x, ind.c_x, ind.k_x_over_m_x, ind.peak_penetration):
             valid &= np.isfinite(values)
         return q, ind, valid
@@ -503,6 +537,8 @@ class SelfMotionPlanner:
         h1: float = 1.0,
         wall_stiffness: float = 1e5,
         return_sweep: bool = False,
+        h2: float = 1.0,
+        control_period: float = 1e-3,
     ) -> ImpactPlan:
         """The configuration on the self-motion of ``contact_point`` best for ``criterion``.
 
@@ -515,6 +551,8 @@ class SelfMotionPlanner:
             h1: net damping scale > 0 (eq. 18).
             wall_stiffness: K_e > 0 [N/m].
             return_sweep: include the grid samples in the answer.
+            h2: null damping scale ≥ 0 (eq. 19), for the linear model and the stability limit.
+            control_period: the controller's period T ≥ 0 [s] (0: the continuous law), ditto.
 
         Raises:
             PlanningError: bad input, unreachable point, or no valid configuration.
@@ -522,12 +560,22 @@ class SelfMotionPlanner:
         point, u = _check_request(
             contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness
         )
+        for name, value in (("h2", h2), ("control_period", control_period)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise PlanningError(f"{name} must be finite and >= 0, got {value!r}")
         criterion = criterion or DEFAULT_CRITERION
         try:
             intervals = self.geometry.link_angle_range(point)
         except UnreachableError as exc:
             raise PlanningError(f"contact_point unreachable: {exc}") from exc
-        kw = {"h1": h1, "wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        kw = {
+            "h1": h1,
+            "wall_stiffness": wall_stiffness,
+            "approach_speed": approach_speed,
+            "h2": h2,
+            "control_period": control_period,
+            "linear": criterion == "peak_penetration",
+        }
 
         # 1. the grid: both branches over every reachable interval
         segments: list[tuple[np.ndarray, int]] = []
@@ -580,6 +628,8 @@ class SelfMotionPlanner:
             h1,
             wall_stiffness,
             approach_speed,
+            h2=h2,
+            control_period=control_period,
         )
         if return_sweep:
             plan = _with_sweep(plan, phis[valid], branches[valid], u, ind, valid)
@@ -593,7 +643,7 @@ class SelfMotionPlanner:
         hi: np.ndarray,
         branch: np.ndarray,
         criterion: str,
-        kw: dict[str, float],
+        kw: dict[str, float | bool],
     ) -> np.ndarray:
         """Maximise the score on each bracket [lo, hi] to ``tolerance``, all brackets at once.
 
@@ -632,8 +682,13 @@ class SelfMotionPlanner:
         h1: float,
         wall_stiffness: float,
         approach_speed: float,
+        *,
+        h2: float = 1.0,
+        control_period: float = 1e-3,
     ) -> ImpactPlan:
-        """Recompute the indices at one configuration with the single-configuration functions."""
+        """Recompute the indices at one configuration with the single-configuration functions;
+        the linear model's impact (exact, :meth:`.SampledImpactModel.simulate`) and the
+        stability limit of the sampled loop there."""
         try:
             q = self.geometry.inverse(point, phi, branch)
         except UnreachableError as exc:  # pragma: no cover - the search only keeps reachable φ
@@ -651,11 +706,15 @@ class SelfMotionPlanner:
         m_locked = effective_mass_locked(op.M, u)
         k_over_m = damping_to_mass_ratio(cartesian_damping(J, kd), op.M, u)
         prediction = predict_impact(max(a_x, 0.0), c_x, approach_speed)
+        model = SampledImpactModel.from_matrices(
+            H, J, u, kd, h1=h1, h2=h2, wall_stiffness=wall_stiffness, period=control_period
+        )
+        linear = model.simulate(approach_speed=approach_speed) if approach_speed > 0 else None
         values = {
             "a_x": a_x,
             "k_x_over_m_x": k_over_m,
             "effective_mass": effective_mass_free(op.M_inv, u),
-            "peak_penetration": prediction.peak_penetration,
+            "peak_penetration": linear.peak_penetration if linear else 0.0,
         }
         return ImpactPlan(
             q=q,
@@ -673,6 +732,8 @@ class SelfMotionPlanner:
             prediction=prediction,
             peak_force=prediction.peak_force(wall_stiffness),
             sweep=None,
+            linear=linear,
+            stability=stable_h1_limit(model, tolerance=1e-5),
         )
 
 

@@ -269,7 +269,7 @@ def test_stability_limit_brackets_the_unit_radius(arm: ArmModel) -> None:
     for h1, contact in ((limit.h1_limit, True), (limit.h1_limit_free, False)):
         assert _model(arm, h1=h1 * (1 - 1e-5)).spectral_radius(contact) < 1.0
         assert _model(arm, h1=h1 * (1 + 1e-5)).spectral_radius(contact) > 1.0
-    assert limit.margin(1.0) == pytest.approx(limit.h1_limit)
+    assert limit.margin() == limit.margin(1.0) == pytest.approx(limit.h1_limit)
     assert stable_h1_limit(_model(arm, period=0.0)).h1_limit == math.inf
     # a slower controller tolerates less damping
     assert stable_h1_limit(_model(arm, period=2e-3)).h1_limit < limit.h1_limit

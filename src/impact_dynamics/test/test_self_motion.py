@@ -27,6 +27,7 @@ from impact_dynamics import (
     operational_inertia,
     predict_impact,
 )
+from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.self_motion import (
     CRITERIA,
     PlanarChainDynamics,
@@ -121,8 +122,12 @@ def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> No
 
 
 # --- the search against brute force ----------------------------------------------------------
-def _brute_force(arm: ArmModel, point, normal, per_turn: int) -> dict[str, list]:
-    """Every criterion on a uniform φ grid, from Planar3R.inverse + Pinocchio + indices.py."""
+def _brute_force(
+    arm: ArmModel, point, normal, per_turn: int, *, linear: bool = False
+) -> dict[str, list]:
+    """Every criterion on a uniform φ grid, from Planar3R.inverse + Pinocchio + indices.py;
+    ``peak_penetration`` from the exact single-configuration linear model when ``linear``
+    (the planner's criterion), else eq. 35."""
     geometry = Planar3R()
     u = -np.asarray(normal, float) / np.linalg.norm(normal)
     rows: dict[str, list] = {"phi": [], "branch": [], **{c: [] for c in CRITERIA}}
@@ -150,7 +155,13 @@ def _brute_force(arm: ArmModel, point, normal, per_turn: int) -> dict[str, list]
                 )
                 rows["effective_mass"].append(effective_mass_free(op.M_inv, u))
                 rows["peak_penetration"].append(
-                    predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
+                    SampledImpactModel.from_arm(
+                        arm, q, u, KD, h1=1.0, h2=1.0, wall_stiffness=KE, period=1e-3
+                    )
+                    .simulate(approach_speed=V0)
+                    .peak_penetration
+                    if linear
+                    else predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
                 )
     return rows
 
@@ -159,21 +170,26 @@ def _brute_force(arm: ArmModel, point, normal, per_turn: int) -> dict[str, list]
 def test_search_finds_the_brute_force_global_optimum(
     arm: ArmModel, planner: SelfMotionPlanner, point, normal
 ) -> None:
-    grid = _brute_force(arm, point, normal, per_turn=3000)
+    fine = _brute_force(arm, point, normal, per_turn=3000)
+    # the linear model costs ~1 ms per configuration: a coarser grid of its own
+    coarse = _brute_force(arm, point, normal, per_turn=360, linear=True)
     for criterion, sense in CRITERIA.items():
+        linear = criterion == "peak_penetration"
+        grid, per_turn = (coarse, 360) if linear else (fine, 3000)
         plan = planner.plan(point, normal, criterion=criterion, approach_speed=V0)
         values = sense * np.asarray(grid[criterion])
         best = int(np.argmax(values))
         got = sense * plan.criterion_value
-        # refined to 1e-6 rad: at least as good as every grid sample, and not better than the
-        # grid's best by more than the grid's own discretisation error
-        assert got >= values[best] - 1e-9 * abs(values[best]), criterion
-        assert got <= values[best] + 2e-4 * abs(values[best]), criterion
+        # refined to 1e-6 rad: at least as good as every grid sample (the search's batch peaks
+        # are Hermite-interpolated, ~1e-7 of the exact ones), and not better than the grid's
+        # best by more than the grid's own discretisation error
+        assert got >= values[best] - (1e-6 if linear else 1e-9) * abs(values[best]), criterion
+        assert got <= values[best] + (2e-3 if linear else 2e-4) * abs(values[best]), criterion
         # the same configuration as the grid's best (unless a second optimum nearly ties)
         rivals = values[np.asarray(grid["branch"]) != grid["branch"][best]]
         if rivals.size == 0 or rivals.max() < values[best] - 1e-3 * abs(values[best]):
             assert plan.branch == grid["branch"][best], criterion
-            spacing = 2 * math.pi / 3000
+            spacing = 2 * math.pi / per_turn
             dphi = math.remainder(plan.link_angle - grid["phi"][best], 2 * math.pi)
             assert abs(dphi) < 3 * spacing, criterion
 

@@ -20,6 +20,12 @@ float64 a_x                     # effective damping along u = -n (eqs. 33-35), h
 float64 effective_mass          # 1 / (u^T M^-1 u): mass the frictionless wall feels [kg]
 float64 effective_mass_locked   # u^T M u (eq. 15): tangential motion locked [kg]
 
+# Stability of the sampled loop (torque held over control_period; impact_dynamics.sampled_impact)
+# at the configuration of the last check (refreshed every second and on gain changes), for the
+# K_D, h2, wall_stiffness and control_period parameters. Beyond the limit the node warns.
+float64 h1_stable_limit         # largest stable h1 in contact (-1: not known yet / no limit)
+float64 stability_margin        # h1_stable_limit / h1: > 1 stable (-1: not known / no limit)
+
 float64 compute_time            # control-law compute time of this cycle [s]
 float64 latency                 # state callback entry -> command published, in this process
                                 # (steady clock) [s]. The state's stamp is simulated time in

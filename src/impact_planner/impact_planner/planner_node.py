@@ -14,6 +14,7 @@ without a lock.
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import replace
 from typing import Any
@@ -97,6 +98,22 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "default net damping scale h1 (eq. 18) when a request gives 0",
         read_only=False,
         checks=(positive,),
+    ),
+    ParamSpec(
+        "h2",
+        1.0,
+        "default null damping scale h2 (eq. 19) for the linear model and the stability limit "
+        "when a request gives 0",
+        read_only=False,
+        checks=(_at_least(0.0),),
+    ),
+    ParamSpec(
+        "control_period",
+        1e-3,
+        "default controller period [s] for the linear model and the stability limit when a "
+        "request gives 0 (0: the continuous law)",
+        read_only=False,
+        checks=(_at_least(0.0),),
     ),
     ParamSpec(
         "samples",
@@ -197,6 +214,8 @@ class ImpactPlannerNode(Node):
                 h1=_or_default(request.h1, values["h1"]),
                 wall_stiffness=_or_default(request.wall_stiffness, values["wall_stiffness"]),
                 return_sweep=request.return_sweep,
+                h2=_or_default(request.h2, values["h2"]),
+                control_period=_or_default(request.control_period, values["control_period"]),
             )
         except PlanningError as exc:
             self.failures += 1
@@ -235,6 +254,7 @@ class ImpactPlannerNode(Node):
         response.predicted_peak_penetration = plan.prediction.peak_penetration
         response.predicted_peak_force = plan.peak_force
         response.predicted_time_to_peak = plan.prediction.time_to_peak
+        _fill_linear(response, plan)
         if plan.sweep is not None:
             sweep = plan.sweep
             response.sweep_link_angle = sweep.link_angle.tolist()
@@ -244,6 +264,23 @@ class ImpactPlannerNode(Node):
             response.sweep_k_x_over_m_x = sweep.k_x_over_m_x.tolist()
             response.sweep_effective_mass = sweep.effective_mass.tolist()
             response.sweep_predicted_penetration = sweep.peak_penetration.tolist()
+
+
+def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
+    """The linear model's prediction and the stability margin at the plan's h1 (-1 for
+    "none" / "no limit")."""
+    linear, stability = plan.linear, plan.stability
+    if linear is not None:
+        response.predicted_linear_peak_penetration = linear.peak_penetration
+        response.predicted_linear_time_to_peak = linear.time_of_peak
+        response.predicted_linear_peak_force = linear.peak_force
+        duration = linear.contact_duration
+        response.predicted_linear_contact_duration = duration if math.isfinite(duration) else -1.0
+    if stability is not None and math.isfinite(stability.h1_limit):
+        response.h1_stable_limit = stability.h1_limit
+        response.stability_margin = stability.margin()
+    else:
+        response.h1_stable_limit = response.stability_margin = -1.0
 
 
 def _or_default(value: float, default: float) -> float:
