@@ -65,7 +65,8 @@ def test_run_folder_is_complete(reduced_run):
     summary = json.loads((reduced_run / "summary.json").read_text())
     assert summary["complete"] is True and summary["error"] is None
     assert not (reduced_run / "INCOMPLETE").exists()
-    assert [len(summary["experiments"][k]) for k in ("fig4", "fig6", "planner")] == [2, 3, 3]
+    # fig6: the 3 asked for and 2 up to the stability limit; planner: 3 answers and 3 checks
+    assert [len(summary["experiments"][k]) for k in ("fig4", "fig6", "planner")] == [2, 5, 6]
 
 
 def test_mcap_has_every_topic_and_matches_the_summary(reduced_run):
@@ -107,13 +108,20 @@ def test_csv_matches_the_recording(reduced_run):
         assert float(row["normal_force"]) == pytest.approx(msg.normal_force, abs=1e-9)
     peak = max(float(r["penetration"]) for r in rows)
     measured = run["measured"]["peak_penetration"]
-    # The summary refines the largest 1 ms sample with a parabola: never below it, close to it.
-    assert peak <= measured <= peak * 1.05
+    # The summary's peak is the largest within-step peak of the recording: never below a sample
+    assert measured == max(float(r["peak_penetration"]) for r in rows)
+    assert measured >= peak
+    linear = run["predicted_linear"]["peak_penetration"]
+    assert linear == pytest.approx(measured, rel=5e-3)
 
 
 def test_figures_exist(reduced_run):
     pngs = sorted((reduced_run / "figures").glob("*.png"))
-    assert {p.name for p in pngs} == {"fig4_tip_motion_vs_h1.png", "fig6_penetration_vs_h1.png"}
+    assert {p.name for p in pngs} == {
+        "fig4_tip_motion_vs_h1.png",
+        "fig6_penetration_vs_h1.png",
+        "error_budget_1d.png",
+    }
     for png in pngs:
         data = png.read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 10_000

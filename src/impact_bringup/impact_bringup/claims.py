@@ -133,7 +133,7 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
         (
             "peak_penetration",
             "Choosing the configuration with the least predicted penetration "
-            "(eq. 35 with a_x and c_x) reduces the impact force (this suite)",
+            "(the sampled linear model) reduces the impact force (this suite)",
         ),
     ):
         best = planner.get(f"planner_{criterion}_optimum")
@@ -170,4 +170,114 @@ def evaluate_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]
                 worst_error=float(errors[np.argmax(np.abs(errors))]),
             )
         )
+    out.extend(linear_model_claims(results))
     return [c for c in out if not (isinstance(c["numbers"], float) and math.isnan(c["numbers"]))]
+
+
+#: The linear model's claimed accuracy on the simulated peak penetration.
+LINEAR_TOLERANCE = 0.005
+#: Joint-speed growth (last 10 ms / first 10 ms of an impact) below which the motion died out,
+#: and above which it did not.
+STABLE_GROWTH = 0.1
+UNSTABLE_GROWTH = 0.5
+#: How close the planner's least-penetration answer and its sweep's best must come.
+PLANNER_TOLERANCE = 0.001
+
+
+def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]:
+    """This suite's claims about the sampled linear model: its accuracy, the stability limit
+    of the sampled loop, and the planner's least-penetration answer checked by simulation."""
+    out = []
+    every = [
+        r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
+    ]
+    if every:
+        errors = np.array(
+            [
+                r.predicted_linear["peak_penetration"] / r.metrics.peak_penetration - 1.0
+                for r in every
+            ]
+        )
+        worst = int(np.argmax(np.abs(errors)))
+        out.append(
+            claim(
+                "The sampled linear model (joint space at the contact configuration, the "
+                "torque held over each 1 ms period) predicts the simulated peak penetration "
+                f"within {LINEAR_TOLERANCE * 100:g} % (this suite)",
+                bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
+                f"prediction/simulation − 1 over {len(every)} impacts: median "
+                f"{np.median(errors) * 100:+.3f} %, worst {errors[worst] * 100:+.3f} % at "
+                f"{every[worst].name}",
+                median_error=float(np.median(errors)),
+                worst_error=float(errors[worst]),
+                worst_at=every[worst].name,
+            )
+        )
+    limited = [r for runs in results.values() for r in runs if "h1_limit" in r.extra]
+    limit = limited[0].extra["h1_limit"] if limited else math.nan
+    inside = [r for r in limited if r.h1 < limit]
+    beyond = [r for r in limited if r.h1 > limit]
+    if inside and beyond:
+        growth_in = [r.extra.get("joint_speed_growth", math.nan) for r in inside]
+        growth_out = [r.extra.get("joint_speed_growth", math.nan) for r in beyond]
+        # stable: the motion dies out (joint speeds fall 10× within the window); unstable:
+        # it does not (a growing oscillation, bounded only by the torque limits)
+        held = bool(
+            inside
+            and beyond
+            and all(g < STABLE_GROWTH for g in growth_in)
+            and all(g > UNSTABLE_GROWTH for g in growth_out)
+        )
+        out.append(
+            claim(
+                f"The 1 kHz sampled loop is stable up to h1 = {limit:.2f} at the paper's "
+                "configuration (spectral radius of the held loop in contact = 1) and unstable "
+                "beyond (this suite)",
+                held,
+                "largest joint speed over the last 10 ms / over the first 10 ms: "
+                + ", ".join(
+                    f"h1 = {r.h1:g} ({r.h1 / limit:.2f} × limit): "
+                    f"{r.extra.get('joint_speed_growth', math.nan):.3g} "
+                    f"(torque saturated in {r.extra.get('saturated_steps', 0)} steps)"
+                    for r in limited
+                ),
+                h1_limit=limit,
+            )
+        )
+    planner = {r.name: r for r in results.get("planner", [])}
+    answer = planner.get("planner_peak_penetration_optimum")
+    rivals = [
+        planner[name]
+        for name in ("planner_neighbour_minus", "planner_neighbour_plus")
+        if name in planner
+    ]
+    best = planner.get("planner_sweep_best")
+    if answer is not None and best is not None:
+        x = answer.metrics.peak_penetration
+        sweep = results.get("fig78", [])
+        sweep_best = min(sweep, key=lambda r: r.metrics.peak_penetration) if sweep else None
+        gap = x / best.metrics.peak_penetration - 1.0
+        held = bool(
+            abs(gap) < PLANNER_TOLERANCE
+            and all(x <= r.metrics.peak_penetration for r in rivals)
+            and (sweep_best is None or x <= sweep_best.metrics.peak_penetration)
+        )
+        out.append(
+            claim(
+                "The planner's least-penetration configuration (criterion peak_penetration on "
+                "the linear model) is confirmed by simulation (this suite)",
+                held,
+                f"simulated {x * 1e3:.5f} mm; its neighbours at φ ± 0.5° "
+                + ", ".join(f"{r.metrics.peak_penetration * 1e3:.5f}" for r in rivals)
+                + f" mm; the best sample of its sweep {best.metrics.peak_penetration * 1e3:.5f}"
+                f" mm ({gap * 100:+.3f} %)"
+                + (
+                    f"; the best of the {len(sweep)} simulated Fig. 7/8 points "
+                    f"{sweep_best.metrics.peak_penetration * 1e3:.5f} mm ({sweep_best.name})"
+                    if sweep_best
+                    else ""
+                ),
+                gap_to_sweep_best=gap,
+            )
+        )
+    return out

@@ -149,6 +149,8 @@ CSV_HEADER = (
     "ctrl_active",
     "ctrl_saturated",
     "ctrl_a_x",
+    "peak_penetration",
+    "peak_penetration_t",
 )
 
 
@@ -188,6 +190,15 @@ def window_rows(window: ImpactWindow) -> list[list[Any]]:
                     [int(state.active), int(state.saturated), state.a_x]
                     if state
                     else [math.nan] * 3
+                ),
+                # the largest penetration within the step that ended here, and when
+                *(
+                    [
+                        contact.peak_penetration,
+                        contact.peak_penetration_time - window.start_ns / 1e9,
+                    ]
+                    if contact
+                    else [math.nan] * 2
                 ),
             ]
         )
@@ -385,12 +396,22 @@ class ExperimentRunner:
                 np.array([m.msg.peak_penetration_time - start for m in contact]),
                 np.array([m.msg.peak_force for m in contact]),
             ),
+            step_crossings=(
+                np.array([_step_time(m.msg.contact_onset_time, start) for m in contact]),
+                np.array([_step_time(m.msg.separation_time, start) for m in contact]),
+            ),
         )
-        sampled = impact_metrics(t, pen, force)
+        try:  # what the 1 ms samples alone would have measured, for comparison
+            sampled = impact_metrics(t, pen, force).peak_penetration
+        except ValueError:  # the whole contact fell between two samples
+            sampled = math.nan
         extra = {
             **extra,
-            "peak_penetration_sampled": sampled.peak_penetration,
+            "peak_penetration_sampled": sampled if math.isfinite(sampled) else None,
             "joint_speed_growth": joint_speed_growth(window),
+            "saturated_steps": sum(
+                bool(m.msg.saturated) for m in window.messages["/impact_controller/state"]
+            ),
         }
         rows = window_rows(window)
         csv_path = self.csv_dir / f"{name}.csv"
@@ -605,6 +626,11 @@ class ExperimentRunner:
             )
         )
         return runs
+
+
+def _step_time(value: float, start: float) -> float:
+    """A ContactState time [s] on the window's clock; NaN for the message's "none" (-1)."""
+    return value - start if value >= 0.0 else math.nan
 
 
 def joint_speed_growth(window: ImpactWindow, samples: int = 10) -> float:

@@ -26,6 +26,10 @@ def _predicted(runs: Sequence[ImpactRun]) -> list[float]:
     return [r.predicted.get("peak_penetration", float("nan")) * MM for r in runs]
 
 
+def _linear(runs: Sequence[ImpactRun]) -> list[float]:
+    return [r.predicted_linear.get("peak_penetration", float("nan")) * MM for r in runs]
+
+
 def figure4(runs: Sequence[ImpactRun], path: Path) -> Path:
     """Penetration (tip position into the wall) vs time for several h1."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
@@ -48,9 +52,28 @@ def _gain_plot(runs: Sequence[ImpactRun], gain: str, path: Path, title: str) -> 
     xs = [getattr(r, gain) for r in runs]
     ax.plot(xs, [r.metrics.peak_penetration * MM for r in runs], "o-", label="simulated")
     ax.plot(xs, _predicted(runs), "x--", label="1-D model (eq. 35)")
+    ax.plot(xs, _linear(runs), "+:", ms=10, label="sampled linear model")
+    limits = {r.extra["h1_limit"] for r in runs if "h1_limit" in r.extra}
+    right = None
+    if gain == "h1" and limits:
+        limit = limits.pop()
+        right = 1.4 * limit
+        ax.axvline(limit, color="r", lw=0.8, ls="--")
+        ax.annotate(
+            f"stability limit h1 = {limit:.1f}",
+            (limit, ax.get_ylim()[1]),
+            ha="right",
+            va="top",
+            rotation=90,
+            color="r",
+            fontsize=8,
+        )
     positive = [x for x in xs if x > 0]
     if positive and max(positive) / min(positive) > 50:
         ax.set_xscale("symlog", linthresh=min(positive))
+        ax.set_xlim(left=0.0)
+    if right is not None:
+        ax.set_xlim(right=right)
     ax.set_xlabel(gain)
     ax.set_ylabel("peak penetration [mm]")
     ax.set_title(title)
@@ -85,10 +108,48 @@ def figure_index(runs: Sequence[ImpactRun], index: str, path: Path, title: str) 
             xs, [r.metrics.peak_penetration * MM for r in sel], marker, label=f"simulated, {label}"
         )
         ax.plot(xs, _predicted(sel), marker, mfc="none", label=f"1-D model, {label}")
+        ax.plot(xs, _linear(sel), "+", ms=9, label=f"linear model, {label}")
     ax.set_xlabel({"a_x": "a_x [1/s]", "k_x_over_m_x": "k_x / m_x [1/s]"}.get(index, index))
     ax.set_ylabel("peak penetration [mm]")
     ax.set_title(title)
     ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def figure_budget(results: dict[str, list[ImpactRun]], path: Path) -> Path:
+    """The 1-D model's error split into causes: along Fig. 6 (h1) and along the self-motion."""
+    labels = {
+        "hold": "hold (1 ms)",
+        "null_motion": "null motion (h2)",
+        "sliding": "sliding",
+        "nonlinear": "rest (nonlinear)",
+    }
+    panels = [
+        ("fig6", "h1", lambda r: r.h1, "Fig. 6 impacts (h2 = 1)"),
+        ("fig78", "sweep point", None, "self-motion, branch θ2 > 0 (h1 = h2 = 1)"),
+    ]
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0))
+    for ax, (experiment, xlabel, xof, title) in zip(axes, panels, strict=True):
+        runs = [r for r in results.get(experiment, []) if r.error_budget]
+        if experiment == "fig78":
+            runs = [r for r in runs if r.extra.get("branch") == 1]
+        if not runs:
+            ax.set_visible(False)
+            continue
+        runs = sorted(runs, key=xof) if xof else runs
+        xs = [xof(r) for r in runs] if xof else list(range(len(runs)))
+        for cause, label in labels.items():
+            ax.plot(xs, [r.error_budget[cause] * 100 for r in runs], ".-", label=label)
+        ax.plot(xs, [r.error_budget["total"] * 100 for r in runs], "ko--", label="1-D error")
+        ax.axhline(0.0, color="k", lw=0.6)
+        if xof:
+            ax.set_xscale("symlog", linthresh=0.25)
+            ax.set_xlim(left=0.0)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("change of predicted peak [% of simulated]")
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=7)
+    fig.suptitle("Why eq. 35 misses: its error split into causes", fontsize=11)
     return _save(fig, path)
 
 
@@ -119,4 +180,6 @@ def write_figures(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:
                 "Fig. 8: peak penetration vs a_x over the self-motion",
             )
         )
+    if any(r.error_budget for runs in results.values() for r in runs):
+        written.append(figure_budget(results, out / "error_budget_1d.png"))
     return written

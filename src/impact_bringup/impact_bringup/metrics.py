@@ -56,6 +56,7 @@ def impact_metrics(
     *,
     rate: np.ndarray | None = None,
     step_peaks: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    step_crossings: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ImpactMetrics:
     """Metrics of one impact from sampled penetration [m] and force [N] at times t [s].
 
@@ -63,6 +64,9 @@ def impact_metrics(
         rate: the penetration rate ẋ [m/s] at the same samples (for Hermite crossings).
         step_peaks: (peak penetration [m], its time [s] on the clock of ``t``, peak force [N])
             within the step ending at each sample, as the simulator reports them.
+        step_crossings: (contact onset time, separation time) [s] within the step ending at
+            each sample, on the clock of ``t``, NaN where none: contact start and end from
+            them (exact, even for a contact shorter than a sample period).
 
     Raises:
         ValueError: fewer than 3 samples, mismatched lengths or no contact at all.
@@ -95,6 +99,20 @@ def impact_metrics(
                 dt = 0.5 * (t[k + 1] - t[k - 1])
                 peak = float(x1 - 0.25 * (x0 - x2) * step)
                 t_peak = float(t[k] + step * dt)
+    if step_crossings is not None:
+        onsets, ends = (np.asarray(a, dtype=float) for a in step_crossings)
+        starts = [*onsets[np.isfinite(onsets)].tolist(), *t[x > 0.0][:1].tolist()]
+        if step_peaks is not None and (extra[0] > 0.0).any():
+            # the first step that went in, without an onset inside it: it started in contact
+            # (x at its start a rounding error above 0, seen by the stepper, not the reading)
+            j = int(np.argmax(extra[0] > 0.0))
+            if not np.isfinite(onsets[j]):
+                starts.append(float(t[j - 1] if j > 0 else t[j]))
+        t_start = min(starts) if starts else t_peak
+        later = ends[np.isfinite(ends) & (ends >= t_peak)]
+        separated = later.size > 0
+        duration = float(later.min()) - t_start if separated else math.nan
+        return ImpactMetrics(peak, t_peak, peak_force, duration, separated, len(t))
     first = int(np.argmax(x > 0.0)) if (x > 0.0).any() else k
     t_start = float(t[first])
     if first > 0:

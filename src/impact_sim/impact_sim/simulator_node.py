@@ -304,6 +304,9 @@ class SimulatorNode(Node):
         contact.peak_penetration_time = peak.time
         contact.peak_force = peak.force
         contact.peak_force_time = peak.force_time
+        onset, separation = peak.onset_time, peak.separation_time
+        contact.contact_onset_time = onset if onset == onset else -1.0  # NaN: none
+        contact.separation_time = separation if separation == separation else -1.0
         contact.diverged = s.diverged
         contact.status = s.status
         contact.dropped_commands = self.dropped_commands

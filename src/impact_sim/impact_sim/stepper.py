@@ -36,7 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, operational_inertia
-from impact_dynamics.hermite import hermite_peak
+from impact_dynamics.hermite import hermite_peak, hermite_root
 from impact_dynamics.planar_tip import PlanarTip3R
 
 from .contact import Wall
@@ -84,12 +84,17 @@ class StepPeak(NamedTuple):
         force: largest wall force f within the step [N]: f at the penetration peak for the
             ideal spring (exact), else the largest of that and the substep samples.
         force_time: when [s].
+        onset_time: when x turned > 0 within the step [s] (Hermite between substeps); NaN
+            when it did not.
+        separation_time: when x turned ≤ 0 within the step [s]; NaN when it did not.
     """
 
     penetration: float
     time: float
     force: float
     force_time: float
+    onset_time: float = math.nan
+    separation_time: float = math.nan
 
 
 def substeps_per_period(period: float, substep: float) -> int:
@@ -303,6 +308,7 @@ class Stepper:
         """The :class:`StepPeak` of one step from x, ẋ at its substeps (start time [s])."""
         h = self.substep
         best, at = xs[0], 0.0
+        onset = separation = math.nan
         for i in range(len(xs) - 1):
             x0, v0, x1, v1 = xs[i], vs[i], xs[i + 1], vs[i + 1]
             if v0 > 0.0 >= v1:
@@ -311,6 +317,12 @@ class Stepper:
                     best, at = x_peak, i + s
             if x1 > best:
                 best, at = x1, float(i + 1)
+            if (x0 > 0.0) != (x1 > 0.0):
+                t_cross = start + (i + hermite_root(x0, v0, x1, v1, h)) * h
+                if x1 > 0.0 and math.isnan(onset):
+                    onset = t_cross
+                elif x1 <= 0.0 and math.isnan(separation):
+                    separation = t_cross
         wall = self._wall
         force, force_at = wall.force(best, 0.0), at
         if self._uses_rate:  # the peak of f(x, ẋ) is not the peak of x: the samples
@@ -318,7 +330,7 @@ class Stepper:
                 f = wall.force(x, v)
                 if f > force:
                     force, force_at = f, float(i)
-        return StepPeak(best, start + at * h, force, start + force_at * h)
+        return StepPeak(best, start + at * h, force, start + force_at * h, onset, separation)
 
     def step_peak(self) -> StepPeak:
         """The largest penetration and force within the last step (at the current state and
