@@ -309,7 +309,15 @@ class Stepper:
         h = self.substep
         best, at = xs[0], 0.0
         onset = separation = math.nan
-        for i in range(len(xs) - 1):
+        # Fast path (free flight, most contact steps): the rate keeps its sign and x does too,
+        # so there is no turning point and no crossing: the peak is the largest sample.
+        monotone = min(vs) > 0.0 or max(vs) <= 0.0
+        one_side = min(xs) > 0.0 or max(xs) <= 0.0
+        steps = 0 if monotone and one_side else len(xs) - 1
+        if not steps:
+            best = max(xs)
+            at = float(xs.index(best))
+        for i in range(steps):
             x0, v0, x1, v1 = xs[i], vs[i], xs[i + 1], vs[i + 1]
             if v0 > 0.0 >= v1:
                 s, x_peak = hermite_peak(x0, v0, x1, v1, h)
