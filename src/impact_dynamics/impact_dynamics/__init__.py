@@ -8,7 +8,11 @@ and radians. Modules:
 - :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
 - :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37);
 - :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35);
-- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle.
+- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle;
+- :mod:`.sampled_impact`: the sampled linear impact model (joint space, the controller's torque
+  held over each control period, exact by the matrix exponential) and the stability limit of
+  the sampled loop;
+- :mod:`.hermite`: cubic Hermite peaks and zero crossings between samples of a value and rate.
 """
 
 from .arm import ArmModel, Kinematics, default_urdf_path
