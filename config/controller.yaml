@@ -15,4 +15,6 @@ impact_controller:
     max_joint_speed: 0.0                 # [rad/s] faster states are dropped; 0: the URDF's limits
     max_wall_force: 10000.0              # [N] larger wrenches are dropped
     urdf_path: ""                        # empty: the paper's arm
+    wall_stiffness: 100000.0             # K_e assumed by the sampled-loop stability check [N/m]
+    control_period: 0.001                # state period = torque hold, for that check [s]
     use_sim_time: false                  # true when the simulator publishes /clock
