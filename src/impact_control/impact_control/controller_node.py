@@ -179,6 +179,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 STABILITY_INPUTS = ("kd", "h1", "h2", "wall_stiffness", "control_period")
 #: Steady-clock seconds between two stability checks.
 STABILITY_CHECK_PERIOD = 1.0
+#: The periodic check reuses the last limit while no joint moved more than this [rad].
+STABILITY_REUSE_ANGLE = 1e-3
 
 
 STATUS_OK = "ok"
@@ -241,6 +243,7 @@ class ImpactControllerNode(Node):
         self.control_period = float(values["control_period"])
         self.h1_stable_limit = math.nan
         self._last_q: np.ndarray | None = None
+        self._stability_q: np.ndarray | None = None
         self.in_contact = False
         self.commands_sent = 0
         self.dropped_states = 0
@@ -310,15 +313,28 @@ class ImpactControllerNode(Node):
             if p.name in ("wall_stiffness", "control_period"):
                 setattr(self, p.name, float(p.value))
         if any(p.name in STABILITY_INPUTS for p in params):
-            self.check_stability()
+            self.check_stability(force=True)
 
     # --- stability of the sampled loop ---------------------------------------------------
-    def check_stability(self) -> None:
+    def check_stability(self, *, force: bool = False) -> None:
         """The h1 limit of the sampled loop at the last state's configuration (module
-        docstring); a warning when h1 is beyond it. Nothing before the first state."""
+        docstring); a warning when h1 is beyond it. Nothing before the first state.
+
+        The limit costs a few ms (a bisection of matrix exponentials) on the thread that
+        serves the 1 kHz loop, so the periodic check skips it while the configuration stayed
+        within :data:`STABILITY_REUSE_ANGLE` of the last one and the inputs did not change
+        (``force``: a gain change)."""
         q = self._last_q
         if q is None:
             return
+        checked = self._stability_q
+        if (
+            not force
+            and checked is not None
+            and float(np.max(np.abs(q - checked))) < STABILITY_REUSE_ANGLE
+        ):
+            return
+        self._stability_q = q.copy()
         law = self.law
         try:
             model = SampledImpactModel.from_arm(
