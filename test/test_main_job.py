@@ -193,11 +193,21 @@ def test_job_completes_for_another_wall(wall, tmp_path):
     # Both elbow branches of the self-motion ran, and the planner's two optima.
     branches = {r["branch"] for r in summary["experiments"]["fig78"]}
     assert branches == {1, -1}
-    assert len(summary["experiments"]["planner"]) == 2
+    assert {r["name"] for r in summary["experiments"]["planner"]} == {
+        "planner_a_x_optimum",
+        "planner_peak_penetration_optimum",
+        "planner_neighbour_minus",
+        "planner_neighbour_plus",
+        "planner_sweep_best",
+    }
     for run in (*summary["experiments"]["fig78"], *summary["experiments"]["planner"]):
         assert run["measured"]["peak_penetration"] > 0
     pngs = {p.name for p in (run_dir / "figures").glob("*.png")}
-    assert pngs == {"fig7_penetration_vs_kx_over_mx.png", "fig8_penetration_vs_ax.png"}
+    assert pngs == {
+        "fig7_penetration_vs_kx_over_mx.png",
+        "fig8_penetration_vs_ax.png",
+        "error_budget_1d.png",
+    }
     verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
     assert set(verdicts.values()) <= {"held", "not held", "not applicable"}
     judged = [c for c in summary["claims"] if c["verdict"] in ("held", "not held")]
