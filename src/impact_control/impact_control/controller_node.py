@@ -35,6 +35,7 @@ from impact_common.params import (
     finite,
     length,
     non_negative,
+    nonzero_vector,
     one_of,
     positive,
 )
@@ -107,7 +108,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "default_normal",
         list(DEFAULT_NORMAL),
         "wall normal (outward, task axes) used for a_x before any contact [unit vector]",
-        checks=(length(2), finite, lambda v: None if math.hypot(*v) > 1e-9 else "must be != 0"),
+        checks=(length(2), finite, nonzero_vector),
     ),
     ParamSpec("urdf_path", "", "arm URDF; empty for the paper's arm (impact_dynamics)"),
 )

@@ -24,7 +24,15 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
+from impact_common.params import (
+    ParamSpec,
+    at_least,
+    at_most,
+    declare_parameters,
+    greater_than,
+    length,
+    positive,
+)
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel
 from impact_dynamics.self_motion import (
@@ -49,24 +57,6 @@ SERVICE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-
-def _at_least(limit: float) -> Check:
-    """All numbers ≥ ``limit``."""
-
-    def check(value: Any) -> str | None:
-        return None if float(value) >= limit else f"must be >= {limit}, got {value!r}"
-
-    return check
-
-
-def _greater_than(limit: float) -> Check:
-    """All numbers > ``limit``."""
-
-    def check(value: Any) -> str | None:
-        return None if float(value) > limit else f"must be > {limit}, got {value!r}"
-
-    return check
 
 
 PARAMETERS: tuple[ParamSpec, ...] = (
@@ -103,7 +93,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         DEFAULT_SAMPLES,
         "grid samples per elbow branch over a full turn of the last link's angle",
         read_only=False,
-        checks=(_at_least(16), at_most(100000)),
+        checks=(at_least(16), at_most(100000)),
     ),
     ParamSpec(
         "tolerance",
@@ -117,7 +107,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         PLANNING_MAX_CONDITION,
         "configurations with cond(J H^-1 J^T) above this are excluded as singular",
         read_only=False,
-        checks=(_greater_than(1.0),),
+        checks=(greater_than(1.0),),
     ),
 )
 

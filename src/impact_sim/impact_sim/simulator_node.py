@@ -41,10 +41,12 @@ from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParameterConfigError,
     ParamSpec,
+    between,
     declare_parameters,
     finite,
     length,
     non_negative,
+    nonzero_vector,
     one_of,
     positive,
 )
@@ -66,14 +68,6 @@ COMMAND_RELIABILITY = {
 MAX_CATCH_UP_STEPS = 20
 
 
-def _priority(value: Any) -> str | None:
-    return None if 0 <= value <= 99 else "must be 0 (normal scheduling) or 1..99 (SCHED_FIFO)"
-
-
-def _nonzero_vector(value: Any) -> str | None:
-    return None if math.hypot(*(float(v) for v in value)) > 1e-9 else "must be non-zero"
-
-
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "initial_position_deg",
@@ -92,7 +86,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "wall_normal",
         [-1.0, 0.0],
         "outward normal of the wall, toward the arm (normalised)",
-        checks=(length(2), finite, _nonzero_vector),
+        checks=(length(2), finite, nonzero_vector),
     ),
     ParamSpec("wall_stiffness", 1e5, "K_e [N/m]", checks=(positive,)),
     ParamSpec(
@@ -143,7 +137,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         0,
         "realtime: SCHED_FIFO priority 1..99 of the thread running the 1 kHz timer "
         "(0: normal scheduling); needs CAP_SYS_NICE, else a warning and normal scheduling",
-        checks=(_priority,),
+        checks=(between(0, 99),),
     ),
     ParamSpec(
         "rate_report_period",
