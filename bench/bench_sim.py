@@ -12,7 +12,9 @@ Reuses :mod:`impact_sim.benchmark` (the functions behind ``python -m impact_sim.
 - realtime mode over 10 s (3 s with ``--quick``): achieved steps per second (the node alone, no
   controller: one state and one command slot per step) and late steps, with normal scheduling
   and with ``realtime_priority`` (SCHED_FIFO) when the machine allows it, each beside a bare
-  1 kHz sleep loop at the same priority (what the scheduler alone costs on this machine).
+  1 kHz sleep loop at the same priority (what the scheduler alone costs on this machine);
+- what ``/impact_sim/markers`` at 50 Hz with a subscribed viewer costs the realtime loop: its
+  thread's CPU share beside the same loop with markers off.
 """
 
 from __future__ import annotations
@@ -56,6 +58,46 @@ def _realtime_rows(seconds: float, priority: int) -> list[dict]:
             100.0 * bare["late_fraction"],
             f"<= {100 * LATE_TARGET:g} %",
             late <= LATE_TARGET,
+        ),
+    ]
+
+
+#: CPU the markers may cost, relative to the realtime loop's own CPU without them.
+MARKER_TARGET = 0.05
+
+
+def _marker_rows(seconds: float) -> list[dict]:
+    from impact_sim.benchmark import marker_overhead
+
+    m = marker_overhead(seconds)
+    off, on = m["off"], m["on"]
+    return [
+        row(
+            "markers 50 Hz, viewer subscribed: loop CPU per MarkerArray (build + publish)",
+            m["cost_per_marker_us"],
+            "us",
+            "loop CPU per 1 ms step, markers off [us]",
+            off["loop_cpu_per_step_us"],
+            "",
+            None,
+        ),
+        row(
+            "markers 50 Hz: their CPU relative to the realtime loop's own",
+            100.0 * m["loop_share"],
+            "%",
+            "",
+            None,
+            f"<= {100 * MARKER_TARGET:g} %",
+            m["loop_share"] <= MARKER_TARGET,
+        ),
+        row(
+            f"realtime mode {seconds:g} s with markers 50 Hz and a viewer: steps/s, late steps",
+            f"{on['steps_per_second']:.1f} /s, {100 * on['late_fraction']:.1f} %",
+            "",
+            "markers off: steps/s, late steps",
+            f"{off['steps_per_second']:.1f} /s, {100 * off['late_fraction']:.1f} %",
+            "",
+            None,
         ),
     ]
 
@@ -140,6 +182,7 @@ def run(quick: bool = False) -> list[dict]:
     seconds = 3.0 if quick else 10.0
     rows += _realtime_rows(seconds, 0)
     rows += _realtime_rows(seconds, FIFO_PRIORITY)
+    rows += _marker_rows(seconds)
     return rows
 
 

@@ -132,6 +132,16 @@ class ArmModel:
         pin.framesForwardKinematics(self.model, self.data, self._q(q))
         return self.data.oMf[self.tip_frame_id].translation[list(self.task_axes)].copy()
 
+    def link_points(self, q: np.ndarray) -> np.ndarray:
+        """World positions [m] of every joint's origin (base joint first) and of the tip.
+
+        Returns:
+            (n + 1) × 3 array: the arm drawn as a polyline (viewers, animations).
+        """
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        joints = [self.data.oMi[j].translation for j in range(1, self.model.njoints)]
+        return np.array([*joints, self.data.oMf[self.tip_frame_id].translation])
+
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Tip position Jacobian J(θ), m×n [m/rad]: ṗ = J θ̇ (eq. 3 transposed)."""
         J6 = pin.computeFrameJacobian(

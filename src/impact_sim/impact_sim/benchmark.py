@@ -194,6 +194,111 @@ def realtime_rate(seconds: float, executor_name: str = "single", priority: int =
     }
 
 
+#: A viewer in a process of its own: subscribes to the markers until killed.
+_VIEWER = """
+import rclpy
+from visualization_msgs.msg import MarkerArray
+rclpy.init()
+node = rclpy.create_node("marker_viewer")
+node.create_subscription(MarkerArray, "/impact_sim/markers", lambda _m: None, 10)
+rclpy.spin(node)
+"""
+
+
+def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500) -> dict:
+    """What ``/impact_sim/markers`` costs the realtime loop.
+
+    Runs the node in realtime mode for ``seconds`` twice in this process, each time with a
+    viewer process subscribed: with ``marker_rate`` 0 (the floor) and with ``marker_rate``.
+    The loop's cost is the CPU time of the thread spinning the simulator (``time.thread_time``).
+    After the second run the timer's callback is called ``calls`` more times in that thread,
+    the viewer still matched: ``cost_per_marker_us`` is its CPU time per call (building and
+    publishing one MarkerArray), free of the machine's scheduling noise.
+
+    Returns:
+        per run (``off``, ``on``): steps/s, late fraction, loop CPU per step [µs] and share of
+        a core, markers published per second; ``cost_per_marker_us``; ``loop_share``, the
+        markers' CPU at ``marker_rate`` relative to the loop's own CPU without them.
+    """
+    import subprocess
+    import sys
+    import threading
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from .simulator_node import SimulatorNode
+
+    def run(rate: float) -> dict:
+        context = Context()
+        rclpy.init(context=context)
+        viewer = subprocess.Popen([sys.executable, "-c", _VIEWER])
+        try:
+            node = SimulatorNode(
+                context=context,
+                parameter_overrides=[Parameter("marker_rate", value=max(rate, 1.0))],
+            )
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            measured: dict = {}
+
+            def spin() -> None:
+                deadline = time.monotonic() + 30.0
+                while node._pub_markers.get_subscription_count() == 0:  # the viewer matched
+                    executor.spin_once(timeout_sec=0.01)
+                    if time.monotonic() > deadline:
+                        raise RuntimeError("the viewer process never subscribed")
+                if rate == 0:
+                    node.destroy_timer(node._marker_timer)
+                steps, late, count = node.stepper.steps, node.late_steps, node.markers_published
+                cpu, t0 = time.thread_time(), time.monotonic()
+                while time.monotonic() - t0 < seconds:
+                    executor.spin_once(timeout_sec=0.01)
+                measured.update(
+                    elapsed=time.monotonic() - t0,
+                    cpu=time.thread_time() - cpu,
+                    steps=node.stepper.steps - steps,
+                    late=node.late_steps - late,
+                    markers=node.markers_published - count,
+                )
+                if rate > 0:
+                    cpu = time.thread_time()
+                    for _ in range(calls):
+                        node._on_marker_timer()
+                    measured["per_call"] = (time.thread_time() - cpu) / calls
+
+            thread = threading.Thread(target=spin)
+            thread.start()
+            thread.join()
+            node.destroy_node()
+        finally:
+            viewer.kill()
+            viewer.wait()
+            rclpy.try_shutdown(context=context)
+        steps = max(measured["steps"], 1)
+        return {
+            "marker_rate": rate,
+            "steps_per_second": measured["steps"] / measured["elapsed"],
+            "late_fraction": measured["late"] / steps,
+            "loop_cpu_per_step_us": measured["cpu"] / steps * 1e6,
+            "loop_cpu_fraction": measured["cpu"] / measured["elapsed"],
+            "markers_per_second": measured["markers"] / measured["elapsed"],
+            "per_call_us": measured.get("per_call", 0.0) * 1e6,
+        }
+
+    off = run(0.0)
+    on = run(marker_rate)
+    cost = on["per_call_us"]
+    return {
+        "off": off,
+        "on": on,
+        "cost_per_marker_us": cost,
+        "loop_share": cost * marker_rate / (off["loop_cpu_per_step_us"] * 1e3),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the table and write the JSON."""
     parser = argparse.ArgumentParser(description=__doc__)

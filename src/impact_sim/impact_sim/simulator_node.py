@@ -9,6 +9,12 @@ frame ``world``), ``/impact_sim/contact`` (ContactState), ``/clock`` (sim time f
 Subscribes ``/joint_commands`` (torques in effort, stamp = stamp of the state answered).
 Service ``/impact_sim/reset`` (ResetSimulation).
 
+For viewers (RViz, Foxglove): ``/robot_description`` (std_msgs/String, the URDF, published once,
+transient local as robot_state_publisher does) and ``/impact_sim/markers``
+(visualization_msgs/MarkerArray, frame ``world``: :mod:`impact_sim.scene`), published from a
+wall-clock timer at ``marker_rate`` [Hz] (0: off), never from the step itself, and only built
+while someone subscribes.
+
 Modes:
 
 - ``realtime``: a wall-clock timer keeps ``steps = elapsed × real_time_factor / period``,
@@ -26,6 +32,7 @@ import os
 import sys
 import time
 from array import array
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -33,9 +40,11 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
@@ -56,6 +65,8 @@ from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
 from .contact import CONTACT_MODELS, Wall, check_substep
+from .scene import SceneStyle, impact_scene
+from .scene_msgs import MarkerArrayBuilder
 from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
 
 MODES = ("realtime", "lockstep")
@@ -63,6 +74,9 @@ COMMAND_RELIABILITY = {
     "reliable": ReliabilityPolicy.RELIABLE,
     "best_effort": ReliabilityPolicy.BEST_EFFORT,
 }
+
+#: Least tip motion [m] between two points of the drawn path.
+PATH_RESOLUTION = 1e-4
 
 #: Most steps the realtime timer runs in one tick to catch up; beyond that the schedule slips.
 MAX_CATCH_UP_STEPS = 20
@@ -145,6 +159,25 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "realtime: log the achieved rate every this many wall s",
         checks=(positive,),
     ),
+    ParamSpec(
+        "marker_rate",
+        50.0,
+        "rate of /impact_sim/markers [Hz, wall clock]; 0: no markers",
+        checks=(between(0.0, 1000.0),),
+    ),
+    ParamSpec(
+        "marker_force_scale",
+        0.01,
+        "length of the force arrow per newton of wall force [m/N]",
+        checks=(positive,),
+    ),
+    ParamSpec(
+        "marker_path_length",
+        100,
+        "tip positions kept for the drawn path (at most one per marker message, 0.1 mm apart; "
+        "cleared on reset)",
+        checks=(between(0, 100000),),
+    ),
 )
 
 
@@ -222,6 +255,7 @@ class SimulatorNode(Node):
         self.create_service(ResetSimulation, "/impact_sim/reset", self._on_reset)
         self._init_messages()
 
+        self._init_viewer_topics(p)
         self._publish()
         if self._mode == "realtime":
             self._wall_period = p["publish_period"] / p["real_time_factor"]
@@ -258,6 +292,49 @@ class SimulatorNode(Node):
         kin = self._arm.kinematics(q)
         inverse_mass = float(np.linalg.eigvalsh(inverse_task_mass(kin.J, kin.H_inv))[-1])
         check_substep(wall, inverse_mass, self._stepper.substep, self._stepper.period)
+
+    # --- viewers -------------------------------------------------------------------------
+    def _init_viewer_topics(self, p: dict[str, Any]) -> None:
+        """/robot_description once (latched) and the marker timer (when marker_rate > 0)."""
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self._pub_description = self.create_publisher(String, "/robot_description", latched)
+        self._pub_description.publish(String(data=self._arm.urdf_path.read_text()))
+        self._scene_arm = ArmModel(self._arm.urdf_path)  # own scratch data, not the stepper's
+        self._marker_builder = MarkerArrayBuilder()
+        self._scene_style = SceneStyle(force_scale=float(p["marker_force_scale"]))
+        self._tip_path: deque[tuple[float, float]] = deque(maxlen=int(p["marker_path_length"]))
+        self.markers_published = 0
+        if p["marker_rate"] > 0:
+            self._pub_markers = self.create_publisher(MarkerArray, "/impact_sim/markers", 10)
+            self._marker_timer = self.create_timer(1.0 / p["marker_rate"], self._on_marker_timer)
+
+    def _on_marker_timer(self) -> None:
+        """Publish the scene of the current state (:func:`impact_sim.scene.impact_scene`)."""
+        s = self._stepper
+        r = s.reading()
+        path = self._tip_path
+        # A tip at rest adds nothing: the path keeps its history instead of copies of one point.
+        if path.maxlen and (not path or math.dist(path[-1], r.tip) > PATH_RESOLUTION):
+            path.append(r.tip)
+        if self._pub_markers.get_subscription_count() == 0:
+            return  # nobody draws them: only the path is kept, for a viewer that joins
+        wall = s.wall
+        specs = impact_scene(
+            self._scene_arm.link_points(s.q),
+            wall.point,
+            wall.normal,
+            r.force,
+            r.penetration,
+            self._tip_path,
+            time=self.stamp_ns * 1e-9,
+            style=self._scene_style,
+        )
+        self._pub_markers.publish(self._marker_builder.build(specs, _stamp(self.stamp_ns, Time())))
+        self.markers_published += 1
 
     # --- messages ------------------------------------------------------------------------
     def _init_messages(self) -> None:
@@ -449,6 +526,7 @@ class SimulatorNode(Node):
             return response
         s.wall = wall
         s.set_state(q, dq)
+        self._tip_path.clear()
         self._command = self._zero
         self._command_stamp_ns = -1
         # The reset state gets a stamp of its own: each stamp names exactly one state.
