@@ -10,9 +10,14 @@ from sensor_msgs.msg import JointState
 
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
+    Bound,
     ParameterConfigError,
     ParamSpec,
+    at_least,
+    between,
     declare_parameters,
+    descriptor,
+    greater_than,
     length,
     non_negative,
     one_of,
@@ -106,3 +111,67 @@ def test_executables_resolve_like_ros2_run_and_stop_cleanly(tmp_path):
     assert proc.running()
     assert proc.stop() == 0  # SIGINT once up → the node's clean shutdown path, exit 0
     assert not proc.running()
+
+
+def _all_tables():
+    from impact_control.controller_node import PARAMETERS as controller
+    from impact_planner.planner_node import PARAMETERS as planner
+    from impact_sim.simulator_node import PARAMETERS as simulator
+
+    return [spec for table in (controller, planner, simulator) for spec in table]
+
+
+@pytest.mark.parametrize("spec", _all_tables(), ids=lambda s: s.name)
+def test_descriptor_range_is_exactly_what_the_checks_accept(spec):
+    d = descriptor(spec)
+    assert d.description == spec.description and d.read_only == spec.read_only
+    if isinstance(spec.default, float) and any(isinstance(c, Bound) for c in spec.checks):
+        (rng,) = d.floating_point_range
+        lo, hi = rng.from_value, rng.to_value
+        # Every value the checks accept is inside the range (so rclpy's own range check can
+        # never refuse a valid value) and the range is tight: just outside it is refused.
+        for v in (lo, hi, lo + 1e-9, hi - 1e-9, 0.5 * (lo + hi), lo + 1.0, hi - 1.0, 1e300):
+            if math.isfinite(v) and spec.validate(v) is None:
+                assert lo <= v <= hi, (spec.name, v)
+        for v in (math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf)):
+            assert spec.validate(v) is not None, (spec.name, v)
+        assert not d.integer_range
+    elif isinstance(spec.default, int) and any(isinstance(c, Bound) for c in spec.checks):
+        (rng,) = d.integer_range
+        assert spec.validate(rng.from_value) is None and spec.validate(rng.to_value) is None
+        assert spec.validate(rng.from_value - 1) and spec.validate(rng.to_value + 1)
+        assert rng.step == 1
+    else:
+        assert not d.floating_point_range and not d.integer_range
+    if spec.checks and not isinstance(spec.default, str):
+        assert d.additional_constraints, spec.name
+
+
+def test_open_ends_and_text():
+    assert descriptor(ParamSpec("k", 1.0, "k", checks=(positive,))).additional_constraints == "> 0"
+    d = descriptor(
+        ParamSpec("n", 3, "n", checks=(greater_than(1.5), Bound(upper=7, upper_open=True)))
+    )
+    assert (d.integer_range[0].from_value, d.integer_range[0].to_value) == (2, 6)
+    assert d.additional_constraints == "> 1.5; < 7"
+    assert "must be in [0, 99]" in between(0, 99)(100)
+    assert "must be > 1.5" in greater_than(1.5)(1.5) and greater_than(1.5)(1.6) is None
+    assert at_least(16)(15) == "must be >= 16, got 15"
+
+
+def test_tools_see_the_range_and_refusals_keep_the_checks_reason(ros_context):
+    import rclpy
+
+    node = rclpy.create_node("params_describe", context=ros_context)
+    declare_parameters(node, SPECS)
+    (rng,) = node.describe_parameter("gain").floating_point_range
+    assert (rng.from_value, rng.to_value) == (0.0, math.inf)
+    for bad, words in ((-2.0, "gain: must be >= 0"), (math.nan, "gain: must be finite")):
+        result = node.set_parameters([Parameter("gain", value=bad)])[0]
+        assert not result.successful and words in result.reason, result.reason  # not rclpy's
+        result = node.set_parameters_atomically([Parameter("gain", value=bad)])
+        assert not result.successful and words in result.reason, result.reason
+    assert node.get_parameter("gain").value == 1.0
+    result = node.set_parameters([Parameter("gain", value="high")])[0]
+    assert not result.successful and "Wrong parameter type" in result.reason
+    node.destroy_node()

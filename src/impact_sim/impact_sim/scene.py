@@ -124,7 +124,8 @@ def impact_scene(
         Markers ``links`` (one line per link), ``joints`` (spheres), ``wall`` (a slab whose
         arm-side face is the wall's surface), ``force`` (arrow from the tip along the force,
         ``force_scale`` m per N; deleted when the force is zero), ``path`` (the tip's path;
-        deleted below two points) and ``label`` (penetration [mm] and force [N] above the tip).
+        deleted below two points) and ``label`` (penetration, or the gap out of contact, [mm]
+        and force [N], above the tip).
     """
     style = style or SceneStyle()
     pts = [_vec3(p) for p in np.asarray(points, dtype=float)]
@@ -191,7 +192,12 @@ def impact_scene(
             delete=len(trail) < 2,
         )
     )
-    label = f"penetration {penetration * 1e3:.3f} mm\nforce {magnitude:.1f} N"
+    depth = (
+        f"penetration {penetration * 1e3:.3f} mm"
+        if penetration >= 0.0
+        else f"gap {-penetration * 1e3:.3f} mm"
+    )
+    label = f"{depth}\nforce {magnitude:.1f} N"
     if time is not None:
         label += f"\nt = {time:.3f} s"
     markers.append(

@@ -48,8 +48,6 @@ def fill_marker(
     marker.type = _TYPES[spec.kind]
     if spec.delete:
         marker.action = Marker.DELETE
-        marker.points = []
-        marker.text = ""
         return marker
     marker.action = Marker.ADD
     pose = marker.pose
@@ -89,13 +87,16 @@ class MarkerArrayBuilder:
             markers.append(Marker())
         del markers[len(specs) :]
         known, seen = self._points, {}
-        for marker, spec in zip(markers, specs, strict=True):
+        for i, spec in enumerate(specs):
+            if spec.delete:  # nothing of the drawn marker may linger in a DELETE
+                markers[i] = fill_marker(Marker(), spec, stamp, self.frame_id)
+                continue
             points = []
             for p in spec.points:
                 point = known.get(p) or seen.get(p) or _point(p)
                 seen[p] = point
                 points.append(point)
-            fill_marker(marker, spec, stamp, self.frame_id, points)
+            fill_marker(markers[i], spec, stamp, self.frame_id, points)
         self._points = seen  # only the vertices of this instant are kept
         self._msg.markers = markers
         return self._msg

@@ -1,0 +1,138 @@
+"""What viewers and parameter tools see of running node processes (real executables, real DDS).
+
+- ``/robot_description``: the URDF, latched (a subscriber that joins late still gets it);
+- ``/impact_sim/markers``: MarkerArrays of the moving arm while the simulator runs;
+- ``describe_parameters`` (what ``ros2 param describe`` calls): ranges and constraint text
+  generated from the nodes' parameter tables.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import pytest
+from rcl_interfaces.msg import ParameterType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from visualization_msgs.msg import Marker, MarkerArray
+
+from impact_common.processes import NodeProcess
+from impact_common.testing import wait_for
+from impact_control.controller_node import PARAMETERS as CONTROLLER_PARAMETERS
+from impact_dynamics.arm import default_urdf_path
+
+TIMEOUT = 60.0
+
+
+class Viewer(Node):
+    """Subscribes like RViz / Foxglove: latched description, markers."""
+
+    def __init__(self, context) -> None:
+        super().__init__("test_viewer", context=context)
+        self.lock = threading.Lock()
+        self.descriptions: list[String] = []
+        self.arrays: list[MarkerArray] = []
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.create_subscription(String, "/robot_description", self._keep(self.descriptions),
+                                 latched)  # fmt: skip
+        self.create_subscription(MarkerArray, "/impact_sim/markers", self._keep(self.arrays), 10)
+        self.controller = AsyncParameterClient(self, "impact_controller")
+
+    def _keep(self, target: list):
+        def keep(msg) -> None:
+            with self.lock:
+                target.append(msg)
+
+        return keep
+
+
+@pytest.fixture(scope="module")
+def suite(tmp_path_factory):
+    import rclpy
+    from rclpy.context import Context
+
+    logs = tmp_path_factory.mktemp("logs")
+    processes = [
+        NodeProcess("impact_sim", "simulator", log_path=logs / "sim.log").start(),
+        NodeProcess("impact_control", "impact_controller", log_path=logs / "ctrl.log").start(),
+    ]
+    context = Context()
+    rclpy.init(context=context)
+    # The viewer joins after the simulator has published its description.
+    assert wait_for(lambda: "realtime simulation" in (logs / "sim.log").read_text(), TIMEOUT)
+    viewer = Viewer(context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(viewer)
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin)
+    thread.start()
+    try:
+        yield viewer
+    finally:
+        stop.set()
+        thread.join()
+        for process in processes:
+            process.stop()
+        viewer.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_late_viewer_gets_the_robot_description(suite):
+    assert wait_for(lambda: suite.descriptions, TIMEOUT)
+    assert suite.descriptions[0].data == default_urdf_path().read_text()
+
+
+def test_markers_are_published_live_and_follow_the_arm(suite):
+    assert wait_for(lambda: len(suite.arrays) >= 10, TIMEOUT)
+    with suite.lock:
+        arrays = list(suite.arrays)
+    stamps = [a.markers[0].header.stamp.sec + 1e-9 * a.markers[0].header.stamp.nanosec
+              for a in arrays]  # fmt: skip
+    assert stamps == sorted(stamps) and stamps[-1] > stamps[0]  # sim time moves on
+    last = {m.ns: m for m in arrays[-1].markers}
+    assert {"links", "joints", "wall", "force", "path", "label"} <= set(last)
+    assert all(m.header.frame_id == "world" for m in arrays[-1].markers)
+    links = last["links"]
+    assert links.type == Marker.LINE_LIST and len(links.points) == 6
+    assert last["wall"].type == Marker.CUBE and last["label"].text
+    # The tip (end of the last link) moves: the simulator steps the approach at 0.1 m/s.
+    first_tip = next(m for m in arrays[0].markers if m.ns == "links").points[-1]
+    assert math.dist((first_tip.x, first_tip.y), (links.points[-1].x, links.points[-1].y)) > 0
+
+
+def _describe(viewer: Viewer, names: list[str]):
+    assert viewer.controller.wait_for_services(TIMEOUT)
+    for _ in range(3):  # a request sent before the reply path matched can go unanswered
+        future = viewer.controller.describe_parameters(names)
+        if wait_for(future.done, TIMEOUT / 3):
+            return future.result().descriptors
+        future.cancel()
+    raise AssertionError("describe_parameters did not answer")
+
+
+def test_describe_parameters_shows_ranges_from_the_table(suite):
+    h1, kd, activation = _describe(suite, ["h1", "kd", "activation"])
+    assert h1.type == ParameterType.PARAMETER_DOUBLE and not h1.read_only
+    (rng,) = h1.floating_point_range
+    assert (rng.from_value, rng.to_value) == (0.0, math.inf)
+    # The range is the one the table's check enforces: its lower end is the smallest value
+    # the check accepts.
+    spec = next(s for s in CONTROLLER_PARAMETERS if s.name == "h1")
+    assert spec.validate(rng.from_value) is None and spec.validate(-1e-12) is not None
+    assert h1.additional_constraints == ">= 0"
+    assert not kd.floating_point_range and "each value > 0" in kd.additional_constraints
+    assert "one of: on_contact, always" in activation.additional_constraints
+    assert activation.read_only
