@@ -1,7 +1,10 @@
 # The suite's commands. Each sets up what is missing first (.venv, colcon build).
-.PHONY: run test bench lint setup clean
+.PHONY: run docs test bench lint setup clean
 
-run:    ## the main job: plan, impact, record, reproduce the paper's figures
+run:    ## the main job: plan, impact, record, reproduce the paper's figures (into results/)
+	@scripts/in-env python -m impact_bringup.main $(ARGS)
+
+docs:   ## the main job, then refresh the committed docs/ (results.md, figures, the GIF)
 	@scripts/in-env python -m impact_bringup.main --docs docs $(ARGS)
 
 test:   ## the whole test suite

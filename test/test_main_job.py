@@ -9,7 +9,9 @@ is readable and the folder is marked incomplete.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -19,8 +21,12 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from PIL import Image
+from visualization_msgs.msg import Marker
 
 from impact_common.testing import domain_env
+from impact_dynamics import ArmModel
+from impact_dynamics.arm import default_urdf_path
 
 TOPICS = {
     "/joint_states",
@@ -29,6 +35,7 @@ TOPICS = {
     "/joint_commands",
     "/impact_controller/state",
 }
+SCENE_TOPICS = {"/robot_description", "/impact_sim/markers"}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -74,7 +81,7 @@ def test_mcap_has_every_topic_and_matches_the_summary(reduced_run):
     counts: dict[str, int] = {}
     for topic, _t, _m in messages:
         counts[topic] = counts.get(topic, 0) + 1
-    assert set(counts) == TOPICS
+    assert set(counts) == TOPICS | SCENE_TOPICS
     assert counts == summary["recording"]["messages"]
     impacts = [r for runs in summary["experiments"].values() for r in runs]
     assert len(metadata) == len(impacts)
@@ -109,6 +116,56 @@ def test_csv_matches_the_recording(reduced_run):
     measured = run["measured"]["peak_penetration"]
     # The summary refines the largest 1 ms sample with a parabola: never below it, close to it.
     assert peak <= measured <= peak * 1.05
+
+
+def test_recording_shows_the_arm_in_every_impact(reduced_run):
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    messages, metadata = _read_mcap(reduced_run / "recording.mcap")
+    (description,) = [m for topic, _t, m in messages if topic == "/robot_description"]
+    assert description.data == default_urdf_path().read_text()
+    arrays = [(t, m) for topic, t, m in messages if topic == "/impact_sim/markers"]
+    contact = {t: m for topic, t, m in messages if topic == "/impact_sim/contact"}
+    arm = ArmModel()
+    for run in (r for runs in summary["experiments"].values() for r in runs):
+        meta = metadata[f"impact/{run['name']}"]
+        start, end = int(meta["start_ns"]), int(meta["end_ns"])
+        window = [(t, m) for t, m in arrays if start <= t <= end]
+        # At least 50 Hz of sim time over the whole window (it is 500 Hz).
+        assert len(window) >= 50 * (end - start) / 1e9, run["name"]
+        assert window[0][0] == start
+        assert max(b - a for (a, _), (b, _) in itertools.pairwise(window)) <= 20e6
+        pushed = 0
+        for t, array in window:
+            markers = {m.ns: m for m in array.markers}
+            assert all(m.header.frame_id == "world" for m in array.markers)
+            stamp = markers["links"].header.stamp
+            assert stamp.sec * 1_000_000_000 + stamp.nanosec == t
+            # The links end at the recorded tip, the arrow is the recorded force at 0.01 m/N.
+            tip = markers["links"].points[-1]
+            c = contact[t]
+            assert math.dist((tip.x, tip.y), (c.tip.x, c.tip.y)) < 1e-9
+            force = markers["force"]
+            if c.normal_force > 0:
+                tail, head = force.points
+                assert force.action == Marker.ADD
+                assert (head.x - tail.x) == pytest.approx(0.01 * c.normal_force * c.wall_normal.x)
+                pushed += 1
+            else:
+                assert force.action == Marker.DELETE
+        assert pushed > 0, run["name"]  # every impact shows the wall pushing back
+        # The drawn arm is the recorded configuration.
+        q = run["q_deg"]
+        first = window[0][1].markers[0].points
+        pts = arm.link_points([math.radians(v) for v in q])
+        assert math.dist((first[0].x, first[0].y), pts[0, :2]) < 1e-9
+
+
+def test_fig4_animation_exists(reduced_run):
+    gif = reduced_run / "figures" / "fig4_impacts.gif"
+    with Image.open(gif) as image:
+        assert image.format == "GIF" and image.is_animated
+        assert image.n_frames == 60  # 61 states in 60 ms, at most 60 frames
+        assert image.size[0] >= 600
 
 
 def test_figures_exist(reduced_run):

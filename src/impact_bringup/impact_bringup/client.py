@@ -19,11 +19,12 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import PlanImpact, ResetSimulation
@@ -42,6 +43,10 @@ RECORDED_TOPICS: dict[str, tuple[str, type]] = {
 
 RECORD_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
+)
+#: As robot_state_publisher offers /robot_description: the last message kept for late joiners.
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
 
 
@@ -149,6 +154,11 @@ class SuiteClient(Node):
                 RECORDED_TOPICS[topic][1], topic, self._recorder(topic), RECORD_QOS, raw=True
             )
         self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        #: CDR bytes of the simulator's latest /robot_description (None until it arrives).
+        self.robot_description: bytes | None = None
+        self.create_subscription(
+            String, "/robot_description", self._on_description, LATCHED_QOS, raw=True
+        )
         self.plan_client = self.create_client(PlanImpact, "/plan_impact")
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
         self.controller_params = AsyncParameterClient(self, "impact_controller")
@@ -172,6 +182,20 @@ class SuiteClient(Node):
         with self._clock_event:
             self._clock_ns = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
             self._clock_event.notify_all()
+
+    def _on_description(self, data: bytes) -> None:
+        self.robot_description = data
+
+    def wait_for_robot_description(self, timeout: float = 10.0) -> bytes:
+        """The CDR bytes of /robot_description (latched by the simulator); SuiteError if none."""
+        deadline = time.monotonic() + timeout
+        while self.robot_description is None:
+            if self.health_check is not None:
+                self.health_check()
+            if time.monotonic() > deadline:
+                raise SuiteError(f"no /robot_description within {timeout:.0f} s")
+            time.sleep(0.01)
+        return self.robot_description
 
     def sim_time_ns(self) -> int:
         """Latest /clock [ns]."""

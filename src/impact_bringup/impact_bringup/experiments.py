@@ -23,6 +23,7 @@ from sensor_msgs.msg import JointState
 from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
+from impact_bringup.scene_recording import record_window_markers
 from impact_dynamics import ArmModel, planar_3r_from_arm, predict_impact, unit_direction
 from impact_dynamics.self_motion import indices_batch
 from impact_interfaces.srv import PlanImpact, ResetSimulation
@@ -288,6 +289,7 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
+        record_window_markers(self.recorder, window, self.arm)
         self.recorder.add_metadata(
             f"impact/{name}",
             {

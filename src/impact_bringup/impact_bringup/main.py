@@ -3,9 +3,11 @@
 ``python -m impact_bringup.main`` (``make run``) or ``ros2 run impact_bringup impact_experiments``.
 Simulator, controller and planner run as separate processes; the simulator in lockstep, so the
 results are deterministic and do not depend on machine load. Each run writes a new folder
-``<output>/<UTC time>/`` with ``recording.mcap``, ``csv/<impact>.csv``, ``figures/*.png``,
-``summary.json`` and the nodes' logs; a folder whose run did not finish keeps an ``INCOMPLETE``
-file and ``"complete": false`` in ``summary.json``.
+``<output>/<UTC time>/`` with ``recording.mcap`` (with ``/robot_description`` and the 3-D scene
+on ``/impact_sim/markers``), ``csv/<impact>.csv``, ``figures/*.png``, the Fig. 4 impacts as
+``figures/fig4_impacts.gif``, ``summary.json`` and the nodes' logs; a folder whose run did not
+finish keeps an ``INCOMPLETE`` file and ``"complete": false`` in ``summary.json``. The committed
+copies in ``docs/`` change only with ``--docs`` (``make docs``), never with ``make run``.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from impact_bringup.animation import write_fig4_animation
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, SuiteClient, SuiteError
 from impact_bringup.experiments import (
@@ -39,6 +42,7 @@ from impact_bringup.experiments import (
 )
 from impact_bringup.figures import write_figures
 from impact_bringup.recording import McapRecorder
+from impact_bringup.scene_recording import SCENE_TOPICS
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.testing import Spinner, wait_for
 
@@ -122,7 +126,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--docs",
         type=Path,
         default=None,
-        help="also copy the figures to DOCS/figures and write DOCS/results.md (README's copy)",
+        help="also copy the figures to DOCS/figures and write DOCS/results.md (the README's "
+        "copy; `make docs`)",
     )
     p.add_argument(
         "--graph-only",
@@ -367,8 +372,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"nodes up: {', '.join('/' + n for n in names)}", flush=True)
                 client.wait_for_services()
                 recorder = McapRecorder(
-                    run_dir / "recording.mcap", {t: v[0] for t, v in RECORDED_TOPICS.items()}
+                    run_dir / "recording.mcap",
+                    {**{t: v[0] for t, v in RECORDED_TOPICS.items()}, **SCENE_TOPICS},
                 )
+                now = client.sim_time_ns()  # before the first impact: the 3-D panel has it
+                recorder.write("/robot_description", client.wait_for_robot_description(), now, now)
                 (run_dir / "csv").mkdir()
                 runner = ExperimentRunner(
                     client, recorder, run_dir / "csv", config, CheckedProgress(suite)
@@ -405,6 +413,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             results.setdefault(run.experiment, []).append(run)
     counts = recorder.counts if recorder else {}
     figures = write_figures(results, run_dir / "figures") if results else []
+    animation = write_fig4_animation(results, config, run_dir / "figures")
+    if animation is not None:
+        figures.append(animation)
     summary = write_summary(
         run_dir, config, results, seconds, complete=code == 0, error=error, counts=counts
     )
