@@ -13,7 +13,7 @@ TOP=(
   ros-jazzy-ament-cmake-pytest ros-jazzy-python-cmake-module catkin_pkg
   colcon-core colcon-ros colcon-cmake colcon-python-setup-py colcon-bash colcon-package-selection
   colcon-parallel-executor colcon-package-information colcon-output
-  pin numpy scipy matplotlib mcap mcap-ros2-support
+  pin numpy scipy matplotlib pillow mcap mcap-ros2-support
   pytest ruff hypothesis pyinstrument py-spy
 )
 scratch=$(mktemp -d)

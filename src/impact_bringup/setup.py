@@ -13,6 +13,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", [str(Path("..", "..", "config", "foxglove_layout.json"))]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
