@@ -20,3 +20,6 @@ impact_sim:
     max_penetration: 0.05                        # [m] divergence guard
     urdf_path: ""                                # empty: the installed config/arm.urdf
     rate_report_period: 5.0                      # [s wall] realtime: how often the achieved rate is logged
+    marker_rate: 50.0                            # [Hz wall] /impact_sim/markers for viewers; 0: off
+    marker_force_scale: 0.01                     # [m/N] length of the wall-force arrow per newton
+    marker_path_length: 100                      # tip positions kept for the drawn path
