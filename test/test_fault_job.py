@@ -118,7 +118,8 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
     assert 3 <= len(done) < 40
     messages, metadata = _read_mcap(run_dir / "recording.mcap")
     assert sorted(metadata) == sorted(f"impact/{r['name']}" for r in done)
-    for topic in {t for t, _ in messages} | set(done[0]["messages"]):
+    # (/robot_description is written once per recording, not per impact)
+    for topic in ({t for t, _ in messages} | set(done[0]["messages"])) - {"/robot_description"}:
         assert sum(1 for t, _ in messages if t == topic) == sum(
             r["messages"][topic] for r in done
         ), topic

@@ -289,7 +289,7 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
-        record_window_markers(self.recorder, window, self.arm)
+        markers = record_window_markers(self.recorder, window, self.arm)
         self.recorder.add_metadata(
             f"impact/{name}",
             {
@@ -321,7 +321,10 @@ class ExperimentRunner:
             indices=indices,
             extra=extra,
             csv=str(csv_path),
-            counts={topic: len(msgs) for topic, msgs in window.messages.items()},
+            counts={
+                **{topic: len(msgs) for topic, msgs in window.messages.items()},
+                "/impact_sim/markers": markers,
+            },
             trace_t=t.tolist(),
             trace_penetration=pen.tolist(),
         )
