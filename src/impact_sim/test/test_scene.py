@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
-from rclpy.serialization import serialize_message
 from visualization_msgs.msg import Marker
 
 from impact_dynamics import ArmModel
@@ -97,7 +96,8 @@ def test_builder_gives_the_same_messages_as_fresh_conversion():
         stamp = Time(sec=k, nanosec=1000 * k)
         built = builder.build(specs, stamp)
         fresh = to_marker_array(specs, stamp)
-        assert serialize_message(built) == serialize_message(fresh), k
+        # Field by field: CDR bytes may differ in their (uninitialised) alignment padding.
+        assert built == fresh, k
         force = next(m for m in built.markers if m.ns == "force")
         assert force.action == (Marker.DELETE if f == 0.0 else Marker.ADD)
         assert all(m.header.frame_id == "world" for m in built.markers)
