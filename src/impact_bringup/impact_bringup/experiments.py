@@ -31,6 +31,7 @@ from sensor_msgs.msg import JointState
 from impact_bringup.client import RECORDED_TOPICS, ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
+from impact_bringup.scene_recording import record_window_markers
 from impact_dynamics import ArmModel, paper, planar_3r_from_arm, predict_impact, unit_direction
 from impact_dynamics.sampled_impact import (
     SampledImpactModel,
@@ -439,6 +440,7 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
+        markers = record_window_markers(self.recorder, window, self.arm)
         self.recorder.add_metadata(
             f"impact/{name}",
             {
@@ -500,7 +502,10 @@ class ExperimentRunner:
             indices=indices,
             extra=extra,
             csv=str(csv_path),
-            counts={topic: len(msgs) for topic, msgs in window.messages.items()},
+            counts={
+                **{topic: len(msgs) for topic, msgs in window.messages.items()},
+                "/impact_sim/markers": markers,
+            },
             trace_t=t.tolist(),
             trace_penetration=pen.tolist(),
             predicted_linear=linear,

@@ -26,7 +26,15 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from impact_common.guard import CallbackGuard
-from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
+from impact_common.params import (
+    ParamSpec,
+    at_least,
+    at_most,
+    declare_parameters,
+    greater_than,
+    length,
+    positive,
+)
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
 from impact_dynamics.self_motion import (
@@ -51,24 +59,6 @@ SERVICE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-
-
-def _at_least(limit: float) -> Check:
-    """All numbers ≥ ``limit``."""
-
-    def check(value: Any) -> str | None:
-        return None if float(value) >= limit else f"must be >= {limit}, got {value!r}"
-
-    return check
-
-
-def _greater_than(limit: float) -> Check:
-    """All numbers > ``limit``."""
-
-    def check(value: Any) -> str | None:
-        return None if float(value) > limit else f"must be > {limit}, got {value!r}"
-
-    return check
 
 
 PARAMETERS: tuple[ParamSpec, ...] = (
@@ -106,7 +96,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "default null damping scale h2 (eq. 19) for the linear model and the stability limit "
         "when a request gives 0",
         read_only=False,
-        checks=(_at_least(0.0),),
+        checks=(at_least(0.0),),
     ),
     ParamSpec(
         "control_period",
@@ -114,14 +104,14 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "default controller period [s] for the linear model and the stability limit when a "
         "request gives 0 (0: the continuous law)",
         read_only=False,
-        checks=(_at_least(0.0),),
+        checks=(at_least(0.0),),
     ),
     ParamSpec(
         "samples",
         DEFAULT_SAMPLES,
         "grid samples per elbow branch over a full turn of the last link's angle",
         read_only=False,
-        checks=(_at_least(16), at_most(100000)),
+        checks=(at_least(16), at_most(100000)),
     ),
     ParamSpec(
         "tolerance",
@@ -135,7 +125,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         PLANNING_MAX_CONDITION,
         "configurations with cond(J H^-1 J^T) above this are excluded as singular",
         read_only=False,
-        checks=(_greater_than(1.0),),
+        checks=(greater_than(1.0),),
     ),
 )
 
