@@ -157,7 +157,12 @@ def test_recording_shows_the_arm_in_every_impact(reduced_run):
                 pushed += 1
             else:
                 assert force.action == Marker.DELETE
-        assert pushed > 0, run["name"]  # every impact shows the wall pushing back
+        # every state in contact is drawn, so every impact shows the wall pushing back
+        in_contact = sum(1 for t, c in contact.items() if start <= t <= end and c.normal_force > 0)
+        assert pushed == in_contact, run["name"]
+        # only a contact shorter than the 1 ms step can fall between two recorded states
+        if (run["measured"]["contact_duration"] or 1.0) > 1.5e-3:
+            assert pushed > 0, run["name"]
         # The drawn arm is the recorded configuration.
         q = run["q_deg"]
         first = window[0][1].markers[0].points

@@ -42,8 +42,9 @@ def window_markers(
     """(stamp [ns], CDR bytes) of the MarkerArrays of one impact window.
 
     One array at the window's start and then every ``period_ns`` of sim time (at the first
-    state at or after each instant), from that state's joint positions and the contact state
-    of the same stamp; the path holds every tip position of the window up to then (1 ms apart)
+    state at or after each instant), and one for every state in contact (a contact can last
+    less than a period at high damping), from that state's joint positions and the contact
+    state of the same stamp; the path holds every tip position of the window up to then (1 ms apart)
     and the label's time is counted from the reset.
     """
     if period_ns <= 0:
@@ -58,7 +59,7 @@ def window_markers(
         if c is None:
             continue
         path.append((c.tip.x, c.tip.y))
-        if rec.stamp_ns < due:
+        if rec.stamp_ns < due and not c.normal_force > 0.0:
             continue
         due = rec.stamp_ns + period_ns
         n = (c.wall_normal.x, c.wall_normal.y)
