@@ -52,14 +52,15 @@ def spinner_factory() -> Iterator[Callable[[object], object]]:
 def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
     """Simulator (lockstep) + controller (always on) + a test's probe node in one executor.
 
-    Yields (controller, simulator, probe, executor) with the executor spinning in a background
-    thread and the probe's reset client matched; everything is torn down on exit.
+    Yields (controller, simulator, probe, executor) with the executor (the nodes' own
+    :class:`~impact_common.hot_loop.HotLoop`) spinning in a background thread and the probe's
+    reset client matched; everything is torn down on exit.
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from impact_common.hot_loop import HotLoop
     from impact_common.testing import Spinner, wait_for
     from impact_control.controller_node import ImpactControllerNode
     from impact_sim.simulator_node import SimulatorNode
@@ -67,6 +68,7 @@ def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
     context = Context()
     rclpy.init(context=context)
     nodes: list = []
+    executor = None
     try:
         controller = ImpactControllerNode(
             context=context, parameter_overrides=[Parameter("activation", value="always")]
@@ -80,13 +82,15 @@ def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
         )
         probe = make_probe(context)
         nodes = [controller, sim, probe]
-        executor = SingleThreadedExecutor(context=context)
+        executor = HotLoop(context=context)
         for node in nodes:
             executor.add_node(node)
         with Spinner(executor):
             assert wait_for(probe.reset_client.service_is_ready, 20.0), "reset never matched"
             yield controller, sim, probe, executor
     finally:
+        if executor is not None:
+            executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

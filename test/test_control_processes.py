@@ -65,18 +65,24 @@ class Observer(Node):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("executor_name", ["hot_loop", "single_threaded"])
 def test_controller_process_closes_loop_with_simulator_process(
-    ros_context, spinner_factory, tmp_path
+    ros_context, spinner_factory, tmp_path, executor_name
 ) -> None:
+    """Both executables close the loop on the hot loop and on the fallback executor."""
     observer = Observer(context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(observer)
     spinner_factory(executor)
+    choice = ["-p", f"executor:={executor_name}"]
     controller = NodeProcess(
-        "impact_control", "impact_controller", log_path=tmp_path / "controller.log"
+        "impact_control", "impact_controller", choice, log_path=tmp_path / "controller.log"
     )
     sim = NodeProcess(
-        "impact_sim", "simulator", ["-p", "mode:=realtime"], log_path=tmp_path / "sim.log"
+        "impact_sim",
+        "simulator",
+        ["-p", "mode:=realtime", *choice],
+        log_path=tmp_path / "sim.log",
     )
     with controller:
         # the controller is up (it subscribes) before the simulator starts the impact
@@ -102,13 +108,17 @@ def test_controller_process_closes_loop_with_simulator_process(
             elapsed = time.monotonic() - start
             assert sim.running() and controller.running()
     assert controller.process.returncode == 0, (tmp_path / "controller.log").read_text()
+    served_by = {"hot_loop": "HotLoop", "single_threaded": "SingleThreadedExecutor"}
+    for log in ("controller.log", "sim.log"):
+        assert f"served by {served_by[executor_name]}" in (tmp_path / log).read_text(), log
     matched = [commands[k] - states[k] for k in commands if k in states]
     # the loop is closed: commands answer states (how many is the benchmark's business)
     assert len(matched) >= 50 and sent >= 50, (len(matched), len(states), sent)
     assert all(math.isfinite(v) for e in efforts for v in e)
     latency = np.array(matched) * 1e3
     print(
-        f"\ncontroller process <-> simulator process (realtime), {elapsed:.2f} s: "
+        f"\ncontroller process <-> simulator process (realtime, {executor_name}), "
+        f"{elapsed:.2f} s: "
         f"controller sent {sent / elapsed:.0f} commands/s, simulator zero-torque (timeout) "
         f"steps {timeouts}; observer saw {len(states) / elapsed:.0f} states/s, "
         f"{len(commands) / elapsed:.0f} commands/s, "

@@ -1,6 +1,6 @@
-"""HotPathExecutor: the in-process lockstep loop runs and both nodes keep serving services.
+"""HotLoop: the in-process lockstep loop runs and both nodes keep serving services.
 
-Simulator (lockstep) and the real controller node in one :class:`HotPathExecutor`, spun in a
+Simulator (lockstep) and the real controller node in one :class:`HotLoop`, spun in a
 background thread; a client node in its own executor calls the simulator's reset service and
 the controller's parameter service while the loop runs. No timing assertions.
 """
@@ -12,10 +12,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from impact_common.hot_loop import HotLoop
 from impact_common.testing import Spinner, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.srv import ResetSimulation
-from impact_sim.lockstep import HotPathExecutor
 from impact_sim.simulator_node import SimulatorNode
 
 TIMEOUT = 30.0
@@ -36,11 +36,7 @@ def test_hot_path_loop_steps_and_serves_services(ros_context) -> None:
         context=ros_context, parameter_overrides=[Parameter("mode", value="lockstep")]
     )
     client_node = Node("test_hot_path_client", context=ros_context)
-    loop_topics = ("/joint_states", "/joint_commands")
-    executor = HotPathExecutor(
-        [s for n in (controller, sim) for s in n.subscriptions if s.topic_name in loop_topics],
-        context=ros_context,
-    )
+    executor = HotLoop(context=ros_context)
     executor.add_node(controller)
     executor.add_node(sim)
     client_executor = SingleThreadedExecutor(context=ros_context)

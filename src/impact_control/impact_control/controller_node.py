@@ -28,6 +28,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from impact_common.hot_loop import EXECUTOR_PARAMETER, take_newest
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParamSpec,
@@ -110,6 +111,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         checks=(length(2), finite, lambda v: None if math.hypot(*v) > 1e-9 else "must be != 0"),
     ),
     ParamSpec("urdf_path", "", "arm URDF; empty for the paper's arm (impact_dynamics)"),
+    EXECUTOR_PARAMETER,
 )
 
 #: Seconds between two identical warnings about dropped input.
@@ -254,11 +256,9 @@ class ImpactControllerNode(Node):
 
     def _take_wrench(self) -> None:
         """Apply the newest wrench waiting in the (depth-1) wrench queue, if any."""
-        handle = self._wrench_sub.handle
-        with handle:
-            taken = handle.take_message(WrenchStamped, False)
-        if taken is not None:
-            self._on_wrench(taken[0])
+        wrench = take_newest(self._wrench_sub)
+        if wrench is not None:
+            self._on_wrench(wrench)
 
     def _on_state(self, msg: JointState) -> None:
         received = time.perf_counter()
@@ -362,11 +362,12 @@ def _make_node() -> ImpactControllerNode:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Entry point of the ``impact_controller`` executable (SingleThreadedExecutor).
+    """Entry point of the ``impact_controller`` executable.
 
-    The executor stays rclpy's SingleThreadedExecutor: ``rclpy.experimental.EventsExecutor``
-    of this rclpy (7.1.5 wheels) answers no service call, so ``ros2 param set`` would hang, and
-    in bench/bench_system.py an echo node spun by it answered no message while using a core.
+    Served by :class:`impact_common.hot_loop.HotLoop` (``executor:=single_threaded`` for
+    rclpy's SingleThreadedExecutor). Not ``rclpy.experimental.EventsExecutor``: in this rclpy
+    (7.1.x wheels) it answers no service call, so ``ros2 param set`` would hang, and in
+    bench/bench_system.py an echo node spun by it answered no message while using a core.
     """
     return run_node(_make_node, args)
 

@@ -37,6 +37,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from impact_common.hot_loop import EXECUTOR_PARAMETER
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParameterConfigError,
@@ -151,6 +152,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "realtime: log the achieved rate every this many wall s",
         checks=(positive,),
     ),
+    EXECUTOR_PARAMETER,
 )
 
 

@@ -1,0 +1,356 @@
+"""The hot-path serving loop: one wait set, built once, serving the nodes' messages and timers.
+
+The suite's 1 kHz nodes (simulator, controller) do "take the newest message, compute, publish".
+rclpy's :class:`~rclpy.executors.SingleThreadedExecutor` spends more CPU than that work on each
+callback: it gathers every entity of every node, enters each handle, builds a new
+``rcl_wait_set``, waits, and then wraps the callback in a ``Task`` coroutine. :class:`HotLoop`
+keeps one ``rcl_wait_set`` and one list of entered handles for as long as the set of entities
+does not change, and per wake-up only re-adds the handles (``rcl_wait`` clears the slots of
+entities that are not ready), waits, and calls ready subscription and timer callbacks directly:
+
+- **hot** (served directly from the loop's wait set): every subscription and timer whose
+  callback is a plain function. The registered callback object (``sub.callback``,
+  ``timer.callback``) is called, so a guard wrapped around it at registration stays in force;
+- **everything else** — services (the parameter services, ``/impact_sim/reset``), clients,
+  guard conditions, coroutine callbacks, tasks and the QoS-event waitables — is served by the
+  ordinary :class:`~rclpy.executors.Executor` machinery, called when one of them is ready in the
+  loop's wait set (services, clients and guard conditions are in it), and at least every
+  :data:`HOUSEKEEPING_PERIOD` for the waitables, which are not.
+
+A callback that raises is logged (rate-limited), counted in :attr:`HotLoop.callback_errors`,
+and the loop goes on: one bad callback never ends the process.
+
+This is the only module of the suite that uses private rclpy API (rclpy 7.1.x, Jazzy):
+``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._is_shutdown``, ``Subscription
+._callback_type``, ``GuardCondition._executor_triggered``, ``_rclpy.WaitSet`` and the entity
+handles' ``take_message``, ``call_timer``, ``is_timer_ready``. ``test/test_hot_loop.py`` checks
+each of them against the installed rclpy and fails naming the one that changed.
+:data:`EXECUTOR_PARAMETER` (``executor:=single_threaded``) selects rclpy's
+SingleThreadedExecutor instead, the fallback when the private API moves.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import inspect
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import (
+    ConditionReachedException,
+    Executor,
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+    TimeoutObject,
+)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.subscription import Subscription
+
+from .params import ParamSpec, one_of
+
+#: Longest wall time [s] between two passes of the ordinary machinery (QoS-event waitables).
+HOUSEKEEPING_PERIOD = 0.2
+
+#: Most ordinary callbacks run in one pass before the hot entities are waited on again.
+ORDINARY_BUDGET = 16
+
+#: Seconds between two log lines about failing callbacks.
+ERROR_LOG_PERIOD = 2.0
+
+EXECUTORS = ("hot_loop", "single_threaded")
+
+#: The node parameter that selects the executor of :func:`impact_common.spin.run_node`.
+EXECUTOR_PARAMETER = ParamSpec(
+    "executor",
+    "hot_loop",
+    "hot_loop: impact_common.hot_loop.HotLoop (one wait set built once, messages and timers "
+    "served directly); single_threaded: rclpy's SingleThreadedExecutor (the fallback)",
+    checks=(one_of(*EXECUTORS),),
+)
+
+
+def take_newest(subscription: Subscription) -> Any | None:
+    """The message waiting in ``subscription``'s queue (the newest of a depth-1 queue), or None.
+
+    For a node that reads a second input inside the callback of its first (the controller takes
+    the wall wrench in its joint-state callback): no wait set, no executor wake-up.
+    """
+    handle = subscription.handle
+    with handle:
+        taken = handle.take_message(subscription.msg_type, subscription.raw)
+    return None if taken is None else taken[0]
+
+
+def _is_plain(callback: object) -> bool:
+    """True when ``callback`` can be called directly (not a coroutine function, not None)."""
+    return callback is not None and not inspect.iscoroutinefunction(callback)
+
+
+class HotLoop(Executor):
+    """A single-threaded executor that serves subscriptions and timers from one kept wait set.
+
+    Use it like rclpy's SingleThreadedExecutor (``add_node``, ``spin``, ``spin_once``,
+    ``spin_until_future_complete``, ``shutdown``); call it from one thread only.
+
+    Args:
+        context: the rclpy context (default: the global one).
+        housekeeping_period: at least this often [s] the ordinary machinery runs once, for the
+            entities that are not in the loop's wait set (QoS-event waitables).
+
+    Attributes:
+        callback_errors: callbacks that raised since the start (each logged, rate-limited).
+        rebuilds: times the wait set was built (node or entity added or removed).
+    """
+
+    def __init__(
+        self,
+        *,
+        context: object | None = None,
+        housekeeping_period: float = HOUSEKEEPING_PERIOD,
+    ) -> None:
+        super().__init__(context=context)
+        self._housekeeping_period = float(housekeeping_period)
+        self._next_housekeeping = 0.0
+        self._spin_lock = threading.Lock()
+        self._logger = get_logger("hot_loop")
+        self._last_error_log = -float("inf")
+        self.callback_errors = 0
+        self.rebuilds = 0
+        self._dirty = True
+        self._held: contextlib.ExitStack | None = None
+        self._wait_set: Any = None
+        self._empty()
+
+    # --- the kept wait set -----------------------------------------------------------------
+    def _empty(self) -> None:
+        self._sub_handles: tuple = ()
+        self._timer_handles: tuple = ()
+        self._client_handles: tuple = ()
+        self._service_handles: tuple = ()
+        self._guard_handles: tuple = ()
+        # (index in the wait set, subscription, handle, msg_type, raw, message-only callback)
+        self._hot_subs: tuple = ()
+        # (index in the wait set, timer, handle)
+        self._hot_timers: tuple = ()
+        self._cold_sub_indices: tuple[int, ...] = ()
+        self._cold_timer_indices: tuple[int, ...] = ()
+        self._guard_pointer = -1
+        self._node_guards: dict[int, object] = {}
+
+    def _release(self) -> None:
+        """Let go of the wait set and of the entered handles (their destruction may proceed)."""
+        held, self._held = self._held, None
+        wait_set, self._wait_set = self._wait_set, None
+        self._empty()
+        self._dirty = True
+        if wait_set is not None:
+            wait_set.destroy_when_not_in_use()
+        if held is not None:
+            held.close()
+
+    def _rebuild(self) -> None:
+        """Gather the entities of every node, enter their handles, build the wait set."""
+        self._release()
+        self._dirty = False
+        self.rebuilds += 1
+        held = contextlib.ExitStack()
+        self._held = held
+
+        def enter(entities) -> list:
+            entered = []
+            for entity in entities:
+                try:
+                    held.enter_context(entity.handle)
+                except InvalidHandle:  # destroyed meanwhile
+                    continue
+                entered.append(entity)
+            return entered
+
+        subs, timers, clients, services, guards = [], [], [], [], []
+        for node in self.get_nodes():
+            subs += enter(node.subscriptions)
+            timers += enter(node.timers)
+            clients += enter(node.clients)
+            services += enter(node.services)
+            guards += enter(node.guards)
+        own_guards = enter([g for g in (self._guard, self._sigint_gc) if g is not None])
+        held.enter_context(self._context.handle)
+        all_guards = guards + own_guards
+        self._wait_set = _rclpy.WaitSet(
+            len(subs),
+            len(all_guards),
+            len(timers),
+            len(clients),
+            len(services),
+            0,  # events: the QoS-event waitables are served by the ordinary machinery
+            self._context.handle,
+        )
+        self._sub_handles = tuple(s.handle for s in subs)
+        self._timer_handles = tuple(t.handle for t in timers)
+        self._client_handles = tuple(c.handle for c in clients)
+        self._service_handles = tuple(s.handle for s in services)
+        self._guard_handles = tuple(g.handle for g in all_guards)
+        message_only = Subscription.CallbackType.MessageOnly
+        self._hot_subs = tuple(
+            (i, s, s.handle, s.msg_type, s.raw, s._callback_type is message_only)
+            for i, s in enumerate(subs)
+            if _is_plain(s.callback)
+        )
+        self._cold_sub_indices = tuple(i for i, s in enumerate(subs) if not _is_plain(s.callback))
+        self._hot_timers = tuple(
+            (i, t, t.handle) for i, t in enumerate(timers) if _is_plain(t.callback)
+        )
+        self._cold_timer_indices = tuple(
+            i for i, t in enumerate(timers) if not _is_plain(t.callback)
+        )
+        self._guard_pointer = self._guard.handle.pointer if self._guard is not None else -1
+        self._node_guards = {g.handle.pointer: g for g in guards}
+
+    # --- serving -------------------------------------------------------------------------
+    def _failed(self, what: object, exc: BaseException) -> None:
+        """Count and log (rate-limited) a callback that raised; the loop goes on."""
+        self.callback_errors += 1
+        now = time.monotonic()
+        if now - self._last_error_log >= ERROR_LOG_PERIOD:
+            self._last_error_log = now
+            self._logger.error(
+                f"callback of {what} raised {type(exc).__name__}: {exc} "
+                f"({self.callback_errors} callback errors so far); serving on"
+            )
+
+    def _pending_tasks(self) -> bool:
+        """True when a task (``create_task``, a coroutine callback) waits to run."""
+        return any(not task.done() for task, _entity, _node in self._tasks)
+
+    def _serve_ordinary(self) -> None:
+        """Run what is ready for the ordinary machinery (services, clients, tasks, waitables)."""
+        self._next_housekeeping = time.monotonic() + self._housekeeping_period
+        for _ in range(ORDINARY_BUDGET):
+            try:
+                handler, entity, _node = self.wait_for_ready_callbacks(timeout_sec=0.0)
+            except (TimeoutException, ShutdownException, ConditionReachedException):
+                break
+            handler()
+            exc = handler.exception()
+            if exc is not None:
+                self._failed(entity, exc)
+        # its wait may have taken a trigger of the executor's guard condition meant for us
+        self._dirty = True
+
+    def _spin_once(self, timeout_ns: int) -> None:
+        if self._is_shutdown:
+            self._release()
+            return
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        if self._dirty:
+            self._rebuild()
+        ws = self._wait_set
+        ws.clear_entities()
+        for h in self._sub_handles:
+            ws.add_subscription(h)
+        for h in self._timer_handles:
+            ws.add_timer(h)
+        for h in self._client_handles:
+            ws.add_client(h)
+        for h in self._service_handles:
+            ws.add_service(h)
+        for h in self._guard_handles:
+            ws.add_guard_condition(h)
+        now = time.monotonic()
+        housekeeping_ns = max(0, int((self._next_housekeeping - now) * 1e9))
+        ws.wait(housekeeping_ns if timeout_ns < 0 else min(timeout_ns, housekeeping_ns))
+        if self._is_shutdown:
+            self._release()
+            return
+        if not self._context.ok():
+            raise ExternalShutdownException()
+
+        ordinary = self._pending_tasks() or time.monotonic() >= self._next_housekeeping
+        guards_ready = ws.get_ready_entities("guard_condition")
+        if guards_ready:
+            for pointer in guards_ready:
+                if pointer == self._guard_pointer:
+                    # an entity or node was added or removed, or a task created: build anew
+                    # before serving anything (a destroyed entity is not called once more)
+                    self._dirty = True
+                    ordinary = ordinary or self._pending_tasks()
+                elif pointer in self._node_guards:
+                    self._node_guards[pointer]._executor_triggered = True
+                    ordinary = True
+            if self._dirty:
+                if ordinary:
+                    self._serve_ordinary()
+                return
+
+        is_ready = ws.is_ready
+        for index, timer, handle in self._hot_timers:
+            if is_ready("timer", index) and handle.is_timer_ready():
+                try:
+                    handle.call_timer()
+                    timer.callback()
+                except Exception as exc:  # counted, logged, the loop goes on
+                    self._failed(timer, exc)
+        for index, sub, handle, msg_type, raw, message_only in self._hot_subs:
+            if is_ready("subscription", index):
+                taken = handle.take_message(msg_type, raw)
+                if taken is not None:
+                    try:
+                        if message_only:
+                            sub.callback(taken[0])
+                        else:
+                            sub.callback(*taken)
+                    except Exception as exc:  # counted, logged, the loop goes on
+                        self._failed(sub.topic_name, exc)
+        if not ordinary:
+            ordinary = bool(
+                (self._service_handles and ws.get_ready_entities("service"))
+                or (self._client_handles and ws.get_ready_entities("client"))
+                or any(is_ready("subscription", i) for i in self._cold_sub_indices)
+                or any(is_ready("timer", i) for i in self._cold_timer_indices)
+            )
+        if ordinary:
+            self._serve_ordinary()
+
+    def spin_once(self, timeout_sec: float | TimeoutObject | None = None) -> None:
+        """Wait up to ``timeout_sec`` [s] (None: forever) and serve what is ready."""
+        if isinstance(timeout_sec, TimeoutObject):
+            timeout_sec = timeout_sec.timeout
+        timeout_ns = -1 if timeout_sec is None or timeout_sec < 0 else int(timeout_sec * 1e9)
+        with self._spin_lock:
+            try:
+                self._spin_once(timeout_ns)
+            except BaseException:
+                self._release()  # an interrupted spin holds no handle (destroy_node can proceed)
+                raise
+
+    def spin_once_until_future_complete(
+        self, future: object, timeout_sec: float | TimeoutObject | None = None
+    ) -> None:
+        """As :meth:`spin_once`, woken when ``future`` is done."""
+        future.add_done_callback(lambda _f: self.wake())
+        self.spin_once(timeout_sec)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        """Stop serving; release the wait set and the handles."""
+        done = super().shutdown(timeout_sec)
+        with self._spin_lock:
+            self._release()
+        return done
+
+
+def executor_for(node: Node) -> Callable[[], Executor]:
+    """The executor factory that ``node``'s ``executor`` parameter selects (HotLoop if none)."""
+    name = (
+        node.get_parameter(EXECUTOR_PARAMETER.name).value
+        if node.has_parameter(EXECUTOR_PARAMETER.name)
+        else EXECUTOR_PARAMETER.default
+    )
+    return SingleThreadedExecutor if name == "single_threaded" else HotLoop
