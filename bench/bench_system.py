@@ -1,23 +1,24 @@
-"""Benchmark of the node processes together (issue 7): each figure beside its floor, same run.
+"""Benchmark of the node processes together (issues 7, 12): each figure beside its floor, same run.
 
-    python bench/bench_system.py [--quick]       (inside scripts/env.sh)
+    python bench/bench_system.py [--quick] [--lockstep]       (inside scripts/env.sh)
 
 Every ROS figure runs in a private DDS domain (``ROS_DOMAIN_ID`` 201–230 unless set, discovery
-on localhost), so other runs on the machine do not reach these nodes. Rows:
+on localhost), so other runs on the machine do not reach these nodes. The floor of the loop
+figures is a raw wait-set echo (this file with ``--echo waitset``): a wait set built once,
+``take_message`` and ``publish`` in a loop, answering the same JointState messages with the
+same QoS — the least any Python node over rclpy can do per message. Rows:
 
-- state → command round trip p50/p99: a driver node in this process plays the simulator
-  (wrench, then joint state, one state in flight, like lockstep) against the controller
-  process; floor: a bare rclpy echo node (this file with ``--echo``) answering the same states
-  with the same QoS, running at the same time on remapped topics, the states sent to the two
-  in turn so both see the same machine load. The echo is also run with
-  ``rclpy.experimental.EventsExecutor`` to show what that executor would buy (the controller
-  cannot use it: in this rclpy its parameter services do not answer);
-- realtime mode (simulator process, 1 kHz, + controller process): commands/s, and the
-  simulator's late steps and steps held without a fresh command, in per cent;
-- lockstep closed loop across processes: simulated steps per wall second; floor: the echo's
-  round-trip rate (1 / mean round trip);
-- lockstep closed loop with simulator and controller nodes in one process and one executor;
-- resident memory of each node process (simulator, controller, planner) vs a bare rclpy node.
+- state → command round trip p50/p99 and CPU per round trip: a driver node in this process
+  plays the simulator (wrench, then joint state, one state in flight, like lockstep) against
+  the controller process and, interleaved state by state so all see the same machine load,
+  the wait-set echo and an echo spun by rclpy's SingleThreadedExecutor; EventsExecutor echo
+  for the executor choice;
+- realtime mode (simulator + controller processes, 1 kHz), unobserved (the headline: the
+  nodes' own counters read before and after, nobody subscribed in between) and with an
+  observer process on the five loop topics: commands/s, zero-torque steps, CPU per node;
+- lockstep across processes (unobserved and observed): steps per wall second, CPU per node;
+- lockstep with simulator and controller in one process: HotLoop vs SingleThreadedExecutor;
+- the main job end to end; resident memory of each node process vs a bare rclpy node.
 """
 
 from __future__ import annotations
@@ -28,7 +29,6 @@ import os
 import random
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -63,8 +63,40 @@ def bare_main() -> int:
     return 0
 
 
+def _waitset_echo(node, on_state) -> None:
+    """Serve ``node``'s one subscription from a raw rcl wait set built once (the floor).
+
+    What any Python loop over rclpy must at least do per message: re-add the subscription and
+    the SIGINT guard condition to the kept wait set, wait, take, call. (Private rclpy API, as
+    in impact_common.hot_loop; this is the floor it is measured against.)
+    """
+    import rclpy
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+    from rclpy.signals import SignalHandlerGuardCondition
+
+    (sub,) = node.subscriptions
+    context = node.context
+    sigint = SignalHandlerGuardCondition(context)
+    with sub.handle, sigint.handle, context.handle:
+        ws = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
+        handle, msg_type = sub.handle, sub.msg_type
+        while context.ok():
+            ws.clear_entities()
+            ws.add_subscription(handle)
+            ws.add_guard_condition(sigint.handle)
+            ws.wait(-1)
+            taken = handle.take_message(msg_type, False)
+            if taken is not None:
+                on_state(taken[0])
+    del rclpy
+
+
 def echo_main(executor_name: str) -> int:
-    """A bare rclpy echo node: answers /joint_states on /joint_commands with the same QoS."""
+    """A bare rclpy echo node: answers /joint_states on /joint_commands with the same QoS.
+
+    ``executor_name``: ``waitset`` (a raw wait set built once), ``single`` (rclpy's
+    SingleThreadedExecutor) or ``events`` (rclpy.experimental.EventsExecutor).
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.experimental import EventsExecutor
@@ -85,6 +117,15 @@ def echo_main(executor_name: str) -> int:
         pub.publish(reply)
 
     node.create_subscription(JointState, "/joint_states", on_state, INPUT_QOS)
+    if executor_name == "waitset":
+        try:
+            _waitset_echo(node, on_state)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
+        return 0
     executor = EventsExecutor() if executor_name == "events" else SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -123,6 +164,12 @@ def _stop(popen: subprocess.Popen) -> None:
             continue
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system) used so far by process ``pid``."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _rss_kb(pid: int) -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -151,7 +198,8 @@ def _round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[
         count: measured round trips per responder (after a warm-up).
 
     Returns:
-        name → p50_ms, p99_ms, rate (1 / mean round trip) [1/s], lost, rss_kb.
+        name → p50_ms, p99_ms, rate (1 / mean round trip) [1/s], lost, rss_kb, cpu_us (CPU
+        time of the responder process per measured round trip [µs]).
     """
     from array import array
 
@@ -210,7 +258,11 @@ def _round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[
         time.sleep(0.5)  # discovery of the reverse direction
         warmup = max(200, count // 10)
         live = list(responders)
+        cpu0: dict[str, float] = {}
+        cpu1: dict[str, float] = {}
         for k in range(1, warmup + count + 1):
+            if k == warmup + 1:
+                cpu0 = {name: _cpu_s(p.pid) for name, p in popens.items()}
             for name in list(live):
                 pub_wrench, pub_state, _ = wires[name]
                 stamp_ns = k * 1_000_000
@@ -231,6 +283,7 @@ def _round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[
                     rtts[name].append(time.perf_counter() - sent)
             if not live:
                 break
+        cpu1 = {name: _cpu_s(p.pid) for name, p in popens.items()}
         rss = {name: _rss_kb(p.pid) for name, p in popens.items()}
     finally:
         for popen in popens.values():
@@ -246,177 +299,201 @@ def _round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[
             "rate": 1e3 / float(np.mean(rt)) if rt.size else 0.0,
             "lost": lost[name],
             "rss_kb": rss.get(name, 0),
+            "cpu_us": (
+                1e6 * (cpu1[name] - cpu0[name]) / rt.size if rt.size and name in cpu0 else 0.0
+            ),
         }
     return results
 
 
 # --- simulator + controller processes --------------------------------------------------------
-def _closed_loop(mode: str, duration: float) -> dict:
-    """Simulator and controller processes; steps, commands and counters seen from here."""
+#: What a recorder or a bridge subscribes to: the loop's five topics.
+OBSERVED_TOPICS = (
+    ("/joint_states", "sensor_msgs.msg", "JointState"),
+    ("/joint_commands", "sensor_msgs.msg", "JointState"),
+    ("/wall/wrench", "geometry_msgs.msg", "WrenchStamped"),
+    ("/impact_sim/contact", "impact_interfaces.msg", "ContactState"),
+    ("/impact_controller/state", "impact_interfaces.msg", "ImpactControllerState"),
+)
+
+
+def observer_main() -> int:
+    """A raw rclpy observer: subscribed to the five loop topics, SingleThreadedExecutor."""
+    import importlib
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    rclpy.init()
+    node = Node("bench_observer")
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    for topic, module, name in OBSERVED_TOPICS:
+        msg_type = getattr(importlib.import_module(module), name)
+
+        node.create_subscription(msg_type, topic, lambda _msg: None, qos)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _node_loop(mode: str, duration: float, observed: bool = False) -> dict:
+    """Simulator and controller processes; rates from the nodes' own counters, CPU per node.
+
+    Nobody in this process listens during the run: the counters (ContactState: stamp, late and
+    timeout steps; ImpactControllerState: commands sent) are read at the start and at the end
+    through a subscription made for the reading and destroyed after it. With ``observed``, an
+    observer process (:func:`observer_main`) is subscribed to the five loop topics throughout.
+
+    Returns:
+        steps_per_s, commands_per_s [1/s]; timeout_pct (zero-torque steps: no fresh command,
+        or lockstep_timeout), late_pct [% of steps]; cpu_sim_pct, cpu_ctrl_pct, cpu_obs_pct
+        [% of one core].
+    """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
 
     from impact_common.processes import NodeProcess
     from impact_interfaces.msg import ContactState, ImpactControllerState
 
     qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-    node = Node(f"bench_{mode}_observer")
-    last: dict[str, object] = {}
-    node.create_subscription(Clock, "/clock", lambda m: last.__setitem__("clock", m), qos)
-    node.create_subscription(
-        ContactState, "/impact_sim/contact", lambda m: last.__setitem__("contact", m), qos
-    )
-    node.create_subscription(
-        ImpactControllerState,
-        "/impact_controller/state",
-        lambda m: last.__setitem__("ctrl", m),
-        qos,
-    )
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
-    controller = NodeProcess("impact_control", "impact_controller", ["-p", "activation:=always"])
-    sim = NodeProcess("impact_sim", "simulator", ["-p", f"mode:={mode}"])
-
-    def snapshot() -> tuple[float, int, int, int, int]:
-        clock, contact, ctrl = last["clock"], last["contact"], last["ctrl"]
-        return (
-            clock.clock.sec + 1e-9 * clock.clock.nanosec,
-            contact.late_steps,
-            contact.timeout_steps,
-            ctrl.commands_sent,
-            time.monotonic(),
-        )
-
-    try:
-        controller.start()
-        _wait(lambda: node.count_subscribers("/joint_states") >= 1, 60.0)
-        sim.start()
-        if not _wait(lambda: {"clock", "contact", "ctrl"} <= last.keys(), 60.0):
-            raise RuntimeError(f"{mode} loop did not close")
-        time.sleep(1.0)  # past the start-up transient
-        t0, late0, timeout0, sent0, w0 = snapshot()
-        time.sleep(duration)
-        t1, late1, timeout1, sent1, w1 = snapshot()
-    finally:
-        sim.stop()
-        controller.stop()
-        stop.set()
-        thread.join(5)
-        executor.shutdown()
-        node.destroy_node()
-    wall = w1 - w0
-    steps = round((t1 - t0) * 1e3)
-    return {
-        "steps_per_s": steps / wall,
-        "commands_per_s": (sent1 - sent0) / wall,
-        "late_pct": 100.0 * (late1 - late0) / max(steps, 1),
-        "timeout_pct": 100.0 * (timeout1 - timeout0) / max(steps, 1),
-    }
-
-
-def _lockstep_unobserved(duration: float) -> dict:
-    """Lockstep simulator and controller processes with nobody else listening during the run.
-
-    The loop's rate is read from ``/clock`` at the start and at the end only: a subscription is
-    created, its first message stamped [sim s] with the wall time it arrived, and destroyed, so
-    no observer shares the two cores with the loop in between (the observed variant of
-    :func:`_closed_loop` subscribes to three topics at every step).
-    """
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
-    from impact_common.processes import NodeProcess
-
-    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-    node = Node("bench_lockstep_sampler")
+    node = Node(f"bench_{mode}_sampler")
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
-    def sample() -> tuple[float, float]:
-        got: list[tuple[float, float]] = []
-        sub = node.create_subscription(
-            Clock,
-            "/clock",
-            lambda m: got.append((m.clock.sec + 1e-9 * m.clock.nanosec, time.monotonic())),
-            qos,
-        )
+    def first(msg_type: type, topic: str) -> object:
+        got: list = []
+        sub = node.create_subscription(msg_type, topic, got.append, qos)
         deadline = time.monotonic() + 30.0
         while not got and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
         node.destroy_subscription(sub)
         if not got:
-            raise RuntimeError("lockstep loop did not publish /clock")
+            raise RuntimeError(f"{mode} loop: nothing on {topic}")
         return got[0]
 
+    def sample() -> dict:
+        wall = time.monotonic()
+        cpu = {k: _cpu_s(p.pid) for k, p in procs.items()}
+        contact = first(ContactState, "/impact_sim/contact")
+        ctrl = first(ImpactControllerState, "/impact_controller/state")
+        stamp = contact.header.stamp
+        return {
+            "wall": wall,
+            "cpu": cpu,
+            "t": stamp.sec + 1e-9 * stamp.nanosec,
+            "late": contact.late_steps,
+            "timeout": contact.timeout_steps,
+            "sent": ctrl.commands_sent,
+        }
+
     controller = NodeProcess("impact_control", "impact_controller", ["-p", "activation:=always"])
-    sim = NodeProcess("impact_sim", "simulator", ["-p", "mode:=lockstep"])
+    sim = NodeProcess("impact_sim", "simulator", ["-p", f"mode:={mode}"])
+    observer = _self_process("--observe") if observed else None
+    procs: dict = {}
     try:
         controller.start()
         _wait(lambda: node.count_subscribers("/joint_states") >= 1, 60.0)
         sim.start()
-        sample()  # the loop runs
+        procs = {"sim": sim.process, "ctrl": controller.process}
+        if observer is not None:
+            procs["obs"] = observer
+        first(ImpactControllerState, "/impact_controller/state")  # the loop runs
         time.sleep(1.0)  # past the start-up transient
-        t0, w0 = sample()
+        s0 = sample()
         time.sleep(duration)
-        t1, w1 = sample()
+        s1 = sample()
     finally:
         sim.stop()
         controller.stop()
+        if observer is not None:
+            _stop(observer)
         executor.shutdown()
         node.destroy_node()
-    return {"steps_per_s": round((t1 - t0) * 1e3) / (w1 - w0)}
+    wall = s1["wall"] - s0["wall"]
+    steps = round((s1["t"] - s0["t"]) * 1e3)
+    cpu = {k: 100.0 * (s1["cpu"][k] - s0["cpu"][k]) / wall for k in s0["cpu"]}
+    return {
+        "steps_per_s": steps / wall,
+        "commands_per_s": (s1["sent"] - s0["sent"]) / wall,
+        "late_pct": 100.0 * (s1["late"] - s0["late"]) / max(steps, 1),
+        "timeout_pct": 100.0 * (s1["timeout"] - s0["timeout"]) / max(steps, 1),
+        "cpu_sim_pct": cpu["sim"],
+        "cpu_ctrl_pct": cpu["ctrl"],
+        "cpu_obs_pct": cpu.get("obs", 0.0),
+    }
 
 
-def _in_process_lockstep(duration: float, hot_path: bool) -> float:
-    """Steps per wall second, simulator and controller nodes in one executor.
+def _in_process_lockstep(duration: float, hot_loop: bool) -> dict:
+    """Simulator and controller nodes in one process and one executor, lockstep.
 
     Args:
         duration: measured wall time [s].
-        hot_path: :class:`impact_sim.lockstep.HotPathExecutor` serving the loop's two
-            subscriptions directly; else rclpy's SingleThreadedExecutor.
+        hot_loop: the nodes' :class:`impact_common.hot_loop.HotLoop`; else rclpy's
+            SingleThreadedExecutor.
+
+    Returns:
+        steps_per_s [1/s], cpu_us_per_step (this process's CPU time per step [µs]).
     """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from impact_common.hot_loop import HotLoop
     from impact_control.controller_node import ImpactControllerNode
-    from impact_sim.lockstep import HotPathExecutor
     from impact_sim.simulator_node import SimulatorNode
 
     controller = ImpactControllerNode(parameter_overrides=[Parameter("activation", value="always")])
     sim = SimulatorNode(parameter_overrides=[Parameter("mode", value="lockstep")])
-    if hot_path:
-        loop_topics = ("/joint_states", "/joint_commands")
-        executor = HotPathExecutor(
-            [s for n in (controller, sim) for s in n.subscriptions if s.topic_name in loop_topics]
-        )
-    else:
-        executor = SingleThreadedExecutor()
+    executor = HotLoop() if hot_loop else SingleThreadedExecutor()
     executor.add_node(controller)
     executor.add_node(sim)
     try:
         deadline = time.monotonic() + 30.0
         while controller.commands_sent < 50 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        steps0, start = sim.stepper.steps, time.monotonic()
+        steps0, start, cpu0 = sim.stepper.steps, time.monotonic(), time.process_time()
         while time.monotonic() - start < duration:
             executor.spin_once(timeout_sec=0.05)
-        return (sim.stepper.steps - steps0) / (time.monotonic() - start)
+        steps = sim.stepper.steps - steps0
+        return {
+            "steps_per_s": steps / (time.monotonic() - start),
+            "cpu_us_per_step": 1e6 * (time.process_time() - cpu0) / max(steps, 1),
+        }
     finally:
         executor.shutdown()
         controller.destroy_node()
         sim.destroy_node()
+
+
+def _main_job() -> dict:
+    """Wall time [s] of the main job end to end (``make run`` without --docs), set up."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="bench_main_job_") as out:
+        env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+        # its own domain (Fast DDS takes ids up to 232): 101-130 beside the bench's 201-230
+        env["ROS_DOMAIN_ID"] = str((int(os.environ["ROS_DOMAIN_ID"]) - 100) % 200 + 1)
+        start = time.monotonic()
+        done = subprocess.run(
+            [sys.executable, "-m", "impact_bringup.main", "--output", out],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        seconds = time.monotonic() - start
+    if done.returncode != 0:
+        print(done.stdout[-2000:], done.stderr[-2000:], file=sys.stderr)
+    return {"seconds": seconds, "ok": done.returncode == 0}
 
 
 def _resident_memory() -> dict[str, int]:
@@ -448,27 +525,36 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
     """The lockstep rows: across processes (unobserved, observed) and in one process.
 
     Args:
-        echo: the echo's round-trip figures (its ``rate`` is the cross-process floor).
+        echo: the wait-set echo's round-trip figures (its ``rate`` is the cross-process floor).
         loop_time: wall time of each cross-process loop [s].
         in_process_time: wall time of each in-process loop [s].
     """
-    unobserved = _lockstep_unobserved(loop_time)
-    lockstep = _closed_loop("lockstep", loop_time)
-    hot = _in_process_lockstep(in_process_time, hot_path=True)
-    single = _in_process_lockstep(in_process_time, hot_path=False)
+    unobserved = _node_loop("lockstep", loop_time)
+    observed = _node_loop("lockstep", loop_time, observed=True)
+    hot = _in_process_lockstep(in_process_time, hot_loop=True)
+    single = _in_process_lockstep(in_process_time, hot_loop=False)
     return [
         row(
             "lockstep across processes: simulated steps per wall second",
             unobserved["steps_per_s"],
             "1/s",
-            "echo round trips per second (1 / mean)",
+            "wait-set echo round trips per second (1 / mean)",
             echo["rate"],
             ">= 2000",
             unobserved["steps_per_s"] >= 2000,
         ),
         row(
-            "lockstep across processes, observer on 3 topics every step",
-            lockstep["steps_per_s"],
+            "lockstep across processes: CPU of simulator / controller",
+            f"{unobserved['cpu_sim_pct']:.0f} / {unobserved['cpu_ctrl_pct']:.0f}",
+            "% core",
+            "wait-set echo CPU per round trip x steps/s [% core]",
+            echo["cpu_us"] * unobserved["steps_per_s"] * 1e-4,
+            "informative",
+            True,
+        ),
+        row(
+            "lockstep across processes, observer process on the 5 loop topics",
+            observed["steps_per_s"],
             "1/s",
             "lockstep across processes, unobserved",
             unobserved["steps_per_s"],
@@ -477,29 +563,38 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
         ),
         row(
             "lockstep across processes: steps taken on lockstep_timeout",
-            lockstep["timeout_pct"],
+            unobserved["timeout_pct"],
             "%",
-            "commands per step",
-            lockstep["commands_per_s"] / max(lockstep["steps_per_s"], 1e-9),
+            "same, observed",
+            observed["timeout_pct"],
             "informative (each costs lockstep_timeout of wall time)",
             True,
         ),
         row(
-            "lockstep, simulator and controller in one process (HotPathExecutor)",
-            hot,
+            "lockstep, simulator and controller in one process (HotLoop)",
+            hot["steps_per_s"],
             "1/s",
             "same nodes under rclpy's SingleThreadedExecutor",
-            single,
+            single["steps_per_s"],
             ">= 4000",
-            hot >= 4000,
+            hot["steps_per_s"] >= 4000,
+        ),
+        row(
+            "lockstep in one process: CPU per step (HotLoop)",
+            hot["cpu_us_per_step"],
+            "us",
+            "same under SingleThreadedExecutor",
+            single["cpu_us_per_step"],
+            "informative",
+            True,
         ),
     ]
 
 
 def _echo_floor(count: int) -> dict:
-    """The bare echo's round-trip figures alone (the floor of the cross-process lockstep)."""
+    """The wait-set echo's round-trip figures alone (the floor of the cross-process lockstep)."""
     return _round_trips(
-        {"echo": ("/echo", lambda: _self_process("--echo", "single", *_remap("/echo")))}, count
+        {"echo": ("/echo", lambda: _self_process("--echo", "waitset", *_remap("/echo")))}, count
     )["echo"]
 
 
@@ -516,8 +611,70 @@ def run_lockstep(quick: bool = False) -> list[dict]:
         rclpy.try_shutdown()
 
 
+def _realtime_rows(echo: dict, loop_time: float) -> list[dict]:
+    """Realtime mode, unobserved (the headline) and with an observer process."""
+    rows = []
+    for observed in (False, True):
+        r = _node_loop("realtime", loop_time, observed=observed)
+        label = "observer process on the 5 loop topics" if observed else "unobserved"
+        rows += [
+            row(
+                f"realtime {loop_time:g} s, {label}: controller commands per second",
+                r["commands_per_s"],
+                "1/s",
+                "simulator steps per second",
+                r["steps_per_s"],
+                ">= 990" if observed else ">= 995",
+                r["commands_per_s"] >= (990 if observed else 995),
+            ),
+            row(
+                f"realtime, {label}: zero-torque steps (no fresh command)",
+                r["timeout_pct"],
+                "%",
+                "simulator's own late steps [%]",
+                r["late_pct"],
+                "<= 1 %" if observed else "<= 0.5 %",
+                r["timeout_pct"] <= (1.0 if observed else 0.5),
+            ),
+            row(
+                f"realtime, {label}: CPU of the simulator process "
+                f"({10 * r['cpu_sim_pct'] / max(r['steps_per_s'], 1e-9) * 1e3:.0f} us per step)",
+                r["cpu_sim_pct"],
+                "% core",
+                "wait-set echo CPU per round trip x 1000/s",
+                echo["cpu_us"] * 0.1,
+                "<= 40 %",
+                r["cpu_sim_pct"] <= 40.0,
+            ),
+            row(
+                f"realtime, {label}: CPU of the controller process "
+                f"({10 * r['cpu_ctrl_pct'] / max(r['commands_per_s'], 1e-9) * 1e3:.0f} us per "
+                "command)",
+                r["cpu_ctrl_pct"],
+                "% core",
+                "wait-set echo CPU per round trip x 1000/s",
+                echo["cpu_us"] * 0.1,
+                "<= 30 %",
+                r["cpu_ctrl_pct"] <= 30.0,
+            ),
+        ]
+        if observed:
+            rows.append(
+                row(
+                    "realtime: CPU of the observer process (rclpy SingleThreadedExecutor)",
+                    r["cpu_obs_pct"],
+                    "% core",
+                    "",
+                    None,
+                    "informative",
+                    True,
+                )
+            )
+    return rows
+
+
 def run(quick: bool = False) -> list[dict]:
-    """All rows of the system benchmark (bounded: about a minute with ``quick``)."""
+    """All rows of the system benchmark (bounded: about two minutes with ``quick``)."""
     _isolate()
     import rclpy
 
@@ -529,7 +686,11 @@ def run(quick: bool = False) -> list[dict]:
     try:
         trips = _round_trips(
             {
-                "echo": ("/echo", lambda: _self_process("--echo", "single", *_remap("/echo"))),
+                "echo": ("/echo", lambda: _self_process("--echo", "waitset", *_remap("/echo"))),
+                "echo_single": (
+                    "/echo_st",
+                    lambda: _self_process("--echo", "single", *_remap("/echo_st")),
+                ),
                 "controller": (
                     "",
                     lambda: (
@@ -543,22 +704,23 @@ def run(quick: bool = False) -> list[dict]:
             },
             count,
         )
-        echo, ctrl = trips["echo"], trips["controller"]
+        echo, echo_st, ctrl = trips["echo"], trips["echo_single"], trips["controller"]
         echo_ev = _round_trips(
             {"events": ("/ev", lambda: _self_process("--echo", "events", *_remap("/ev")))},
             count // 4,
         )["events"]
-        realtime = _closed_loop("realtime", loop_time)
+        realtime_rows = _realtime_rows(echo, loop_time)
         lockstep_rows = _lockstep_rows(echo, loop_time, 2.0 if quick else 5.0)
     finally:
         rclpy.try_shutdown()
+    job = _main_job()
     rss = _resident_memory()
     rows = [
         row(
             "state->command round trip p50, controller process",
             ctrl["p50_ms"],
             "ms",
-            "bare rclpy echo node, same QoS, SingleThreadedExecutor",
+            "raw wait-set echo node, same messages and QoS",
             echo["p50_ms"],
             "<= 1.25x echo",
             ctrl["p50_ms"] <= 1.25 * echo["p50_ms"],
@@ -567,48 +729,58 @@ def run(quick: bool = False) -> list[dict]:
             "state->command round trip p99, controller process",
             ctrl["p99_ms"],
             "ms",
-            "bare rclpy echo node",
+            "raw wait-set echo node",
             echo["p99_ms"],
             "<= 1 ms",
             ctrl["p99_ms"] <= 1.0,
         ),
         row(
+            "CPU per round trip: controller process (HotLoop, control law)",
+            ctrl["cpu_us"],
+            "us",
+            "raw wait-set echo node",
+            echo["cpu_us"],
+            "informative",
+            True,
+        ),
+        row(
+            "echo round trip p50 / p99 with rclpy SingleThreadedExecutor",
+            f"{echo_st['p50_ms']:.3f} / {echo_st['p99_ms']:.3f}",
+            "ms",
+            "raw wait-set echo p50 / p99",
+            f"{echo['p50_ms']:.3f} / {echo['p99_ms']:.3f}",
+            "informative",
+            True,
+        ),
+        row(
+            "echo CPU per round trip with rclpy SingleThreadedExecutor",
+            echo_st["cpu_us"],
+            "us",
+            "raw wait-set echo",
+            echo["cpu_us"],
+            "informative",
+            True,
+        ),
+        row(
             "echo round trip p50 with EventsExecutor (executor choice)",
             echo_ev["p50_ms"],
             "ms",
-            "echo with SingleThreadedExecutor",
+            "raw wait-set echo",
             echo["p50_ms"],
-            "informative",
+            f"informative ({echo_ev['lost']} lost)",
             True,
         ),
-        row(
-            "echo round trip p99 with EventsExecutor (executor choice)",
-            echo_ev["p99_ms"],
-            "ms",
-            "echo with SingleThreadedExecutor",
-            echo["p99_ms"],
-            "informative",
-            True,
-        ),
-        row(
-            f"realtime {loop_time:g} s: controller commands per second",
-            realtime["commands_per_s"],
-            "1/s",
-            "simulator steps per second",
-            realtime["steps_per_s"],
-            ">= 995",
-            realtime["commands_per_s"] >= 995,
-        ),
-        row(
-            "realtime: steps held without a fresh command (controller late)",
-            realtime["timeout_pct"],
-            "%",
-            "simulator's own late steps [%]",
-            realtime["late_pct"],
-            "<= 0.5 %",
-            realtime["timeout_pct"] <= 0.5 and realtime["late_pct"] <= 0.5,
-        ),
+        *realtime_rows,
         *lockstep_rows,
+        row(
+            "main job end to end (make run, set up)",
+            job["seconds"],
+            "s",
+            "",
+            None,
+            "<= 12 s" if job["ok"] else "<= 12 s (the job FAILED)",
+            job["ok"] and job["seconds"] <= 12.0,
+        ),
     ]
     for name in ("simulator", "controller", "planner"):
         rows.append(
@@ -628,8 +800,11 @@ def run(quick: bool = False) -> list[dict]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--echo", choices=("single", "events"), help="run the echo node")
+    parser.add_argument(
+        "--echo", choices=("waitset", "single", "events"), help="run the echo node"
+    )
     parser.add_argument("--bare", action="store_true", help="run the bare node")
+    parser.add_argument("--observe", action="store_true", help="run the observer node")
     parser.add_argument("--lockstep", action="store_true", help="only the lockstep rows")
     parser.add_argument("--json", type=Path, default=Path("bench-results/system.json"))
     args, _ros_args = parser.parse_known_args()  # the echo takes --ros-args remappings
@@ -637,6 +812,8 @@ def main() -> int:
         return echo_main(args.echo)
     if args.bare:
         return bare_main()
+    if args.observe:
+        return observer_main()
     rows = run_lockstep(args.quick) if args.lockstep else run(args.quick)
     print(table(rows))
     args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -61,6 +61,10 @@ HOUSEKEEPING_PERIOD = 0.2
 #: Most ordinary callbacks run in one pass before the hot entities are waited on again.
 ORDINARY_BUDGET = 16
 
+#: Most rounds of taking hot messages without a wait after a callback served one (in-process
+#: hand-overs); then the wait set is waited on again, so services and timers get their turn.
+CHAIN_LIMIT = 8
+
 #: Seconds between two log lines about failing callbacks.
 ERROR_LOG_PERIOD = 2.0
 
@@ -244,13 +248,32 @@ class HotLoop(Executor):
         # its wait may have taken a trigger of the executor's guard condition meant for us
         self._dirty = True
 
+    def _any_ready(self, kind: str, indices: tuple[int, ...]) -> bool:
+        return bool(indices) and any(self._wait_set.is_ready(kind, i) for i in indices)
+
+    def _dispatch(
+        self, sub: Subscription, handle: Any, msg_type: type, raw: bool, message_only: bool
+    ) -> bool:
+        """Take one message of a hot subscription and call its callback; False if none."""
+        taken = handle.take_message(msg_type, raw)
+        if taken is None:
+            return False
+        try:
+            if message_only:
+                sub.callback(taken[0])
+            else:
+                sub.callback(*taken)
+        except Exception as exc:  # counted, logged, the loop goes on
+            self._failed(sub.topic_name, exc)
+        return True
+
     def _spin_once(self, timeout_ns: int) -> None:
         if self._is_shutdown:
             self._release()
             return
-        if not self._context.ok():
-            raise ExternalShutdownException()
         if self._dirty:
+            if not self._context.ok():
+                raise ExternalShutdownException()
             self._rebuild()
         ws = self._wait_set
         ws.clear_entities()
@@ -264,18 +287,25 @@ class HotLoop(Executor):
             ws.add_service(h)
         for h in self._guard_handles:
             ws.add_guard_condition(h)
-        now = time.monotonic()
-        housekeeping_ns = max(0, int((self._next_housekeeping - now) * 1e9))
-        ws.wait(housekeeping_ns if timeout_ns < 0 else min(timeout_ns, housekeeping_ns))
+        housekeeping_ns = max(0, int((self._next_housekeeping - time.monotonic()) * 1e9))
+        try:
+            ws.wait(housekeeping_ns if timeout_ns < 0 else min(timeout_ns, housekeeping_ns))
+        except RuntimeError:  # rcl refuses to wait once the context is shut down
+            if not self._context.ok():
+                raise ExternalShutdownException() from None
+            raise
         if self._is_shutdown:
             self._release()
             return
-        if not self._context.ok():
-            raise ExternalShutdownException()
 
-        ordinary = self._pending_tasks() or time.monotonic() >= self._next_housekeeping
+        ordinary = time.monotonic() >= self._next_housekeeping or (
+            bool(self._tasks) and self._pending_tasks()
+        )
         guards_ready = ws.get_ready_entities("guard_condition")
         if guards_ready:
+            # the context's shutdown and SIGINT wake the wait through a guard condition
+            if not self._context.ok():
+                raise ExternalShutdownException()
             for pointer in guards_ready:
                 if pointer == self._guard_pointer:
                     # an entity or node was added or removed, or a task created: build anew
@@ -298,23 +328,24 @@ class HotLoop(Executor):
                     timer.callback()
                 except Exception as exc:  # counted, logged, the loop goes on
                     self._failed(timer, exc)
+        served = False
         for index, sub, handle, msg_type, raw, message_only in self._hot_subs:
             if is_ready("subscription", index):
-                taken = handle.take_message(msg_type, raw)
-                if taken is not None:
-                    try:
-                        if message_only:
-                            sub.callback(taken[0])
-                        else:
-                            sub.callback(*taken)
-                    except Exception as exc:  # counted, logged, the loop goes on
-                        self._failed(sub.topic_name, exc)
+                served = self._dispatch(sub, handle, msg_type, raw, message_only) or served
+        # A callback's publication may be waiting already in another hot subscription (nodes in
+        # one process: the lockstep hand-over). Take it without another wait, a few times.
+        for _ in range(CHAIN_LIMIT if served else 0):
+            served = False
+            for _index, sub, handle, msg_type, raw, message_only in self._hot_subs:
+                served = self._dispatch(sub, handle, msg_type, raw, message_only) or served
+            if not served:
+                break
         if not ordinary:
             ordinary = bool(
                 (self._service_handles and ws.get_ready_entities("service"))
                 or (self._client_handles and ws.get_ready_entities("client"))
-                or any(is_ready("subscription", i) for i in self._cold_sub_indices)
-                or any(is_ready("timer", i) for i in self._cold_timer_indices)
+                or self._any_ready("subscription", self._cold_sub_indices)
+                or self._any_ready("timer", self._cold_timer_indices)
             )
         if ordinary:
             self._serve_ordinary()
