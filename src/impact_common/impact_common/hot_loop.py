@@ -128,6 +128,7 @@ class HotLoop(Executor):
         self.callback_errors = 0
         self.rebuilds = 0
         self._dirty = True
+        self._built_from: tuple[int, ...] = ()
         self._held: contextlib.ExitStack | None = None
         self._wait_set: Any = None
         self._empty()
@@ -148,6 +149,21 @@ class HotLoop(Executor):
         self._guard_pointer = -1
         self._node_guards: dict[int, object] = {}
 
+    def _signature(self) -> tuple[int, ...]:
+        """Identity of every entity the wait set holds (changes when one is added or removed)."""
+        return tuple(
+            id(entity)
+            for node in self.get_nodes()
+            for entities in (
+                node.subscriptions,
+                node.timers,
+                node.clients,
+                node.services,
+                node.guards,
+            )
+            for entity in entities
+        )
+
     def _release(self) -> None:
         """Let go of the wait set and of the entered handles (their destruction may proceed)."""
         held, self._held = self._held, None
@@ -164,6 +180,7 @@ class HotLoop(Executor):
         self._release()
         self._dirty = False
         self.rebuilds += 1
+        self._built_from = self._signature()
         held = contextlib.ExitStack()
         self._held = held
 
@@ -245,8 +262,10 @@ class HotLoop(Executor):
             exc = handler.exception()
             if exc is not None:
                 self._failed(entity, exc)
-        # its wait may have taken a trigger of the executor's guard condition meant for us
-        self._dirty = True
+        # Its wait may have taken a trigger of the executor's guard condition that meant "an
+        # entity was added or removed": build anew when the entities differ.
+        if self._signature() != self._built_from:
+            self._dirty = True
 
     def _any_ready(self, kind: str, indices: tuple[int, ...]) -> bool:
         return bool(indices) and any(self._wait_set.is_ready(kind, i) for i in indices)
@@ -308,9 +327,10 @@ class HotLoop(Executor):
                 raise ExternalShutdownException()
             for pointer in guards_ready:
                 if pointer == self._guard_pointer:
-                    # an entity or node was added or removed, or a task created: build anew
-                    # before serving anything (a destroyed entity is not called once more)
-                    self._dirty = True
+                    # A node or entity was added or removed (build anew before serving
+                    # anything: a destroyed entity is not called once more), a task was
+                    # created, or an ordinary callback finished.
+                    self._dirty = self._dirty or self._signature() != self._built_from
                     ordinary = ordinary or self._pending_tasks()
                 elif pointer in self._node_guards:
                     self._node_guards[pointer]._executor_triggered = True
