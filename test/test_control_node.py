@@ -13,13 +13,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from impact_common.hot_loop import executor_for
 from impact_common.params import ParameterConfigError
 from impact_common.testing import wait_for
 from impact_control.controller_node import ImpactControllerNode
@@ -94,8 +94,14 @@ class Rig(Node):
 
 @pytest.fixture
 def rig_factory(ros_context, spinner_factory) -> Iterator:
-    """Make (controller, rig) spinning in one executor; overrides are controller parameters."""
+    """Make (controller, rig) spinning in one executor; overrides are controller parameters.
+
+    The executor is the one the controller's ``executor`` parameter selects, as in its
+    executable: the HotLoop unless ``executor="single_threaded"``.
+    """
     made: list[Node] = []
+    executors: list = []
+    spinners: list = []
 
     def make(**overrides: object) -> tuple[ImpactControllerNode, Rig]:
         controller = ImpactControllerNode(
@@ -104,10 +110,11 @@ def rig_factory(ros_context, spinner_factory) -> Iterator:
         )
         rig = Rig(context=ros_context)
         made.extend([controller, rig])
-        executor = SingleThreadedExecutor(context=ros_context)
+        executor = executor_for(controller)(context=ros_context)
+        executors.append(executor)
         executor.add_node(controller)
         executor.add_node(rig)
-        spinner_factory(executor)
+        spinners.append(spinner_factory(executor))
         assert wait_for(
             lambda: (
                 rig.state_pub.get_subscription_count() >= 1
@@ -120,6 +127,10 @@ def rig_factory(ros_context, spinner_factory) -> Iterator:
         return controller, rig
 
     yield make
+    for spinner in spinners:  # stop spinning before the nodes go away
+        spinner.stop()
+    for executor in executors:
+        executor.shutdown()
     for node in made:
         node.destroy_node()
 

@@ -13,13 +13,13 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pytest
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from impact_common.hot_loop import executor_for
 from impact_common.params import ParameterConfigError
 from impact_common.testing import Spinner, wait_for
 from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
@@ -98,9 +98,14 @@ class Controller(Node):
 
 @pytest.fixture
 def make_sim(ros_context) -> Iterator[Callable[..., tuple]]:
-    """Build (simulator, controller) spun by one executor in a background thread."""
+    """Build (simulator, controller) spun by one executor in a background thread.
+
+    The executor is the one the simulator's ``executor`` parameter selects, as in its
+    executable: the HotLoop unless ``executor="single_threaded"``.
+    """
     made: list[Node] = []
     spinners: list[Spinner] = []
+    executors: list = []
 
     def make(**params) -> tuple[SimulatorNode, Controller]:
         params.setdefault("mode", "lockstep")
@@ -110,7 +115,8 @@ def make_sim(ros_context) -> Iterator[Callable[..., tuple]]:
             parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
         )
         made.extend([sim, controller])
-        executor = SingleThreadedExecutor(context=ros_context)
+        executor = executor_for(sim)(context=ros_context)
+        executors.append(executor)
         executor.add_node(sim)
         executor.add_node(controller)
         spinners.append(Spinner(executor).__enter__())
@@ -121,6 +127,8 @@ def make_sim(ros_context) -> Iterator[Callable[..., tuple]]:
     yield make
     for spinner in spinners:  # stop spinning before the nodes go away
         spinner.stop()
+    for executor in executors:
+        executor.shutdown()
     for node in made:
         node.destroy_node()
 
