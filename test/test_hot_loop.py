@@ -56,7 +56,7 @@ def _rclpy_version() -> str:
 # --- the private API -----------------------------------------------------------------------
 def test_private_rclpy_api_is_what_hot_loop_expects(ros_context) -> None:
     where = f"{_rclpy_version()}: {FALLBACK}"
-    for name in ("_guard", "_sigint_gc", "_tasks", "_is_shutdown", "_context"):
+    for name in ("_guard", "_sigint_gc", "_tasks", "_tasks_lock", "_is_shutdown", "_context"):
         executor = SingleThreadedExecutor(context=ros_context)
         assert hasattr(executor, name), f"Executor.{name} is gone ({where})"
     executor = SingleThreadedExecutor(context=ros_context)

@@ -17,16 +17,24 @@ entities that are not ready), waits, and calls ready subscription and timer call
   loop's wait set (services, clients and guard conditions are in it), and at least every
   :data:`HOUSEKEEPING_PERIOD` for the waitables, which are not.
 
+After a hot callback, the hot subscriptions are taken from once more without a wait (up to
+:data:`CHAIN_LIMIT` rounds): with both nodes in one process the callback's publication is
+already waiting in the other node's subscription (the in-process lockstep hand-over).
+
 A callback that raises is logged (rate-limited), counted in :attr:`HotLoop.callback_errors`,
 and the loop goes on: one bad callback never ends the process.
 
+The handles stay entered (in use) while the wait set is kept: a node or entity destroyed
+meanwhile is destroyed when the loop lets go of it, at its next wake-up or at
+:meth:`HotLoop.shutdown` — shut the loop down before destroying its nodes from another thread.
+
 This is the only module of the suite that uses private rclpy API (rclpy 7.1.x, Jazzy):
-``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._is_shutdown``, ``Subscription
-._callback_type``, ``GuardCondition._executor_triggered``, ``_rclpy.WaitSet`` and the entity
-handles' ``take_message``, ``call_timer``, ``is_timer_ready``. ``test/test_hot_loop.py`` checks
-each of them against the installed rclpy and fails naming the one that changed.
-:data:`EXECUTOR_PARAMETER` (``executor:=single_threaded``) selects rclpy's
-SingleThreadedExecutor instead, the fallback when the private API moves.
+``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._tasks_lock``, ``._is_shutdown``,
+``Subscription._callback_type``, ``GuardCondition._executor_triggered``, ``_rclpy.WaitSet``
+and the entity handles' ``take_message``, ``call_timer``, ``is_timer_ready``.
+``test/test_hot_loop.py`` checks each of them against the installed rclpy and fails naming
+the one that changed. :data:`EXECUTOR_PARAMETER` (``executor:=single_threaded``) selects
+rclpy's SingleThreadedExecutor instead, the fallback when the private API moves.
 """
 
 from __future__ import annotations
@@ -262,6 +270,8 @@ class HotLoop(Executor):
             exc = handler.exception()
             if exc is not None:
                 self._failed(entity, exc)
+        with self._tasks_lock:  # drop the finished ones now, not at the next ordinary pass
+            self._tasks = [t for t in self._tasks if not t[0].done()]
         # Its wait may have taken a trigger of the executor's guard condition that meant "an
         # entity was added or removed": build anew when the entities differ.
         if self._signature() != self._built_from:
