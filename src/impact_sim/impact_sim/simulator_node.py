@@ -53,6 +53,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from impact_common.guard import CallbackGuard
+from impact_common.hot_loop import EXECUTOR_PARAMETER
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import (
     ParameterConfigError,
@@ -194,6 +195,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "cleared on reset)",
         checks=(between(0, 100000),),
     ),
+    EXECUTOR_PARAMETER,
 )
 
 
