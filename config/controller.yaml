@@ -18,3 +18,4 @@ impact_controller:
     wall_stiffness: 100000.0             # K_e assumed by the sampled-loop stability check [N/m]
     control_period: 0.001                # state period = torque hold, for that check [s]
     use_sim_time: false                  # true when the simulator publishes /clock
+    executor: hot_loop                   # hot_loop | single_threaded (rclpy's SingleThreadedExecutor)

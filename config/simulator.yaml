@@ -26,3 +26,4 @@ impact_sim:
     marker_rate: 50.0                            # [Hz wall] /impact_sim/markers for viewers; 0: off
     marker_force_scale: 0.01                     # [m/N] length of the wall-force arrow per newton
     marker_path_length: 100                      # tip positions kept for the drawn path
+    executor: hot_loop                           # hot_loop | single_threaded (rclpy's SingleThreadedExecutor)

@@ -90,7 +90,11 @@ def test_controller_process_closes_loop_with_simulator_process(
             tmp_path / "controller.log"
         ).read_text()
         with sim:
-            assert wait_for(lambda: len(observer.commands) > 10, 30.0), (
+            # the observer's own discovery of the simulator can finish after the controller's:
+            # wait until it sees both streams before measuring
+            assert wait_for(
+                lambda: len(observer.commands) > 10 and len(observer.states) > 10, 30.0
+            ), (
                 tmp_path / "sim.log"
             ).read_text() + (tmp_path / "controller.log").read_text()
             with observer.lock:

@@ -127,12 +127,13 @@ def test_describe_parameters_shows_ranges_from_the_table(suite):
     h1, kd, activation = _describe(suite, ["h1", "kd", "activation"])
     assert h1.type == ParameterType.PARAMETER_DOUBLE and not h1.read_only
     (rng,) = h1.floating_point_range
-    assert (rng.from_value, rng.to_value) == (0.0, math.inf)
-    # The range is the one the table's check enforces: its lower end is the smallest value
-    # the check accepts.
+    assert (rng.from_value, rng.to_value) == (0.0, 1000.0)
+    # The range is the one the table's checks enforce: its ends are the extreme values they
+    # accept.
     spec = next(s for s in CONTROLLER_PARAMETERS if s.name == "h1")
     assert spec.validate(rng.from_value) is None and spec.validate(-1e-12) is not None
-    assert h1.additional_constraints == ">= 0"
+    assert spec.validate(rng.to_value) is None and spec.validate(1000.000001) is not None
+    assert ">= 0" in h1.additional_constraints and "<= 1000" in h1.additional_constraints
     assert not kd.floating_point_range and "each value > 0" in kd.additional_constraints
     assert "one of: on_contact, always" in activation.additional_constraints
     assert activation.read_only
