@@ -352,7 +352,9 @@ class SimulatorNode(Node):
         self.markers_published = 0
         if p["marker_rate"] > 0:
             self._pub_markers = self.create_publisher(MarkerArray, "/impact_sim/markers", 10)
-            self._marker_timer = self.create_timer(1.0 / p["marker_rate"], self._on_marker_timer)
+            self._marker_timer = self.create_timer(
+                1.0 / p["marker_rate"], self.guard.call("marker_timer", self._on_marker_timer)
+            )
 
     def _on_marker_timer(self) -> None:
         """Publish the scene of the current state (:func:`impact_sim.scene.impact_scene`)."""
