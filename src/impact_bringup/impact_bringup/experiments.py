@@ -33,13 +33,13 @@ from impact_bringup.metrics import ImpactMetrics, impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_markers
 from impact_dynamics import ArmModel, paper, planar_3r_from_arm, predict_impact, unit_direction
+from impact_dynamics.indices import configuration_indices
 from impact_dynamics.sampled_impact import (
     SampledImpactModel,
     StabilityLimit,
     error_budget,
     stable_h1_limit,
 )
-from impact_dynamics.self_motion import indices_batch
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.contact import Wall
 from impact_sim.stepper import validate_reset
@@ -299,22 +299,14 @@ class ExperimentRunner:
     def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
         """Indices at q along u = −n and eq. 35's prediction (Pinocchio H and J)."""
         k = self.arm.kinematics(q)
-        ind = indices_batch(
-            k.H[None],
-            k.J[None],
+        indices = configuration_indices(
+            k.H_inv,
+            k.J,
             -self.normal,
-            np.asarray(self.config.kd),
+            self.config.kd,
             h1=h1,
             wall_stiffness=self.config.wall_stiffness,
-            approach_speed=self.config.approach_speed,
-        )
-        indices = {
-            "a_x": float(ind.a_x[0]),
-            "c_x": float(ind.c_x[0]),
-            "effective_mass": float(ind.effective_mass[0]),
-            "effective_mass_locked": float(ind.effective_mass_locked[0]),
-            "k_x_over_m_x": float(ind.k_x_over_m_x[0]),
-        }
+        ).as_dict()
         try:
             pred = predict_impact(indices["a_x"], indices["c_x"], self.config.approach_speed)
             predicted = {

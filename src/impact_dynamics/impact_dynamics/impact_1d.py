@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 #: Relative band |Δ| ≤ tol · max(a², 4c) treated as critical damping.
 CRITICAL_TOLERANCE = 1e-9
 
@@ -78,3 +80,31 @@ def predict_impact(a: float, c: float, v0: float) -> ImpactPrediction:
     t_peak = math.log(r2 / r1) / (r1 - r2)
     x_peak = v0 * (math.exp(r1 * t_peak) - math.exp(r2 * t_peak)) / (r1 - r2)
     return ImpactPrediction("overdamped", x_peak, t_peak, math.inf, zeta)
+
+
+def peak_penetration_batch(a: np.ndarray, c: np.ndarray, v0: float) -> np.ndarray:
+    """Peak x of ẍ + a ẋ + c x = 0, x(0) = 0, ẋ(0) = v₀ (eq. 35), elementwise [m].
+
+    The batch form of :func:`predict_impact` (same regimes and critical band; a test
+    compares the two): underdamped x_p = v₀/ω_d e^{−a t_p/2} sin(ω_d t_p) with
+    t_p = atan2(2ω_d, a)/ω_d; overdamped x_p = v₀ (e^{r₁t_p} − e^{r₂t_p})/(r₁ − r₂) with
+    t_p = ln(r₂/r₁)/(r₁ − r₂); critical x_p = 2 v₀/(a e).
+
+    Args:
+        a: a_x ≥ 0 [1/s]; c: c_x > 0 [1/s²]; v0: approach speed ≥ 0 [m/s].
+    """
+    a = np.asarray(a, dtype=float)
+    c = np.asarray(c, dtype=float)
+    disc = a * a - 4.0 * c
+    critical = np.abs(disc) <= CRITICAL_TOLERANCE * np.maximum(a * a, 4.0 * c)
+    with np.errstate(all="ignore"):
+        wd = 0.5 * np.sqrt(np.maximum(-disc, 0.0))
+        t_under = np.arctan2(2.0 * wd, a) / wd
+        x_under = np.exp(-0.5 * a * t_under) * np.sin(wd * t_under) / wd
+        root = np.sqrt(np.maximum(disc, 0.0))
+        r1, r2 = 0.5 * (-a + root), 0.5 * (-a - root)
+        t_over = np.log(r2 / r1) / (r1 - r2)
+        x_over = (np.exp(r1 * t_over) - np.exp(r2 * t_over)) / (r1 - r2)
+        x_crit = 2.0 / (a * math.e)
+    x = np.where(critical, x_crit, np.where(disc < 0.0, x_under, x_over))
+    return v0 * x

@@ -21,6 +21,10 @@ import numpy as np
 if TYPE_CHECKING:
     from .arm import ArmModel
 
+#: Slack on cos θ₂ beyond [−1, 1] still counted as reachable (rounding on the annulus' edges).
+REACH_TOLERANCE = 1e-12
+_TWO_PI = 2.0 * math.pi
+
 #: Link lengths of the paper's arm, Table 1 [m]: a₁, a₂, and a₃ + end-effector (0.92 + 0.08).
 PAPER_LINK_LENGTHS: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
@@ -81,7 +85,7 @@ class Planar3R:
         wy = p[1] - l3 * math.sin(link_angle)
         r2 = wx * wx + wy * wy
         c2 = (r2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        if c2 > 1.0 + 1e-12 or c2 < -1.0 - 1e-12:
+        if c2 > 1.0 + REACH_TOLERANCE or c2 < -1.0 - REACH_TOLERANCE:
             raise UnreachableError(
                 f"point ({p[0]:.4g}, {p[1]:.4g}) with last-link angle {link_angle:.4g} rad puts "
                 f"the wrist {math.sqrt(r2):.4g} m from the base, outside [{abs(l1 - l2):.4g}, "
@@ -92,6 +96,30 @@ class Planar3R:
         q1 = math.atan2(wy, wx) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
         q3 = link_angle - q1 - q2
         return np.array([wrap_angle(q1), q2, wrap_angle(q3)])
+
+    def inverse_batch(
+        self, point: np.ndarray, link_angle: np.ndarray, branch: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`inverse` for many last-link angles φ [rad] and branches (±1) at once.
+
+        Args:
+            point: contact point (x, y) [m]; link_angle: φ (N) [rad]; branch: ±1 (N).
+
+        Returns:
+            q (N×3) [rad], wrapped like :meth:`inverse`, and a mask of the samples whose
+            wrist lies in the 2R annulus (the others hold the clamped, nearest configuration).
+        """
+        l1, l2, l3 = self.lengths
+        phi = np.asarray(link_angle, dtype=float)
+        sign = np.asarray(branch, dtype=float)
+        wx = point[0] - l3 * np.cos(phi)
+        wy = point[1] - l3 * np.sin(phi)
+        c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        reachable = (c2 <= 1.0 + REACH_TOLERANCE) & (c2 >= -1.0 - REACH_TOLERANCE)
+        q2 = sign * np.arccos(np.clip(c2, -1.0, 1.0))
+        q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
+        q3 = phi - q1 - q2
+        return np.stack((wrap_angle(q1), q2, wrap_angle(q3)), axis=1), reachable
 
     def link_angle_range(self, point: np.ndarray) -> list[tuple[float, float]]:
         """Intervals of φ [rad] (unwrapped, about the point's bearing) where ``point`` is reachable.
@@ -153,7 +181,17 @@ def _joint_placements(arm: ArmModel, q: np.ndarray) -> list:
     return [arm.data.oMi[i] for i in range(1, arm.model.njoints)]
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle to (−π, π] [rad]."""
-    wrapped = math.remainder(angle, 2.0 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle, or elementwise an array of angles, to (−π, π] [rad].
+
+    The IEEE remainder of ``angle`` by 2π, computed exactly: ``fmod`` is exact, and moving its
+    result from (π, 2π) or (−2π, −π] by 2π is exact too (Sterbenz), so a float and the same
+    value inside an array wrap to the same bits.
+    """
+    wrapped = np.fmod(angle, _TWO_PI)
+    wrapped = np.where(
+        wrapped > math.pi,
+        wrapped - _TWO_PI,
+        np.where(wrapped <= -math.pi, wrapped + _TWO_PI, wrapped),
+    )
+    return float(wrapped) if wrapped.ndim == 0 else wrapped

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 from .arm import ArmModel
-from .self_motion import PlanarChainDynamics
+from .planar_chain import PlanarChainDynamics
 
 
 @dataclass(frozen=True, slots=True)

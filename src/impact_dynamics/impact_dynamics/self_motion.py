@@ -20,11 +20,11 @@ and joint-limit-violating samples excluded), then a refinement of the best local
 maxima of the grid to ``tolerance`` (default 1e-6 rad) by a section search run for all
 candidates at once (:meth:`SelfMotionPlanner._refine`).
 
-Speed comes from batch evaluation: :class:`PlanarChainDynamics` computes H and J of a planar
-serial chain of revolute z joints in closed form for many configurations in one numpy pass (its
-parameters are read from the Pinocchio model; tests check it against Pinocchio's ``crba`` and
-frame Jacobian). The values reported for the chosen configuration are recomputed with the
-single-configuration functions of :mod:`.operational`, :mod:`.indices` and :mod:`.impact_1d`.
+Speed comes from batch evaluation: the inverse kinematics (:meth:`.Planar3R.inverse_batch`),
+H and J (:class:`.planar_chain.PlanarChainDynamics`) and the indices
+(:func:`.indices.indices_batch`) of many samples in one numpy pass each. The values reported for
+the chosen configuration are recomputed at that one configuration
+(:func:`.indices.configuration_indices`, :func:`.impact_1d.predict_impact`).
 
 Everything here is pure and thread-safe: no Pinocchio ``data`` is shared, only immutable arrays.
 """
@@ -38,19 +38,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .impact_1d import ImpactPrediction, predict_impact
-from .indices import (
-    cartesian_damping,
-    damping_map,
-    damping_to_mass_ratio,
-    effective_damping,
-    effective_stiffness_ratio,
-)
-from .operational import (
-    SingularConfigurationError,
-    effective_mass_free,
-    effective_mass_locked,
-    operational_inertia,
-)
+from .indices import IndicesBatch, configuration_indices, indices_batch
+from .operational import SingularConfigurationError
+from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
 from .sampled_impact import (
     LinearImpact,
@@ -97,254 +87,6 @@ REQUEST_RANGES: dict[str, tuple[float, float]] = {
 
 class PlanningError(ValueError):
     """The request cannot be planned; the message says which input is wrong and why."""
-
-
-# --- closed-form dynamics of a planar chain --------------------------------------------------
-@dataclass(frozen=True)
-class PlanarChainDynamics:
-    """H(θ) and J(θ) of a planar serial chain of revolute z joints, batched over configurations.
-
-    Body i (joint i's child) has mass mᵢ [kg], centre of mass at (cxᵢ, cyᵢ) [m] in its joint
-    frame, and inertia izzᵢ [kg m²] about its centre of mass. Joint i+1 sits ``link_lengths[i]``
-    [m] along body i's x axis; the tip ``tip_length`` [m] along the last body's x axis.
-
-    With absolute angles αᵢ = θ₁ + … + θᵢ, point x on body i has Jacobian columns
-    z × (x − pⱼ) for joints j ≤ i, and H = Σᵢ mᵢ J_{c,i}ᵀ J_{c,i} + izzᵢ J_{ω,i}ᵀ J_{ω,i} (eq. 1).
-    """
-
-    link_lengths: tuple[float, ...]
-    tip_length: float
-    masses: tuple[float, ...]
-    com: tuple[tuple[float, float], ...]
-    izz: tuple[float, ...]
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return len(self.masses)
-
-    @classmethod
-    def from_arm(cls, arm: ArmModel) -> PlanarChainDynamics:
-        """Read the chain's parameters from a Pinocchio arm (bodies merged over fixed joints).
-
-        Raises:
-            ValueError: the arm is not a planar chain of revolute z joints with world x/y task
-                axes and joint frames offset along their parent's x axis.
-        """
-        model = arm.model
-        if tuple(arm.task_axes) != (0, 1):
-            raise ValueError("the planar chain needs task axes (x, y)")
-        lengths: list[float] = []
-        masses, com, izz = [], [], []
-        for i in range(1, model.njoints):
-            if model.joints[i].shortname() != "JointModelRZ":
-                raise ValueError(f"joint {model.names[i]} is not a revolute joint about z")
-            placement = model.jointPlacements[i]
-            if not np.allclose(placement.rotation, np.eye(3), atol=1e-12):
-                raise ValueError(f"joint {model.names[i]} has a rotated placement")
-            t = np.asarray(placement.translation)
-            if abs(t[1]) > 1e-12 or abs(t[2]) > 1e-12:
-                raise ValueError(f"joint {model.names[i]} is not offset along its parent's x")
-            if i > 1:
-                lengths.append(float(t[0]))
-            elif np.linalg.norm(t) > 1e-12:
-                raise ValueError("the first joint must sit at the world origin")
-            inertia = model.inertias[i]
-            masses.append(float(inertia.mass))
-            com.append((float(inertia.lever[0]), float(inertia.lever[1])))
-            izz.append(float(inertia.inertia[2, 2]))
-        frame = model.frames[arm.tip_frame_id]
-        if frame.parentJoint != model.njoints - 1:
-            raise ValueError("the tip frame must be attached to the last joint")
-        tip = np.asarray(frame.placement.translation)
-        if abs(tip[1]) > 1e-12 or abs(tip[2]) > 1e-12:
-            raise ValueError("the tip must lie on the last body's x axis")
-        return cls(tuple(lengths), float(tip[0]), tuple(masses), tuple(com), tuple(izz))
-
-    def kinematics_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """H [kg m²] (N×n×n), J [m/rad] (N×2×n) and tip position [m] (N×2) for q (N×n) [rad]."""
-        q = np.asarray(q, dtype=float)
-        n = self.n
-        if q.ndim != 2 or q.shape[1] != n:
-            raise ValueError(f"q must have shape (N, {n}), got {q.shape}")
-        alpha = np.cumsum(q, axis=1)
-        c, s = np.cos(alpha), np.sin(alpha)
-        joints = np.zeros((q.shape[0], n, 2))
-        for i, length in enumerate(self.link_lengths):
-            joints[:, i + 1, 0] = joints[:, i, 0] + length * c[:, i]
-            joints[:, i + 1, 1] = joints[:, i, 1] + length * s[:, i]
-        tip = joints[:, -1, :] + self.tip_length * np.stack((c[:, -1], s[:, -1]), axis=1)
-        H = np.zeros((q.shape[0], n, n))
-        for i in range(n):
-            cx, cy = self.com[i]
-            point = joints[:, i, :] + np.stack(
-                (cx * c[:, i] - cy * s[:, i], cx * s[:, i] + cy * c[:, i]), axis=1
-            )
-            Jc = _point_jacobian(point, joints[:, : i + 1, :])  # N×2×(i+1)
-            H[:, : i + 1, : i + 1] += self.masses[i] * np.einsum("nki,nkj->nij", Jc, Jc)
-            H[:, : i + 1, : i + 1] += self.izz[i]
-        J = _point_jacobian(tip, joints)
-        return H, J, tip
-
-
-def _point_jacobian(point: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """Columns z × (point − pⱼ): N×2×k for point N×2 and joint positions N×k×2 [m/rad]."""
-    d = point[:, None, :] - joints
-    return np.stack((-d[:, :, 1], d[:, :, 0]), axis=1)
-
-
-# --- batched inverse kinematics -----------------------------------------------------------
-def inverse_kinematics_batch(
-    geometry: Planar3R, point: np.ndarray, link_angle: np.ndarray, branch: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`Planar3R.inverse` for many last-link angles φ [rad] and branches (±1) at once.
-
-    Returns:
-        q (N×3) [rad], wrapped like :meth:`Planar3R.inverse`, and a mask of the samples whose
-        wrist lies in the 2R annulus (the others hold the clamped, nearest configuration).
-    """
-    l1, l2, l3 = geometry.lengths
-    phi = np.asarray(link_angle, dtype=float)
-    sign = np.asarray(branch, dtype=float)
-    wx = point[0] - l3 * np.cos(phi)
-    wy = point[1] - l3 * np.sin(phi)
-    c2 = (wx * wx + wy * wy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    reachable = (c2 <= 1.0 + 1e-12) & (c2 >= -1.0 - 1e-12)
-    q2 = sign * np.arccos(np.clip(c2, -1.0, 1.0))
-    q1 = np.arctan2(wy, wx) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    q3 = phi - q1 - q2
-    return np.stack((_wrap(q1), q2, _wrap(q3)), axis=1), reachable
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Wrap to (−π, π] [rad], elementwise (as :func:`.planar_ik.wrap_angle`)."""
-    wrapped = np.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
-    return np.where(wrapped <= -math.pi, math.pi, wrapped)
-
-
-# --- batched indices -----------------------------------------------------------------------
-@dataclass(frozen=True)
-class IndicesBatch:
-    """Configuration indices of N configurations (arrays of length N).
-
-    Attributes:
-        a_x: uᵀ A u [1/s] (eq. 35).
-        c_x: K_e uᵀ M⁻¹ u [1/s²] (eq. 35).
-        effective_mass: 1/(uᵀ M⁻¹ u) [kg].
-        effective_mass_locked: uᵀ M u [kg] (eq. 15).
-        k_x_over_m_x: (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37).
-        peak_penetration: peak of eq. 35 for approach speed v₀ [m].
-        condition: cond(J H⁻¹ Jᵀ).
-    """
-
-    a_x: np.ndarray
-    c_x: np.ndarray
-    effective_mass: np.ndarray
-    effective_mass_locked: np.ndarray
-    k_x_over_m_x: np.ndarray
-    peak_penetration: np.ndarray
-    condition: np.ndarray
-
-    def criterion(self, name: str) -> np.ndarray:
-        """The array of criterion ``name`` (a key of :data:`CRITERIA`)."""
-        return getattr(self, name)
-
-
-def _inv2(m: np.ndarray) -> np.ndarray:
-    """Inverse of a batch of 2×2 matrices (N×2×2), closed form."""
-    det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
-    out = np.empty_like(m)
-    out[:, 0, 0] = m[:, 1, 1]
-    out[:, 1, 1] = m[:, 0, 0]
-    out[:, 0, 1] = -m[:, 0, 1]
-    out[:, 1, 0] = -m[:, 1, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return out / det[:, None, None]
-
-
-def _condition_sym2(m: np.ndarray) -> np.ndarray:
-    """2-norm condition number of a batch of symmetric positive semi-definite 2×2 matrices."""
-    mean = 0.5 * (m[:, 0, 0] + m[:, 1, 1])
-    radius = np.hypot(0.5 * (m[:, 0, 0] - m[:, 1, 1]), m[:, 0, 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = (mean + radius) / (mean - radius)
-    return np.where(mean - radius > 0.0, cond, np.inf)
-
-
-def peak_penetration_batch(a: np.ndarray, c: np.ndarray, v0: float) -> np.ndarray:
-    """Peak x of ẍ + a ẋ + c x = 0, x(0) = 0, ẋ(0) = v₀ (eq. 35), elementwise [m].
-
-    The batch form of :func:`.impact_1d.predict_impact` (same regimes and critical band; a test
-    compares the two): underdamped x_p = v₀/ω_d e^{−a t_p/2} sin(ω_d t_p) with
-    t_p = atan2(2ω_d, a)/ω_d; overdamped x_p = v₀ (e^{r₁t_p} − e^{r₂t_p})/(r₁ − r₂) with
-    t_p = ln(r₂/r₁)/(r₁ − r₂); critical x_p = 2 v₀/(a e).
-
-    Args:
-        a: a_x ≥ 0 [1/s]; c: c_x > 0 [1/s²]; v0: approach speed ≥ 0 [m/s].
-    """
-    a = np.asarray(a, dtype=float)
-    c = np.asarray(c, dtype=float)
-    disc = a * a - 4.0 * c
-    critical = np.abs(disc) <= 1e-9 * np.maximum(a * a, 4.0 * c)
-    with np.errstate(all="ignore"):
-        wd = 0.5 * np.sqrt(np.maximum(-disc, 0.0))
-        t_under = np.arctan2(2.0 * wd, a) / wd
-        x_under = np.exp(-0.5 * a * t_under) * np.sin(wd * t_under) / wd
-        root = np.sqrt(np.maximum(disc, 0.0))
-        r1, r2 = 0.5 * (-a + root), 0.5 * (-a - root)
-        t_over = np.log(r2 / r1) / (r1 - r2)
-        x_over = (np.exp(r1 * t_over) - np.exp(r2 * t_over)) / (r1 - r2)
-        x_crit = 2.0 / (a * math.e)
-    x = np.where(critical, x_crit, np.where(disc < 0.0, x_under, x_over))
-    return v0 * x
-
-
-def indices_batch(
-    H: np.ndarray,
-    J: np.ndarray,
-    u: np.ndarray,
-    kd: np.ndarray,
-    *,
-    h1: float,
-    wall_stiffness: float,
-    approach_speed: float,
-) -> IndicesBatch:
-    """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×2×n) along unit u.
-
-    Uses M⁻¹ = J H⁻¹ Jᵀ (eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33),
-    K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eq. 36). Singular samples give inf/NaN entries and a large condition.
-
-    Args:
-        kd: diagonal of K_D [N m s/rad].
-        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
-    """
-    kd = np.asarray(kd, dtype=float)
-    H_inv = np.linalg.inv(H)
-    HiJt = H_inv @ np.swapaxes(J, 1, 2)  # N×n×2
-    M_inv = J @ HiJt
-    M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
-    M = _inv2(M_inv)
-    J_H_pinv = HiJt @ M
-    A = h1 * (J @ (H_inv * kd[None, None, :]) @ J_H_pinv)
-    JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
-    K_T = _inv2(JKJ)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
-        m_locked = np.einsum("i,nij,j->n", u, M, u)
-        a_x = np.einsum("i,nij,j->n", u, A, u)
-        c_x = wall_stiffness * minv_uu
-        k_over_m = np.einsum("i,nij,j->n", u, K_T, u) / m_locked
-        penetration = peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed)
-        m_free = 1.0 / minv_uu
-    return IndicesBatch(
-        a_x=a_x,
-        c_x=c_x,
-        effective_mass=m_free,
-        effective_mass_locked=m_locked,
-        k_x_over_m_x=k_over_m,
-        peak_penetration=penetration,
-        condition=_condition_sym2(M_inv),
-    )
 
 
 # --- the planner ---------------------------------------------------------------------------
@@ -498,7 +240,7 @@ class SelfMotionPlanner:
         ``control_period``; :func:`.sampled_impact.peak_penetration_sampled_batch`) instead
         of eq. 35's.
         """
-        q, reachable = inverse_kinematics_batch(self.geometry, point, link_angle, branch)
+        q, reachable = self.geometry.inverse_batch(point, link_angle, branch)
         H, J, _ = self.dynamics.kinematics_batch(q)
         ind = indices_batch(
             H,
@@ -703,40 +445,41 @@ class SelfMotionPlanner:
             raise PlanningError(str(exc)) from exc
         H, J, _ = self.dynamics.kinematics_batch(q[None, :])
         H, J = H[0], J[0]
-        H_inv = np.linalg.inv(H)
+        kd = np.asarray(self.kd)
         try:
-            op = operational_inertia(J, H_inv, max_condition=self.max_condition)
+            ind = configuration_indices(
+                np.linalg.inv(H),
+                J,
+                u,
+                kd,
+                h1=h1,
+                wall_stiffness=wall_stiffness,
+                max_condition=self.max_condition,
+            )
         except SingularConfigurationError as exc:  # pragma: no cover - excluded by the search
             raise PlanningError(str(exc)) from exc
-        kd = np.asarray(self.kd)
-        a_x = effective_damping(damping_map(J, H_inv, kd, op.J_H_pinv, h1), u)
-        c_x = effective_stiffness_ratio(op.M_inv, wall_stiffness, u)
-        m_locked = effective_mass_locked(op.M, u)
-        k_over_m = damping_to_mass_ratio(cartesian_damping(J, kd), op.M, u)
-        prediction = predict_impact(max(a_x, 0.0), c_x, approach_speed)
+        prediction = predict_impact(max(ind.a_x, 0.0), ind.c_x, approach_speed)
         model = SampledImpactModel.from_matrices(
             H, J, u, kd, h1=h1, h2=h2, wall_stiffness=wall_stiffness, period=control_period
         )
         linear = model.simulate(approach_speed=approach_speed) if approach_speed > 0 else None
         values = {
-            "a_x": a_x,
-            "k_x_over_m_x": k_over_m,
-            "effective_mass": effective_mass_free(op.M_inv, u),
+            **ind.as_dict(),
             "peak_penetration": linear.peak_penetration if linear else 0.0,
         }
         return ImpactPlan(
             q=q,
-            dq=op.J_H_pinv @ (approach_speed * u),
+            dq=ind.operational.J_H_pinv @ (approach_speed * u),
             branch=branch,
             link_angle=wrap_angle(phi),
             wall_angle=wrap_angle(phi - math.atan2(u[1], u[0])),
             criterion=criterion,
             criterion_value=float(values[criterion]),
-            a_x=a_x,
-            c_x=c_x,
-            effective_mass=values["effective_mass"],
-            effective_mass_locked=m_locked,
-            k_x_over_m_x=k_over_m,
+            a_x=ind.a_x,
+            c_x=ind.c_x,
+            effective_mass=ind.effective_mass,
+            effective_mass_locked=ind.effective_mass_locked,
+            k_x_over_m_x=ind.k_x_over_m_x,
             prediction=prediction,
             peak_force=prediction.peak_force(wall_stiffness),
             sweep=None,
@@ -754,9 +497,9 @@ def _with_sweep(
     valid: np.ndarray,
 ) -> ImpactPlan:
     sweep = SelfMotionSweep(
-        link_angle=_wrap(phis),
+        link_angle=wrap_angle(phis),
         branch=branches,
-        wall_angle=_wrap(phis - math.atan2(u[1], u[0])),
+        wall_angle=wrap_angle(phis - math.atan2(u[1], u[0])),
         a_x=ind.a_x[valid],
         k_x_over_m_x=ind.k_x_over_m_x[valid],
         effective_mass=ind.effective_mass[valid],

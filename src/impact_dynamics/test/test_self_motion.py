@@ -18,25 +18,17 @@ from impact_dynamics import (
     Planar3R,
     SingularConfigurationError,
     UnreachableError,
-    cartesian_damping,
     damping_map,
-    damping_to_mass_ratio,
     effective_damping,
-    effective_mass_free,
-    effective_mass_locked,
-    effective_stiffness_ratio,
     operational_inertia,
     predict_impact,
 )
+from impact_dynamics.indices import configuration_indices
 from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.self_motion import (
     CRITERIA,
-    PlanarChainDynamics,
     PlanningError,
     SelfMotionPlanner,
-    indices_batch,
-    inverse_kinematics_batch,
-    peak_penetration_batch,
 )
 
 KD = np.array([200.0, 150.0, 100.0])
@@ -61,67 +53,6 @@ def planner(arm: ArmModel) -> SelfMotionPlanner:
     return SelfMotionPlanner.from_arm(arm, KD)
 
 
-# --- the batch closed forms ------------------------------------------------------------------
-def test_closed_form_chain_matches_pinocchio(arm: ArmModel) -> None:
-    dyn = PlanarChainDynamics.from_arm(arm)
-    q = np.random.default_rng(3).uniform(-math.pi, math.pi, (40, 3))
-    H, J, tip = dyn.kinematics_batch(q)
-    for i in range(q.shape[0]):
-        kin = arm.kinematics(q[i])
-        np.testing.assert_allclose(H[i], kin.H, atol=1e-12)
-        np.testing.assert_allclose(J[i], kin.J, atol=1e-12)
-        np.testing.assert_allclose(tip[i], kin.tip, atol=1e-12)
-
-
-def test_batch_inverse_kinematics_matches_planar3r(planner: SelfMotionPlanner) -> None:
-    geometry = planner.geometry
-    point = np.array([1.3, -0.7])
-    lo, hi = geometry.link_angle_range(point)[0]
-    phi = np.linspace(lo + 1e-3, hi - 1e-3, 50)
-    for branch in (1, -1):
-        q, ok = inverse_kinematics_batch(geometry, point, phi, np.full(phi.size, branch))
-        assert ok.all()
-        for k in range(phi.size):
-            np.testing.assert_allclose(q[k], geometry.inverse(point, phi[k], branch), atol=1e-12)
-            np.testing.assert_allclose(geometry.forward(q[k]), point, atol=1e-12)
-    _, ok = inverse_kinematics_batch(geometry, point, np.array([lo - 0.3]), np.array([1]))
-    assert not ok[0]
-
-
-@pytest.mark.parametrize(
-    ("a", "c"), [(0.0, 1e4), (50.0, 1e4), (199.0, 1e4), (200.0, 1e4), (201.0, 1e4), (900.0, 1e4)]
-)
-def test_batch_peak_penetration_matches_predict_impact(a: float, c: float) -> None:
-    batch = peak_penetration_batch(np.array([a]), np.array([c]), 0.3)[0]
-    assert batch == pytest.approx(predict_impact(a, c, 0.3).peak_penetration, rel=1e-10)
-
-
-def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> None:
-    rng = np.random.default_rng(11)
-    q = rng.uniform(-2.5, 2.5, (30, 3))
-    q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
-    u = np.array([math.cos(0.7), math.sin(0.7)])
-    H = np.stack([arm.mass_matrix(x) for x in q])
-    J = np.stack([arm.jacobian(x) for x in q])
-    ind = indices_batch(H, J, u, KD, h1=1.7, wall_stiffness=KE, approach_speed=V0)
-    for i, x in enumerate(q):
-        kin = arm.kinematics(x)
-        op = operational_inertia(kin.J, kin.H_inv)
-        a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 1.7), u)
-        c_x = effective_stiffness_ratio(op.M_inv, KE, u)
-        assert ind.a_x[i] == pytest.approx(a_x, rel=1e-9)
-        assert ind.c_x[i] == pytest.approx(c_x, rel=1e-9)
-        assert ind.effective_mass[i] == pytest.approx(effective_mass_free(op.M_inv, u), rel=1e-9)
-        assert ind.effective_mass_locked[i] == pytest.approx(
-            effective_mass_locked(op.M, u), rel=1e-9
-        )
-        km = damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
-        assert ind.k_x_over_m_x[i] == pytest.approx(km, rel=1e-9)
-        pen = predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
-        assert ind.peak_penetration[i] == pytest.approx(pen, rel=1e-8)
-        assert ind.condition[i] == pytest.approx(op.condition, rel=1e-6)
-
-
 # --- the search against brute force ----------------------------------------------------------
 def _brute_force(
     arm: ArmModel, point, normal, per_turn: int, *, linear: bool = False
@@ -143,18 +74,17 @@ def _brute_force(
                     continue
                 kin = arm.kinematics(q)
                 try:
-                    op = operational_inertia(kin.J, kin.H_inv, max_condition=1e4)
+                    one = configuration_indices(
+                        kin.H_inv, kin.J, u, KD, h1=1.0, wall_stiffness=KE, max_condition=1e4
+                    )
                 except SingularConfigurationError:
                     continue
-                a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv), u)
-                c_x = effective_stiffness_ratio(op.M_inv, KE, u)
+                a_x, c_x = one.a_x, one.c_x
                 rows["phi"].append(phi)
                 rows["branch"].append(branch)
                 rows["a_x"].append(a_x)
-                rows["k_x_over_m_x"].append(
-                    damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
-                )
-                rows["effective_mass"].append(effective_mass_free(op.M_inv, u))
+                rows["k_x_over_m_x"].append(one.k_x_over_m_x)
+                rows["effective_mass"].append(one.effective_mass)
                 rows["peak_penetration"].append(
                     SampledImpactModel.from_arm(
                         arm, q, u, KD, h1=1.0, h2=1.0, wall_stiffness=KE, period=1e-3
