@@ -19,8 +19,6 @@ from .impact_1d import peak_penetration_batch
 from .operational import (
     SINGULAR_CONDITION,
     OperationalInertia,
-    effective_mass_free,
-    effective_mass_locked,
     operational_inertia,
     unit_direction,
 )
@@ -99,7 +97,7 @@ class ConfigurationIndices:
 
 
 def configuration_indices(
-    H_inv: np.ndarray,
+    H: np.ndarray,
     J: np.ndarray,
     u: np.ndarray,
     kd: np.ndarray,
@@ -108,23 +106,30 @@ def configuration_indices(
     wall_stiffness: float,
     max_condition: float = SINGULAR_CONDITION,
 ) -> ConfigurationIndices:
-    """Eqs. 15 and 33–37 at one configuration (H⁻¹ n×n [1/(kg m²)], J m×n [m/rad]) along u.
+    """Eqs. 15 and 33–37 at one configuration (H n×n [kg m²], J 2×n [m/rad]) along unit u.
+
+    The indices are :func:`indices_batch`'s for this one configuration, so the planner's answer
+    and its search agree to the last bit; the tests check them against the single-matrix
+    functions above.
 
     Args:
-        kd: K_D, its diagonal or the matrix [N m s/rad].
+        kd: the diagonal of K_D [N m s/rad].
         h1: net damping scale (eq. 18); wall_stiffness: K_e [N/m].
         max_condition: cond(J H⁻¹ Jᵀ) above which the configuration counts as singular.
 
     Raises:
         SingularConfigurationError: the configuration is singular.
     """
-    op = operational_inertia(J, H_inv, max_condition=max_condition)
+    op = operational_inertia(J, np.linalg.inv(H), max_condition=max_condition)
+    ind = indices_batch(
+        H[None], J[None], u, kd, h1=h1, wall_stiffness=wall_stiffness, approach_speed=0.0
+    )
     return ConfigurationIndices(
-        a_x=effective_damping(damping_map(J, H_inv, kd, op.J_H_pinv, h1), u),
-        c_x=effective_stiffness_ratio(op.M_inv, wall_stiffness, u),
-        effective_mass=effective_mass_free(op.M_inv, u),
-        effective_mass_locked=effective_mass_locked(op.M, u),
-        k_x_over_m_x=damping_to_mass_ratio(cartesian_damping(J, kd), op.M, u),
+        a_x=float(ind.a_x[0]),
+        c_x=float(ind.c_x[0]),
+        effective_mass=float(ind.effective_mass[0]),
+        effective_mass_locked=float(ind.effective_mass_locked[0]),
+        k_x_over_m_x=float(ind.k_x_over_m_x[0]),
         operational=op,
     )
 

@@ -182,16 +182,7 @@ def _joint_placements(arm: ArmModel, q: np.ndarray) -> list:
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
-    """Wrap an angle, or elementwise an array of angles, to (−π, π] [rad].
-
-    The IEEE remainder of ``angle`` by 2π, computed exactly: ``fmod`` is exact, and moving its
-    result from (π, 2π) or (−2π, −π] by 2π is exact too (Sterbenz), so a float and the same
-    value inside an array wrap to the same bits.
-    """
-    wrapped = np.fmod(angle, _TWO_PI)
-    wrapped = np.where(
-        wrapped > math.pi,
-        wrapped - _TWO_PI,
-        np.where(wrapped <= -math.pi, wrapped + _TWO_PI, wrapped),
-    )
+    """Wrap an angle, or elementwise an array of angles, to (−π, π] [rad]; a float for a float."""
+    wrapped = np.remainder(np.asarray(angle, dtype=float) + math.pi, _TWO_PI) - math.pi
+    wrapped = np.where(wrapped <= -math.pi, math.pi, wrapped)
     return float(wrapped) if wrapped.ndim == 0 else wrapped

@@ -2,7 +2,7 @@
 
 The planar chain's H, J and tip against Pinocchio; the batch inverse kinematics against
 :meth:`Planar3R.inverse`; the batch eq. 35 against :func:`predict_impact`; the batch indices
-against :func:`configuration_indices` (the single-configuration functions on Pinocchio's H⁻¹).
+and :func:`configuration_indices` against the single-matrix functions on Pinocchio's H⁻¹.
 """
 
 from __future__ import annotations
@@ -12,7 +12,19 @@ import math
 import numpy as np
 import pytest
 
-from impact_dynamics import ArmModel, Planar3R, predict_impact
+from impact_dynamics import (
+    ArmModel,
+    Planar3R,
+    cartesian_damping,
+    damping_map,
+    damping_to_mass_ratio,
+    effective_damping,
+    effective_mass_free,
+    effective_mass_locked,
+    effective_stiffness_ratio,
+    operational_inertia,
+    predict_impact,
+)
 from impact_dynamics.impact_1d import peak_penetration_batch
 from impact_dynamics.indices import configuration_indices, indices_batch
 from impact_dynamics.planar_chain import PlanarChainDynamics
@@ -71,13 +83,25 @@ def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> No
     ind = indices_batch(H, J, u, KD, h1=1.7, wall_stiffness=KE, approach_speed=V0)
     for i, x in enumerate(q):
         kin = arm.kinematics(x)
-        one = configuration_indices(kin.H_inv, kin.J, u, KD, h1=1.7, wall_stiffness=KE)
-        a_x, c_x = one.a_x, one.c_x
-        assert ind.a_x[i] == pytest.approx(a_x, rel=1e-9)
-        assert ind.c_x[i] == pytest.approx(c_x, rel=1e-9)
-        assert ind.effective_mass[i] == pytest.approx(one.effective_mass, rel=1e-9)
-        assert ind.effective_mass_locked[i] == pytest.approx(one.effective_mass_locked, rel=1e-9)
-        assert ind.k_x_over_m_x[i] == pytest.approx(one.k_x_over_m_x, rel=1e-9)
+        op = operational_inertia(kin.J, kin.H_inv)
+        a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 1.7), u)
+        c_x = effective_stiffness_ratio(op.M_inv, KE, u)
+        km = damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
+        one = configuration_indices(kin.H, kin.J, u, KD, h1=1.7, wall_stiffness=KE)
+        for batch, single, reference in (
+            (ind.a_x[i], one.a_x, a_x),
+            (ind.c_x[i], one.c_x, c_x),
+            (ind.effective_mass[i], one.effective_mass, effective_mass_free(op.M_inv, u)),
+            (
+                ind.effective_mass_locked[i],
+                one.effective_mass_locked,
+                effective_mass_locked(op.M, u),
+            ),
+            (ind.k_x_over_m_x[i], one.k_x_over_m_x, km),
+        ):
+            assert batch == pytest.approx(reference, rel=1e-9)
+            assert single == pytest.approx(reference, rel=1e-9)
+        np.testing.assert_allclose(one.operational.J_H_pinv, op.J_H_pinv, rtol=1e-9, atol=1e-12)
         pen = predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
         assert ind.peak_penetration[i] == pytest.approx(pen, rel=1e-8)
-        assert ind.condition[i] == pytest.approx(one.operational.condition, rel=1e-6)
+        assert ind.condition[i] == pytest.approx(op.condition, rel=1e-6)

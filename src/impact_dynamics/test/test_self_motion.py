@@ -18,12 +18,15 @@ from impact_dynamics import (
     Planar3R,
     SingularConfigurationError,
     UnreachableError,
+    cartesian_damping,
     damping_map,
+    damping_to_mass_ratio,
     effective_damping,
+    effective_mass_free,
+    effective_stiffness_ratio,
     operational_inertia,
     predict_impact,
 )
-from impact_dynamics.indices import configuration_indices
 from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.self_motion import (
     CRITERIA,
@@ -74,17 +77,18 @@ def _brute_force(
                     continue
                 kin = arm.kinematics(q)
                 try:
-                    one = configuration_indices(
-                        kin.H_inv, kin.J, u, KD, h1=1.0, wall_stiffness=KE, max_condition=1e4
-                    )
+                    op = operational_inertia(kin.J, kin.H_inv, max_condition=1e4)
                 except SingularConfigurationError:
                     continue
-                a_x, c_x = one.a_x, one.c_x
+                a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv), u)
+                c_x = effective_stiffness_ratio(op.M_inv, KE, u)
                 rows["phi"].append(phi)
                 rows["branch"].append(branch)
                 rows["a_x"].append(a_x)
-                rows["k_x_over_m_x"].append(one.k_x_over_m_x)
-                rows["effective_mass"].append(one.effective_mass)
+                rows["k_x_over_m_x"].append(
+                    damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
+                )
+                rows["effective_mass"].append(effective_mass_free(op.M_inv, u))
                 rows["peak_penetration"].append(
                     SampledImpactModel.from_arm(
                         arm, q, u, KD, h1=1.0, h2=1.0, wall_stiffness=KE, period=1e-3
