@@ -17,7 +17,7 @@ lengths, non-finite values, positions outside the URDF limits or speeds above
 overflow the checks did not foresee) is caught at the node's edge: that state is answered with
 zero torque, counted in ``dropped_states`` and named in the state's ``status``.
 Stability of the sampled loop: the torque is held for a control period, and beyond some h1 the
-1 kHz loop is unstable (:func:`impact_dynamics.sampled_impact.stable_h1_limit`; 32.6 at the
+1 kHz loop is unstable (:func:`impact_dynamics.sampled_stability.stable_h1_limit`; 32.6 at the
 paper's configuration). The node computes that limit at the last state's configuration every
 second and on every gain change, publishes it with the margin h1_limit / h1 in
 ``/impact_controller/state``, and **warns** (it does not refuse) when h1 is beyond it: the limit
@@ -60,7 +60,8 @@ from impact_common.params import (
 )
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.sampled_impact import SampledImpactModel, stable_h1_limit
+from impact_dynamics.sampled_impact import SampledImpactModel
+from impact_dynamics.sampled_stability import stable_h1_limit
 from impact_interfaces.msg import ImpactControllerState
 
 from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
@@ -542,9 +543,8 @@ def main(args: list[str] | None = None) -> int:
     """Entry point of the ``impact_controller`` executable.
 
     Served by :class:`impact_common.hot_loop.HotLoop` (``executor:=single_threaded`` for
-    rclpy's SingleThreadedExecutor). Not ``rclpy.experimental.EventsExecutor``: in this rclpy
-    (7.1.x wheels) it answers no service call, so ``ros2 param set`` would hang, and in
-    bench/bench_system.py an echo node spun by it answered no message while using a core.
+    rclpy's SingleThreadedExecutor); not by ``rclpy.experimental.EventsExecutor``, which answers
+    no service call in this rclpy (bench/README.md, "Executors not used").
     """
     return run_node(_make_node, args)
 

@@ -32,12 +32,12 @@ What the model keeps that eq. 35 drops: the hold (the controller reacts 1 ms lat
 the null motion that the null damping h2 (I − P) K_D θ̇ drives (it feeds back into x through
 the net damping), and the tangential sliding of the tip along the frictionless wall (the
 off-diagonal terms of A and M⁻¹). Switching them off one at a time (``period`` = 0, then h2 = 0,
-then the 1-D model) splits the 1-D model's error into these causes (:func:`error_budget`).
+then the 1-D model) splits the 1-D model's error into these causes (:mod:`.error_budget`).
 
 The stability of the sampled loop: in contact the one-period map of y is
 F = E_yy − E_yτ D S (E = expm(G T), S picks θ̇); its spectral radius ρ(F) < 1 is the condition
-for the 1 kHz loop to be stable, and :func:`stable_h1_limit` finds the largest h1 for which it
-holds at a configuration.
+for the 1 kHz loop to be stable (:meth:`SampledImpactModel.spectral_radius`);
+:mod:`.sampled_stability` finds the largest h1 for which it holds at a configuration.
 """
 
 from __future__ import annotations
@@ -51,7 +51,6 @@ from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from .hermite import hermite_peak_batch
-from .impact_1d import predict_impact
 from .operational import operational_inertia, unit_direction
 
 #: Substeps per control period at which the simulation looks for contact, peak and separation.
@@ -421,150 +420,6 @@ class SampledImpactModel:
         )
 
 
-# --- the error budget of the 1-D model --------------------------------------------------------
-@dataclass(frozen=True)
-class ErrorBudget:
-    """Peak penetrations [m] with the linear model's effects switched off one after another.
-
-    Attributes:
-        linear: the full linear model (held law, null motion, sliding).
-        continuous: the continuous law (period 0): no hold.
-        no_null: continuous, h2 = 0: no null motion either (θ̇ stays net, θ̇ = J_H⁺ ẋ).
-        one_d: eq. 35: no tangential sliding either (the tip's motion projected on u).
-
-    The differences linear − continuous (hold), continuous − no_null (null motion) and
-    no_null − one_d (sliding) add up to linear − one_d; the simulated peak minus ``linear`` is
-    what the linearisation itself leaves out (configuration change during the impact,
-    Coriolis terms).
-    """
-
-    linear: float
-    continuous: float
-    no_null: float
-    one_d: float
-
-    def causes(self, simulated: float) -> dict[str, float]:
-        """The 1-D model's error one_d − simulated, split into causes, each relative to the
-        simulated peak (the values add up to one_d / simulated − 1)."""
-        return {
-            "hold": (self.continuous - self.linear) / simulated,
-            "null_motion": (self.no_null - self.continuous) / simulated,
-            "sliding": (self.one_d - self.no_null) / simulated,
-            "nonlinear": (self.linear - simulated) / simulated,
-        }
-
-
-def error_budget(model: SampledImpactModel, approach_speed: float) -> ErrorBudget:
-    """The :class:`ErrorBudget` of ``model`` for a net-only approach at ``approach_speed``."""
-    op = operational_inertia(model.J, model.H_inv)
-    A = model.h1 * (model.J @ model.H_inv @ np.diag(model.kd) @ op.J_H_pinv)
-    a_x = float(model.u @ A @ model.u)
-    c_x = model.wall_stiffness * float(model.u @ op.M_inv @ model.u)
-    dq0 = model.net_approach(approach_speed)
-    continuous = model.with_gains(period=0.0)
-    return ErrorBudget(
-        linear=model.simulate(dq0).peak_penetration,
-        continuous=continuous.simulate(dq0).peak_penetration,
-        no_null=continuous.with_gains(h2=0.0).simulate(dq0).peak_penetration,
-        one_d=predict_impact(max(a_x, 0.0), c_x, approach_speed).peak_penetration,
-    )
-
-
-# --- stability of the sampled loop -------------------------------------------------------------
-@dataclass(frozen=True)
-class StabilityLimit:
-    """The largest h1 for which the held loop is stable at one configuration.
-
-    Attributes:
-        h1_limit: the stability limit on h1 in contact (ρ(F) = 1); ``math.inf`` when stable
-            up to the searched maximum.
-        h1_limit_free: the same for free flight (θ̇ alone).
-        radius: ρ(F) in contact at the model's own h1.
-        h1: the model's own h1.
-    """
-
-    h1_limit: float
-    h1_limit_free: float
-    radius: float
-    h1: float
-
-    def margin(self, h1: float | None = None) -> float:
-        """h1_limit / h1 (the model's h1 by default): > 1 stable, ≤ 1 unstable (inf for 0)."""
-        h1 = self.h1 if h1 is None else h1
-        return self.h1_limit / h1 if h1 > 0.0 else math.inf
-
-
-def _radii(model: SampledImpactModel, h1: np.ndarray, contact: bool) -> np.ndarray:
-    """ρ of the held loop's one-period map for each value of h1 (the rest of ``model`` kept).
-
-    The held law's generator does not contain D (only the reset τ = −D θ̇ does), so one
-    matrix exponential serves every h1; D is linear in h1 (D = h1 P K_D + h2 (I − P) K_D).
-    Free flight needs none: with no wall the held torque just adds T H⁻¹ τ to θ̇, so the map of
-    θ̇ is I − T H⁻¹ D.
-    """
-    n = model.n
-    kd = np.asarray(model.kd)
-    op = operational_inertia(model.J, model.H_inv)
-    P = model.J.T @ op.J_H_pinv.T
-    D_net, D_null = P * kd[None, :], (np.eye(n) - P) * kd[None, :]
-    D = h1[:, None, None] * D_net[None] + model.h2 * D_null[None]
-    T = model.period
-    if not contact:
-        F = np.eye(n)[None] - T * (model.H_inv[None] @ D)
-        return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
-    E = expm(model.generator(True) * T)
-    F = E[None, : n + 1, : n + 1] - E[None, : n + 1, n + 1 :] @ np.concatenate(
-        (np.zeros((h1.size, n, 1)), D), axis=2
-    )
-    return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
-
-
-#: Grid of the stability scan and points per bisection stage.
-_SCAN_POINTS = 48
-_SECTION_POINTS = 24
-
-
-def _first_unstable(
-    model: SampledImpactModel, contact: bool, h1_max: float, tolerance: float
-) -> float:
-    """The smallest h1 on a geometric grid from 1e-3 to ``h1_max`` with ρ > 1, refined by
-    sectioning the bracket below it (:data:`_SECTION_POINTS` per stage) to ``tolerance``."""
-    grid = np.geomspace(1e-3, h1_max, _SCAN_POINTS)
-    bad = np.flatnonzero(_radii(model, grid, contact) > UNSTABLE_RADIUS)
-    if bad.size == 0:
-        return math.inf
-    k = int(bad[0])
-    lo, hi = (0.0 if k == 0 else float(grid[k - 1])), float(grid[k])
-    while hi - lo > tolerance * hi:
-        points = np.linspace(lo, hi, _SECTION_POINTS + 2)[1:-1]
-        unstable = np.flatnonzero(_radii(model, points, contact) > UNSTABLE_RADIUS)
-        if unstable.size == 0:
-            lo = float(points[-1])
-        else:
-            j = int(unstable[0])
-            lo, hi = (lo if j == 0 else float(points[j - 1])), float(points[j])
-    return hi
-
-
-def stable_h1_limit(
-    model: SampledImpactModel, *, h1_max: float = 1e4, tolerance: float = 1e-6
-) -> StabilityLimit:
-    """The h1 at which the held loop of ``model`` (its h2, K_D, wall, period) turns unstable.
-
-    Scans h1 geometrically from 1e-3 to ``h1_max`` for the first spectral radius above 1 and
-    refines the bracket to relative ``tolerance``. The continuous law (period 0) is passive: inf.
-    """
-    if not model.held:
-        return StabilityLimit(math.inf, math.inf, model.spectral_radius(True), model.h1)
-    return StabilityLimit(
-        h1_limit=_first_unstable(model, True, h1_max, tolerance),
-        h1_limit_free=_first_unstable(model, False, h1_max, tolerance),
-        radius=model.spectral_radius(True),
-        h1=model.h1,
-    )
-
-
-# --- batch peaks for the planner ---------------------------------------------------------------
 def peak_penetration_sampled_batch(
     H: np.ndarray,
     J: np.ndarray,

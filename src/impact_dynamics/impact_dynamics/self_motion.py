@@ -42,13 +42,8 @@ from .indices import IndicesBatch, configuration_indices, indices_batch
 from .operational import SingularConfigurationError
 from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
-from .sampled_impact import (
-    LinearImpact,
-    SampledImpactModel,
-    StabilityLimit,
-    peak_penetration_sampled_batch,
-    stable_h1_limit,
-)
+from .sampled_impact import LinearImpact, SampledImpactModel, peak_penetration_sampled_batch
+from .sampled_stability import StabilityLimit, stable_h1_limit
 
 if TYPE_CHECKING:
     from .arm import ArmModel
@@ -448,7 +443,7 @@ class SelfMotionPlanner:
         kd = np.asarray(self.kd)
         try:
             ind = configuration_indices(
-                np.linalg.inv(H),
+                H,
                 J,
                 u,
                 kd,

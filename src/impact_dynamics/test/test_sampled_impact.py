@@ -18,6 +18,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
+from impact_dynamics.error_budget import error_budget
 from impact_dynamics.hermite import (
     hermite_peak,
     hermite_peak_batch,
@@ -28,10 +29,9 @@ from impact_dynamics.hermite import (
 from impact_dynamics.sampled_impact import (
     SampledImpactModel,
     damping_gain,
-    error_budget,
     peak_penetration_sampled_batch,
-    stable_h1_limit,
 )
+from impact_dynamics.sampled_stability import stable_h1_limit
 
 PAPER_Q = np.radians([60.0, -60.0, -60.0])
 KD = (200.0, 150.0, 100.0)
