@@ -73,6 +73,7 @@ from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
 from .contact import CONTACT_MODELS, Wall, check_substep
+from .realtime_schedule import RealtimeSchedule
 from .scene import SceneStyle, impact_scene
 from .scene_msgs import MarkerArrayBuilder
 from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
@@ -85,9 +86,6 @@ COMMAND_RELIABILITY = {
 
 #: Least tip motion [m] between two points of the drawn path.
 PATH_RESOLUTION = 1e-4
-
-#: Most steps the realtime timer runs in one tick to catch up; beyond that the schedule slips.
-MAX_CATCH_UP_STEPS = 20
 
 
 PARAMETERS: tuple[ParamSpec, ...] = (
@@ -296,9 +294,7 @@ class SimulatorNode(Node):
         self._publish()
         if self._mode == "realtime":
             self._wall_period = p["publish_period"] / p["real_time_factor"]
-            self._t0 = time.monotonic()
-            self._scheduled = 0  # steps run by the realtime schedule since _t0
-            self._rate_window = (self._t0, 0)
+            self._schedule = RealtimeSchedule(self._wall_period, time.monotonic())
             self._rate_report_period = float(p["rate_report_period"])
             self.achieved_rate = 0.0
             self._priority = int(p["realtime_priority"])
@@ -474,21 +470,14 @@ class SimulatorNode(Node):
         if self._priority:
             self._raise_priority()
         now = time.monotonic()
-        due = int((now - self._t0) / self._wall_period)
-        behind = due - self._scheduled
-        if behind > MAX_CATCH_UP_STEPS:  # the schedule slips: those steps are lost, not run
-            self.late_steps += behind - MAX_CATCH_UP_STEPS
-            self._scheduled += behind - MAX_CATCH_UP_STEPS
-            behind = MAX_CATCH_UP_STEPS
-        for _ in range(max(behind, 0)):
-            self._scheduled += 1
-            if now - (self._t0 + self._scheduled * self._wall_period) > self._wall_period:
-                self.late_steps += 1
+        skipped, late = self._schedule.tick(now)
+        self.late_steps += skipped  # the schedule slipped: those steps are lost, not run
+        for is_late in late:
+            self.late_steps += int(is_late)
             self._advance(self._held_command())
-        start, count = self._rate_window
-        if now - start >= self._rate_report_period:
-            self.achieved_rate = (self._scheduled - count) / (now - start)
-            self._rate_window = (now, self._scheduled)
+        rate = self._schedule.achieved_rate(now, self._rate_report_period)
+        if rate is not None:
+            self.achieved_rate = rate
             self.get_logger().info(
                 f"achieved {self.achieved_rate:.1f} steps/s (target "
                 f"{1.0 / self._wall_period:.1f}), late steps {self.late_steps}, "
@@ -577,14 +566,12 @@ class SimulatorNode(Node):
             self.get_logger().warning(response.message)
             return response
         s.wall = wall
-        s.set_state(q, dq)
+        s.reset(q, dq)  # the reset state gets a stamp of its own: one step, not integrated
         self._tip_path.clear()
         self._command = self._zero
         self._command_stamp_ns = -1
-        # The reset state gets a stamp of its own: each stamp names exactly one state.
-        s.steps += 1
         if self._mode == "realtime":
-            self._scheduled += 1  # this step used one slot of the wall-clock schedule
+            self._schedule.use_slot()
         self._publish()
         self._published_at = time.monotonic()
         response.success = True

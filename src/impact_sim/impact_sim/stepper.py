@@ -20,9 +20,9 @@ Two implementations of the same RK4 period: for a planar 3R chain (the paper's a
 arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
 :class:`impact_dynamics.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
 reused argument arrays; on vectors of three, every numpy operation costs more than its
-arithmetic (the profile of the numpy version: ≈ 45 % stage arithmetic, 25 % ``aba``, 15 % tip
-kinematics). Any other arm uses the numpy version (:meth:`Stepper.acceleration` with RK4 on
-arrays), which is also the reference the tests compare the float version with.
+arithmetic (bench/README.md, "Why the simulator's RK4 runs on floats"). Any other arm uses
+the numpy version (:meth:`Stepper.acceleration` with RK4 on arrays), which is also the
+reference the tests compare the float version with.
 """
 
 from __future__ import annotations
@@ -205,6 +205,12 @@ class Stepper:
         self.diverged = False
         self.status = "ok"
         self._peak = None
+
+    def reset(self, q: np.ndarray, dq: np.ndarray) -> None:
+        """:meth:`set_state`, as a step of its own: the clock advances one period without
+        integrating, so the reset state gets a stamp that names no other state."""
+        self.set_state(q, dq)
+        self.steps += 1
 
     # --- dynamics -------------------------------------------------------------------------
     def acceleration(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:

@@ -151,6 +151,22 @@ def test_divergence_guard_keeps_last_valid_state(arm: ArmModel, wall: Wall) -> N
     np.testing.assert_array_equal(stepper.q, frozen)
 
 
+def test_reset_is_a_step_of_its_own_and_clears_the_divergence(arm: ArmModel, wall: Wall) -> None:
+    stepper = Stepper(arm, wall, max_penetration=2e-4)
+    q, dq = validate_reset(arm, wall, PAPER_Q, None, 0.1)
+    stepper.set_state(q, dq)
+    with pytest.raises(DivergenceError):
+        for _ in range(20):
+            stepper.step(np.zeros(3))
+    steps, t = stepper.steps, stepper.time
+    stepper.reset(q, dq)
+    assert stepper.steps == steps + 1  # the reset state gets a stamp no other state has
+    assert stepper.time == pytest.approx(t + stepper.period)
+    assert not stepper.diverged
+    np.testing.assert_array_equal(stepper.q, q)  # not integrated
+    np.testing.assert_array_equal(stepper.dq, dq)
+
+
 def test_divergence_guard_catches_non_finite(arm: ArmModel) -> None:
     stepper = Stepper(arm, Wall((50.0, 0.0), (-1.0, 0.0)))
     stepper.set_state(PAPER_Q, np.zeros(3))
