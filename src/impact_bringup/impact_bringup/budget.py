@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from impact_bringup.experiments import ImpactRun
+from impact_bringup.impact_run import ImpactRun
 
 CAUSES = ("hold", "null_motion", "sliding", "nonlinear")
 

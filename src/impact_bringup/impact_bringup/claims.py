@@ -13,7 +13,18 @@ from typing import Any
 
 import numpy as np
 
-from impact_bringup.experiments import ImpactRun, SkippedImpact
+from impact_bringup.experiments import (
+    FIG5,
+    FIG6,
+    FIG78,
+    NEIGHBOURS,
+    PAPER_CONFIGURATION,
+    PLANNER,
+    PLANNER_CRITERIA,
+    SWEEP_BEST,
+    optimum_name,
+)
+from impact_bringup.impact_run import ImpactRun, SkippedImpact
 
 FIG6_MONOTONIC = "Increasing h1 (net damping) reduces penetration (Sections 3.4, 5.3; Fig. 6)"
 FIG6_SUNK = "At high h1 the end-effector stays sunk into the surface (Section 5.3)"
@@ -79,12 +90,12 @@ def evaluate_claims(
             s for s in skipped if s.experiment in experiments and (not names or s.name in names)
         ]
 
-    fig6 = sorted(results.get("fig6", []), key=lambda r: r.h1)
-    fig5 = sorted(results.get("fig5", []), key=lambda r: r.h2)
-    if len(fig6) < 2 and missing("fig6"):
-        out += [not_applicable(t, missing("fig6")) for t in (FIG6_MONOTONIC, FIG6_SUNK)]
-    if len(fig5) < 2 and missing("fig5"):
-        out += [not_applicable(t, missing("fig5")) for t in (FIG5_SLIGHT, FIG56_RATIO)]
+    fig6 = sorted(results.get(FIG6, []), key=lambda r: r.h1)
+    fig5 = sorted(results.get(FIG5, []), key=lambda r: r.h2)
+    if len(fig6) < 2 and missing(FIG6):
+        out += [not_applicable(t, missing(FIG6)) for t in (FIG6_MONOTONIC, FIG6_SUNK)]
+    if len(fig5) < 2 and missing(FIG5):
+        out += [not_applicable(t, missing(FIG5)) for t in (FIG5_SLIGHT, FIG56_RATIO)]
     if len(fig6) >= 2:
         peaks = _peaks(fig6)
         decreasing = bool(np.all(np.diff(peaks) < 0))
@@ -138,9 +149,9 @@ def evaluate_claims(
                     spread_h1=s6,
                 )
             )
-    sweep = results.get("fig78", [])
-    if len(sweep) < 3 and missing("fig78"):
-        out += [not_applicable(t, missing("fig78")) for t in (FIG8_AX, FIG7_KXMX)]
+    sweep = results.get(FIG78, [])
+    if len(sweep) < 3 and missing(FIG78):
+        out += [not_applicable(t, missing(FIG78)) for t in (FIG8_AX, FIG7_KXMX)]
     if len(sweep) >= 3:
         peaks = _peaks(sweep)
         a_x = np.array([r.indices["a_x"] for r in sweep])
@@ -170,15 +181,15 @@ def evaluate_claims(
                 f"{sweep[best].name}; rank correlation = {_rank_correlation(kxmx, peaks):.3f}",
             )
         )
-    planner = {r.name: r for r in results.get("planner", [])}
-    paper = planner.get("planner_paper_configuration")
-    for criterion, text in (("a_x", PLANNER_AX), ("peak_penetration", PLANNER_PEAK)):
-        name = f"planner_{criterion}_optimum"
-        gone = missing("planner", names=(name, "planner_paper_configuration"))
+    planner = {r.name: r for r in results.get(PLANNER, [])}
+    paper = planner.get(PAPER_CONFIGURATION)
+    for criterion, text in zip(PLANNER_CRITERIA, (PLANNER_AX, PLANNER_PEAK), strict=True):
+        name = optimum_name(criterion)
+        gone = missing(PLANNER, names=(name, PAPER_CONFIGURATION))
         if gone and (paper is None or name not in planner):
             out.append(not_applicable(text, gone))
             continue
-        best = planner.get(f"planner_{criterion}_optimum")
+        best = planner.get(optimum_name(criterion))
         if best is None or paper is None:
             continue
         gain = 1.0 - best.metrics.peak_penetration / paper.metrics.peak_penetration
@@ -286,17 +297,17 @@ def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, A
                 h1_limit=limit,
             )
         )
-    planner = {r.name: r for r in results.get("planner", [])}
-    answer = planner.get("planner_peak_penetration_optimum")
+    planner = {r.name: r for r in results.get(PLANNER, [])}
+    answer = planner.get(optimum_name("peak_penetration"))
     rivals = [
         planner[name]
-        for name in ("planner_neighbour_minus", "planner_neighbour_plus")
+        for name in NEIGHBOURS
         if name in planner
     ]
-    best = planner.get("planner_sweep_best")
+    best = planner.get(SWEEP_BEST)
     if answer is not None and best is not None:
         x = answer.metrics.peak_penetration
-        sweep = results.get("fig78", [])
+        sweep = results.get(FIG78, [])
         sweep_best = min(sweep, key=lambda r: r.metrics.peak_penetration) if sweep else None
         gap = x / best.metrics.peak_penetration - 1.0
         held = bool(

@@ -72,6 +72,10 @@ class SuiteError(RuntimeError):
     """A node did not answer, refused a request, or died."""
 
 
+class NodeDiedError(SuiteError):
+    """A node process of the suite has exited; the message names it, its exit code and log."""
+
+
 def wait_for_answer(
     future: Future,
     timeout: float,

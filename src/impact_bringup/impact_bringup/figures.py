@@ -10,7 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from impact_bringup.experiments import ImpactRun
+from impact_bringup.impact_run import ImpactRun
 
 MM = 1e3
 

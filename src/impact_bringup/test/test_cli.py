@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from impact_bringup.main import EXIT_USAGE, attach_negative_values, main, parse_args
+from impact_bringup.cli import EXIT_USAGE, attach_negative_values, parse_args
+from impact_bringup.main import main
 
 
 @pytest.mark.parametrize(

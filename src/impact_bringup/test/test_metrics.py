@@ -29,7 +29,24 @@ def test_half_sine_impact():
     assert m.separated
     # Linear interpolation of the crossings on a 1 ms grid.
     assert m.contact_duration == pytest.approx(math.pi / omega, abs=5e-5)
-    assert m.peak_force == pytest.approx(1e5 * x.max())
+    # The largest force sample lies within half a sample period of the pulse's peak K_e A.
+    k_amp = 1e5 * amp
+    assert k_amp * math.cos(0.5e-3 * omega) <= m.peak_force <= k_amp
+
+
+def test_half_sine_impact_with_within_step_peaks():
+    """Given each step's exact peak (as the simulator reports it), the analytic pulse's."""
+    omega, amp, offset, wall = 150.0, 5e-4, 0.0003, 1e5
+    t, x, f = _sampled(omega, amp, 0.05, offset=offset)
+    t_peak = offset + math.pi / (2 * omega)
+    # each step (t[i-1], t[i]]: its largest penetration, where, and the force there
+    step_t = np.clip(t_peak, np.concatenate(([0.0], t[:-1])), t)
+    inside = (step_t >= offset) & (step_t <= offset + math.pi / omega)
+    step_x = np.where(inside, amp * np.sin(omega * (step_t - offset)), x)
+    m = impact_metrics(t, x, f, step_peaks=(step_x, step_t, wall * np.clip(step_x, 0.0, None)))
+    assert m.peak_penetration == pytest.approx(amp, rel=1e-12)
+    assert m.time_of_peak == pytest.approx(t_peak, abs=1e-12)
+    assert m.peak_force == pytest.approx(wall * amp, rel=1e-12)
 
 
 def test_stays_in_contact():

@@ -1,0 +1,171 @@
+"""The main job's command line: options, their checks, and the :class:`JobConfig` they describe."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from impact_bringup.experiments import EXPERIMENTS, JobConfig
+
+#: Exit status for options the job refuses before starting anything (as argparse does).
+EXIT_USAGE = 2
+
+#: Options whose value is a comma-separated list of numbers.
+VECTOR_OPTIONS = ("--wall-point", "--wall-normal", "--h1", "--h2", "--fig4-h1", "--test-q-deg")
+#: A token that starts like a negative number ("-0.8,-0.6", "-.5"): an option's value, not an
+#: option (argparse alone takes "-0.8,-0.6" for an unknown option).
+_NEGATIVE_VALUE = re.compile(r"^-\.?\d")
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--opt -0.8,-0.6`` → ``--opt=-0.8,-0.6`` for the :data:`VECTOR_OPTIONS`."""
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        if token in VECTOR_OPTIONS and i + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[i + 1]):
+            out.append(f"{token}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(token)
+            i += 1
+    return out
+
+
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return values
+
+
+def _pair(text: str) -> tuple[float, float]:
+    values = _floats(text)
+    if len(values) != 2:
+        raise argparse.ArgumentTypeError(f"expected two numbers X,Y, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    values = _floats(text)
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers A,B,C, got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _experiments(text: str) -> tuple[str, ...]:
+    names = tuple(v.strip() for v in text.split(",") if v.strip())
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown experiment(s) {unknown}; choose from {', '.join(EXPERIMENTS)}"
+        )
+    return names
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    """Command-line options of the main job."""
+    d = JobConfig()
+    p = argparse.ArgumentParser(
+        prog="impact_experiments",
+        description="Start simulator, controller and planner as separate processes, plan the "
+        "impact configuration, run impacts with impact control (simulator in lockstep), record "
+        "them (MCAP + CSV) and reproduce the paper's Figures 4-8 with a summary of its claims.",
+        epilog="Vector options take comma-separated numbers; negative components work in both "
+        "spellings: --wall-normal -0.8,-0.6 or --wall-normal=-0.8,-0.6. Impacts whose "
+        "configuration cannot reach the wall (e.g. the paper's test configuration against "
+        "another wall) are skipped with the reason; a contact point the arm cannot reach is "
+        "refused before anything starts.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--experiments",
+        type=_experiments,
+        default=d.experiments,
+        help=f"comma-separated subset of {','.join(EXPERIMENTS)}",
+    )
+    p.add_argument(
+        "--wall-point", type=_pair, default=d.wall_point, help="contact point on the wall X,Y [m]"
+    )
+    p.add_argument(
+        "--wall-normal",
+        type=_pair,
+        default=d.wall_normal,
+        help="outward wall normal (toward the arm) NX,NY",
+    )
+    p.add_argument(
+        "--test-q-deg",
+        type=_triple,
+        default=d.paper_q_deg,
+        help="test configuration of Figs. 4-6 and the planner's baseline [deg]",
+    )
+    p.add_argument(
+        "--approach-speed",
+        type=float,
+        default=d.approach_speed,
+        help="tip speed into the wall at the reset, net motion only [m/s]",
+    )
+    p.add_argument("--h1", type=_floats, default=d.h1_values, help="h1 values of Fig. 6")
+    p.add_argument("--h2", type=_floats, default=d.h2_values, help="h2 values of Fig. 5")
+    p.add_argument("--fig4-h1", type=_floats, default=d.fig4_h1, help="h1 values of Fig. 4")
+    p.add_argument("--fig5-h1", type=float, default=d.fig5_h1, help="h1 used in Fig. 5")
+    p.add_argument("--fig6-h2", type=float, default=d.fig6_h2, help="h2 used in Fig. 6")
+    p.add_argument(
+        "--sweep-points",
+        type=int,
+        default=d.sweep_points,
+        help="impacts per elbow branch along the self-motion (Figs. 7, 8)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=d.duration, help="sim time recorded per impact [s]"
+    )
+    p.add_argument("--output", type=Path, default=Path("results"), help="parent folder of runs")
+    p.add_argument(
+        "--docs",
+        type=Path,
+        default=None,
+        help="also copy the figures to DOCS/figures and write DOCS/results.md (the README's "
+        "copy; `make docs`)",
+    )
+    p.add_argument(
+        "--graph-only",
+        action="store_true",
+        help="only start the three nodes, show that they see each other, stop them",
+    )
+    args = p.parse_args(attach_negative_values(sys.argv[1:] if argv is None else argv))
+    if args.approach_speed <= 0 or not math.isfinite(args.approach_speed):
+        p.error("--approach-speed must be > 0")
+    if args.duration <= 0.005 or not math.isfinite(args.duration):
+        p.error("--duration must be > 0.005 s")
+    if args.sweep_points < 2:
+        p.error("--sweep-points must be >= 2")
+    if any(v < 0 for v in (*args.h1, *args.h2, *args.fig4_h1, args.fig5_h1, args.fig6_h2)):
+        p.error("h1 and h2 values must be >= 0")
+    if math.hypot(*args.wall_normal) < 1e-9:
+        p.error("--wall-normal must be non-zero")
+    return args
+
+
+def config_from_args(args: argparse.Namespace) -> JobConfig:
+    """The :class:`JobConfig` the options describe."""
+    return JobConfig(
+        experiments=args.experiments,
+        wall_point=args.wall_point,
+        wall_normal=args.wall_normal,
+        approach_speed=args.approach_speed,
+        fig4_h1=args.fig4_h1,
+        h1_values=args.h1,
+        h2_values=args.h2,
+        fig5_h1=args.fig5_h1,
+        fig6_h2=args.fig6_h2,
+        sweep_points=args.sweep_points,
+        duration=args.duration,
+        paper_q_deg=args.test_q_deg,
+    )

@@ -1,0 +1,354 @@
+"""Runs one impact at a time through the ROS graph: feasibility, reset, record, measure, predict.
+
+:class:`ExperimentRunner` is what every experiment of :mod:`impact_bringup.experiments` uses:
+it checks that a configuration can give an impact on the job's wall, resets the simulator there
+with the net-only approach, records the window (MCAP + CSV), measures it on the simulator's
+exact within-step peaks and predicts it twice: by the paper's 1-D model (eq. 35) and by the
+sampled linear model of :mod:`impact_dynamics.sampled_impact`, whose effects switched off one
+by one split the 1-D model's error into its causes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
+from impact_bringup.impact_run import CSV_HEADER, ImpactRun, SkippedImpact, window_rows
+from impact_bringup.metrics import impact_metrics
+from impact_bringup.recording import McapRecorder, write_csv
+from impact_bringup.scene_recording import record_window_markers
+from impact_dynamics import ArmModel, predict_impact, unit_direction
+from impact_dynamics.error_budget import error_budget
+from impact_dynamics.indices import configuration_indices
+from impact_dynamics.sampled_impact import SampledImpactModel
+from impact_dynamics.sampled_stability import StabilityLimit, stable_h1_limit
+from impact_interfaces.srv import PlanImpact, ResetSimulation
+from impact_sim.contact import Wall
+from impact_sim.stepper import validate_reset
+
+if TYPE_CHECKING:
+    from impact_bringup.experiments import JobConfig
+
+JOINT_NAMES = ("joint1", "joint2", "joint3")
+
+#: An impact configuration must bring the tip to the wall within this fraction of the recorded
+#: window at the approach speed (the gap ≤ fraction × v₀ × duration), so that the impact itself
+#: is recorded; the paper's tests start with the tip on the wall (gap 0).
+MAX_APPROACH_FRACTION = 0.25
+
+
+class ExperimentRunner:
+    """Runs impacts through the suite and writes the recording, CSVs and per-impact results.
+
+    Args:
+        client: the connected :class:`SuiteClient`.
+        recorder: the run's MCAP file.
+        csv_dir: where each impact's CSV goes.
+        config: the job's parameters.
+        progress: called after each impact with (done, total).
+    """
+
+    def __init__(
+        self,
+        client: SuiteClient,
+        recorder: McapRecorder,
+        csv_dir: Path,
+        config: JobConfig,
+        progress: Callable[[int, int, str], None] | None = None,
+    ) -> None:
+        self.client = client
+        self.recorder = recorder
+        self.csv_dir = csv_dir
+        self.config = config
+        self.progress = progress or (lambda done, total, name: None)
+        self.arm = ArmModel()
+        self.total = config.planned_impacts()
+        self.done = 0
+        self.runs: list[ImpactRun] = []
+        self.skipped: list[SkippedImpact] = []
+        self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), 2)
+        self.wall = Wall(
+            point=config.wall_point, normal=tuple(self.normal), stiffness=config.wall_stiffness
+        )
+
+    # --- feasibility --------------------------------------------------------------------
+    def why_not(self, q: np.ndarray) -> str | None:
+        """Why an impact from q cannot happen in this window, or None when it can.
+
+        Checks what the simulator's reset checks (joint limits, tip not inside the wall, an
+        approach velocity exists) and that the tip reaches the wall early in the window: its
+        gap to the wall must be at most MAX_APPROACH_FRACTION × v₀ × duration.
+        """
+        cfg = self.config
+        try:
+            validate_reset(self.arm, self.wall, q, None, cfg.approach_speed)
+        except ValueError as exc:
+            return str(exc)
+        gap = -self.wall.penetration(self.arm.tip_position(q))
+        reach = MAX_APPROACH_FRACTION * cfg.approach_speed * cfg.duration
+        if gap > reach:
+            return (
+                f"the tip starts {gap:.4g} m from the wall; at {cfg.approach_speed:g} m/s it "
+                f"covers only {reach:.4g} m in the first {MAX_APPROACH_FRACTION:.0%} of the "
+                f"{cfg.duration:g} s window"
+            )
+        return None
+
+    def skip(self, name: str, experiment: str, q: np.ndarray, reason: str) -> None:
+        """Record an impact that is not run (counted as done for progress)."""
+        self.skipped.append(SkippedImpact(name, experiment, [float(v) for v in q], reason))
+        self.done += 1
+        self.progress(self.done, self.total, f"{name} (skipped)")
+
+    # --- prediction ---------------------------------------------------------------------
+    def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
+        """Indices at q along u = −n and eq. 35's prediction (Pinocchio H and J)."""
+        k = self.arm.kinematics(q)
+        indices = configuration_indices(
+            k.H,
+            k.J,
+            -self.normal,
+            self.config.kd,
+            h1=h1,
+            wall_stiffness=self.config.wall_stiffness,
+        ).as_dict()
+        try:
+            pred = predict_impact(indices["a_x"], indices["c_x"], self.config.approach_speed)
+            predicted = {
+                "peak_penetration": pred.peak_penetration,
+                "time_to_peak": pred.time_to_peak,
+                "separation_time": pred.separation_time
+                if math.isfinite(pred.separation_time)
+                else None,
+                "peak_force": pred.peak_force(self.config.wall_stiffness),
+                "regime": pred.regime,
+            }
+        except ValueError as exc:
+            predicted = {"error": str(exc)}
+        return indices, predicted
+
+    def linear_model(self, q: np.ndarray, h1: float, h2: float) -> SampledImpactModel:
+        """The sampled linear impact model at q for the job's wall, K_D and control period."""
+        cfg = self.config
+        return SampledImpactModel.from_arm(
+            self.arm,
+            q,
+            -self.normal,
+            cfg.kd,
+            h1=h1,
+            h2=h2,
+            wall_stiffness=cfg.wall_stiffness,
+            period=cfg.control_period,
+        )
+
+    def linear_prediction(
+        self, q: np.ndarray, h1: float, h2: float, simulated_peak: float
+    ) -> tuple[dict[str, Any], dict[str, float]]:
+        """The linear model's prediction at q and the 1-D model's error split into causes
+        (each relative to ``simulated_peak``; see
+        :class:`~impact_dynamics.error_budget.ErrorBudget`)."""
+        try:
+            model = self.linear_model(q, h1, h2)
+            impact = model.simulate(approach_speed=self.config.approach_speed)
+            budget = error_budget(model, self.config.approach_speed)
+        except ValueError as exc:
+            return {"error": str(exc)}, {}
+        predicted = {
+            k: impact.as_dict()[k]
+            for k in (
+                "peak_penetration",
+                "time_of_peak",
+                "peak_force",
+                "contact_duration",
+                "separation_velocity",
+                "restitution",
+            )
+        }
+        causes = budget.causes(simulated_peak)
+        causes["total"] = budget.one_d / simulated_peak - 1.0
+        return predicted, causes
+
+    def stability_limit(self, q: np.ndarray | None = None, h2: float = 1.0) -> StabilityLimit:
+        """The h1 limit of the sampled loop at q (the paper's configuration by default)."""
+        return stable_h1_limit(self.linear_model(self.paper_q() if q is None else q, 1.0, h2))
+
+    # --- one impact ---------------------------------------------------------------------
+    def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
+        """Reset at q with the net-only approach of the configured speed, wall moved there."""
+        cfg = self.config
+        request = ResetSimulation.Request()
+        request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
+        request.approach_speed = float(cfg.approach_speed)
+        request.move_wall = True
+        request.wall_point.x, request.wall_point.y = map(float, cfg.wall_point)
+        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        return request
+
+    def warm_up(self, attempts: int = 10) -> int:
+        """Run unrecorded impacts until the whole loop answers: every step commanded, and the
+        controller's contact gate switched on by the wall force (so DDS discovery between the
+        simulator and the controller is complete on every topic). Returns the attempts used.
+
+        Raises:
+            SuiteError: the loop never closed.
+        """
+        self.client.set_controller(h1=1.0, h2=1.0)
+        q = self.paper_q()
+        if self.why_not(q) is not None:  # another wall: warm up where an impact happens
+            q = np.asarray(self.client.plan(self.plan_request()).configuration.position)
+        for attempt in range(1, attempts + 1):
+            window = self.client.record_impact(self.reset_request(q), 0.02, resend_reset=True)
+            states = window.messages["/impact_controller/state"]
+            contact = window.messages["/impact_sim/contact"]
+            timeouts = (
+                contact[-1].msg.timeout_steps - contact[0].msg.timeout_steps if contact else 1
+            )
+            if states and any(m.msg.active for m in states) and timeouts == 0:
+                return attempt
+            time.sleep(0.5)
+        raise SuiteError(
+            f"the simulator-controller loop did not close in {attempts} warm-up impacts"
+        )
+
+    def run_impact(
+        self, name: str, experiment: str, q: np.ndarray, h1: float, h2: float, **extra: Any
+    ) -> ImpactRun | None:
+        """Set h1/h2, reset at q with the net-only approach, record, measure, predict.
+
+        Returns None, with the impact recorded in :attr:`skipped`, when q cannot give an
+        impact on this wall (:meth:`why_not`); nothing is sent to the suite then.
+        """
+        cfg = self.config
+        reason = self.why_not(np.asarray(q, dtype=float))
+        if reason is not None:
+            self.skip(name, experiment, q, reason)
+            return None
+        taken = {run.name for run in self.runs}
+        if name in taken:  # repeated settings: keep every impact's CSV and metadata apart
+            name = next(
+                f"{name}_{i}" for i in range(2, len(taken) + 2) if f"{name}_{i}" not in taken
+            )
+        self.client.set_controller(h1=float(h1), h2=float(h2))
+        window = self.client.record_impact(self.reset_request(q), cfg.duration)
+        contact = window.messages["/impact_sim/contact"]
+        if contact and contact[-1].msg.timeout_steps != contact[0].msg.timeout_steps:
+            missed = contact[-1].msg.timeout_steps - contact[0].msg.timeout_steps
+            raise SuiteError(f"{name}: the controller missed {missed} lockstep steps (timeouts)")
+        for topic, messages in window.messages.items():
+            for m in messages:
+                self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
+        markers = record_window_markers(self.recorder, window, self.arm)
+        self.recorder.add_metadata(
+            f"impact/{name}",
+            {
+                "experiment": experiment,
+                "start_ns": window.start_ns,
+                "end_ns": window.end_ns,
+                "h1": h1,
+                "h2": h2,
+                "q": list(map(float, q)),
+            },
+        )
+        t = np.array([(m.stamp_ns - window.start_ns) / 1e9 for m in contact])
+        pen = np.array([m.msg.penetration for m in contact])
+        force = np.array([m.msg.normal_force for m in contact])
+        start = window.start_ns / 1e9
+        metrics = impact_metrics(
+            t,
+            pen,
+            force,
+            rate=np.array([m.msg.normal_velocity for m in contact]),
+            step_peaks=(
+                np.array([m.msg.peak_penetration for m in contact]),
+                np.array([m.msg.peak_penetration_time - start for m in contact]),
+                np.array([m.msg.peak_force for m in contact]),
+            ),
+            step_crossings=(
+                np.array([_step_time(m.msg.contact_onset_time, start) for m in contact]),
+                np.array([_step_time(m.msg.separation_time, start) for m in contact]),
+            ),
+        )
+        try:  # what the 1 ms samples alone would have measured, for comparison
+            sampled = impact_metrics(t, pen, force).peak_penetration
+        except ValueError:  # the whole contact fell between two samples
+            sampled = math.nan
+        extra = {
+            **extra,
+            "peak_penetration_sampled": sampled if math.isfinite(sampled) else None,
+            "joint_speed_growth": joint_speed_growth(window),
+            "saturated_steps": sum(
+                bool(m.msg.saturated) for m in window.messages["/impact_controller/state"]
+            ),
+        }
+        rows = window_rows(window)
+        csv_path = self.csv_dir / f"{name}.csv"
+        write_csv(csv_path, CSV_HEADER, rows)
+        indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
+        linear, budget = self.linear_prediction(
+            np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
+        )
+        run = ImpactRun(
+            name=name,
+            experiment=experiment,
+            q=[float(v) for v in q],
+            h1=float(h1),
+            h2=float(h2),
+            start_time=window.start_ns / 1e9,
+            metrics=metrics,
+            predicted=predicted,
+            indices=indices,
+            extra=extra,
+            csv=str(csv_path),
+            counts={
+                **{topic: len(msgs) for topic, msgs in window.messages.items()},
+                "/impact_sim/markers": markers,
+            },
+            trace_t=t.tolist(),
+            trace_penetration=pen.tolist(),
+            predicted_linear=linear,
+            error_budget=budget,
+        )
+        self.runs.append(run)
+        self.done += 1
+        self.progress(self.done, self.total, name)
+        return run
+
+    # --- shared by the experiments ----------------------------------------------------
+    def paper_q(self) -> np.ndarray:
+        """The paper's test configuration [rad]."""
+        return np.radians(self.config.paper_q_deg)
+
+    def plan_request(self, criterion: str = "a_x", sweep: bool = False) -> PlanImpact.Request:
+        """A /plan_impact request for the configured wall (h1 = h2 = 1, the job's period)."""
+        cfg = self.config
+        request = PlanImpact.Request()
+        request.h2 = 1.0
+        request.control_period = float(cfg.control_period)
+        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        request.contact_point.x, request.contact_point.y = map(float, cfg.wall_point)
+        request.criterion = criterion
+        request.approach_speed = float(cfg.approach_speed)
+        request.h1 = 1.0
+        request.wall_stiffness = float(cfg.wall_stiffness)
+        request.return_sweep = sweep
+        return request
+
+def _step_time(value: float, start: float) -> float:
+    """A ContactState time [s] on the window's clock; NaN for the message's "none" (-1)."""
+    return value - start if value >= 0.0 else math.nan
+
+
+def joint_speed_growth(window: ImpactWindow, samples: int = 10) -> float:
+    """max |θ̇| over the window's last ``samples`` joint states / over its first ones: < 1 when
+    the motion dies out, ≫ 1 when the loop is unstable."""
+    speeds = [max(map(abs, m.msg.velocity), default=0.0) for m in window.messages["/joint_states"]]
+    if len(speeds) < 2 * samples or max(speeds[:samples]) == 0.0:
+        return math.nan
+    return max(speeds[-samples:]) / max(speeds[:samples])
