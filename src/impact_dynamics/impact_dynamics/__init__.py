@@ -3,15 +3,22 @@
 No ROS import anywhere in this package. All functions take and return numpy arrays in SI units
 and radians. Modules:
 
+- :mod:`.paper`: the paper's constants (Table 1's K_D, the test configuration, the wall);
 - :mod:`.arm`: the URDF arm (H, Cθ̇, J, J̇, tip position, forward dynamics);
 - :mod:`.operational`: task-space mass M and the inertia-weighted pseudoinverse J_H⁺ (eqs. 6–8, 15);
 - :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
-- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37);
-- :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35);
-- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle;
+- :mod:`.closed_form_2d`: the same damping law for a 2-D task written out on floats (1 kHz loop);
+- :mod:`.saturation`: actuator saturation that gives up null torque before net torque;
+- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37), at one configuration and batched;
+- :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35), also batched;
+- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle, batched;
+- :mod:`.planar_chain`: H, J and the tip of a planar revolute chain in closed form, batched;
+- :mod:`.planar_tip`: the planar 3R tip and wall-normal Jacobian on floats (the simulator's);
+- :mod:`.self_motion`: the impact planner's search over the self-motion of a contact point;
 - :mod:`.sampled_impact`: the sampled linear impact model (joint space, the controller's torque
-  held over each control period, exact by the matrix exponential) and the stability limit of
-  the sampled loop;
+  held over each control period, exact by the matrix exponential), also batched;
+- :mod:`.sampled_stability`: the stability limit on h1 of the sampled loop;
+- :mod:`.error_budget`: the 1-D model's error split into its causes by the linear model;
 - :mod:`.hermite`: cubic Hermite peaks and zero crossings between samples of a value and rate.
 """
 

@@ -1,10 +1,11 @@
 """Tip position and wall-normal Jacobian of a planar 3R chain in closed form, on plain floats.
 
-The simulator evaluates the tip 40 times per 1 ms step (4 RK4 stages × 10 substeps) to decide
-whether the wall pushes. Through Pinocchio that is two calls (``forwardKinematics``,
-``updateFramePlacement``) plus numpy indexing, ≈ 1 µs; written out for three revolute z joints
-on Python floats it costs a few hundred nanoseconds. :class:`~impact_dynamics.arm.ArmModel`
-(Pinocchio) remains the reference; the tests check this module against it.
+The simulator evaluates the tip at every RK4 stage of every substep to decide whether the wall
+pushes; written out for three revolute z joints on Python floats this costs less than the two
+Pinocchio calls (``forwardKinematics``, ``updateFramePlacement``) and numpy indexing it replaces
+(bench/README.md, "Why the simulator's RK4 runs on floats").
+:class:`~impact_dynamics.arm.ArmModel` (Pinocchio) remains the reference; the tests check this
+module against it.
 
 With absolute link angles α₁ = θ₁, α₂ = θ₁ + θ₂, α₃ = θ₁ + θ₂ + θ₃ and link lengths l₁, l₂, l₃
 (l₃ = joint 3 to the tip), the tip is (eq. 3, the planar forward kinematics)

@@ -286,10 +286,8 @@ def main(args: list[str] | None = None) -> int:
     """Entry point of the executable.
 
     A SingleThreadedExecutor answers concurrent clients one after the other (the request queue
-    is deep, so none is dropped). Measured with bench/bench_planner.py on this 2-core machine it
-    halves the call latency of a 4-thread MultiThreadedExecutor (p50 5.6–6.8 ms vs 9.1–10.5 ms;
-    p99 14–22 ms vs 27–60 ms): a search takes ≈ 4 ms, so overlapping calls gains nothing under
-    the GIL, while the thread hand-offs cost.
+    is deep, so none is dropped): a search holds the GIL, so overlapping calls gains nothing,
+    while a multi-threaded executor's hand-offs cost (bench/README.md, "The planner's executor").
     """
     return run_node(ImpactPlannerNode, args, executor_factory=SingleThreadedExecutor)
 
