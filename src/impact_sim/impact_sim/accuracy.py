@@ -4,7 +4,8 @@ The reference integrates the same equations (eq. 21 with the wall force) with sc
 ``solve_ivp`` (DOP853, tight tolerances), through a different code path (ArmModel's
 ``forward_dynamics``, ``jacobian`` and ``tip_position``) and with event detection at contact
 onset, at the penetration peak (ẋ = 0) and at separation, so the non-smooth wall force never sits
-inside one integration step. Both sides report the same :class:`ImpactMetrics` of one impact.
+inside one integration step. Both sides report the same :class:`ImpactTimes` of one impact (the
+main job's measured metrics are :class:`impact_bringup.metrics.ImpactMetrics`).
 """
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ from .stepper import Stepper
 
 
 @dataclass(frozen=True)
-class ImpactMetrics:
-    """One impact seen along the wall normal.
+class ImpactTimes:
+    """One impact seen along the wall normal: its peak and when contact starts and ends.
 
     Attributes:
         peak_penetration: largest x [m].
@@ -52,7 +53,7 @@ def reference_impact(
     t_end: float = 0.2,
     rtol: float = 1e-12,
     atol: float = 1e-14,
-) -> ImpactMetrics:
+) -> ImpactTimes:
     """Metrics of the first impact with zero joint torque, by DOP853 with event detection.
 
     Raises:
@@ -116,10 +117,10 @@ def reference_impact(
     t_peak = float(hit.t_events[1][0])
     x_peak = penetration(hit.y_events[1][0])
     t_sep = float(hit.t_events[0][0]) if len(hit.t_events[0]) else math.nan
-    return ImpactMetrics(x_peak, t_peak, t0, t_sep)
+    return ImpactTimes(x_peak, t_peak, t0, t_sep)
 
 
-def metrics_from_samples(t: np.ndarray, x: np.ndarray, x_rate: np.ndarray) -> ImpactMetrics:
+def metrics_from_samples(t: np.ndarray, x: np.ndarray, x_rate: np.ndarray) -> ImpactTimes:
     """Metrics of the first impact from samples of x [m] and ẋ [m/s] at times t [s].
 
     Crossings of x = 0 are interpolated linearly (the spring force, hence the curvature of x,
@@ -146,7 +147,7 @@ def metrics_from_samples(t: np.ndarray, x: np.ndarray, x_rate: np.ndarray) -> Im
     x_peak = h00 * x[k] + h10 * h * x_rate[k] + h01 * x[k + 1] + h11 * h * x_rate[k + 1]
     outside = np.flatnonzero(x[k:] <= 0.0)
     end = _linear_root(t, x, k + int(outside[0]) - 1) if outside.size else math.nan
-    return ImpactMetrics(float(x_peak), float(t_peak), start, end)
+    return ImpactTimes(float(x_peak), float(t_peak), start, end)
 
 
 def _linear_root(t: np.ndarray, y: np.ndarray, k: int) -> float:
@@ -162,7 +163,7 @@ def simulated_impact(
     *,
     substep: float = 1e-4,
     t_end: float = 0.1,
-) -> ImpactMetrics:
+) -> ImpactTimes:
     """Metrics of the first impact as the simulator's RK4 stepper integrates it (zero torque).
 
     Samples every substep: the integration is the same as with 1 ms publish periods, only the
@@ -194,7 +195,7 @@ def reference_controlled_impact(
     t_end: float = 0.1,
     rtol: float = 1e-12,
     atol: float = 1e-14,
-) -> ImpactMetrics:
+) -> ImpactTimes:
     """Metrics of the first impact under a sampled controller, by DOP853 with event detection.
 
     Every ``period`` [s] the torque ``torque(q, dq)`` [N m] is evaluated at the current state
@@ -270,11 +271,11 @@ def reference_controlled_impact(
             if sol.status == 1:  # crossed x = 0: switch the wall force
                 t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
                 if contact:
-                    return ImpactMetrics(x_peak, t_peak, start, t)
+                    return ImpactTimes(x_peak, t_peak, start, t)
                 contact, start = True, t
                 x_peak, t_peak = 0.0, t
             else:
                 t, y = t_next, sol.y[:, -1]
     if not contact or not math.isfinite(t_peak):
         raise RuntimeError(f"no impact before t = {t_end} s")
-    return ImpactMetrics(x_peak, t_peak, start, math.nan)
+    return ImpactTimes(x_peak, t_peak, start, math.nan)
