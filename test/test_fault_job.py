@@ -113,6 +113,8 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
     assert summary["complete"] is False
     # the cause is named: the controller, killed; the nodes still running are not blamed
     assert "impact_controller (killed by signal 9)" in summary["error"], summary["error"]
+    # named by the job's one liveness check, as a NodeDiedError (not a timeout's SuiteError)
+    assert summary["error"].startswith("NodeDiedError: node(s) died: "), summary["error"]
     assert "impact_sim (" not in summary["error"], summary["error"]
     done = summary["experiments"].get("fig6", [])
     assert 3 <= len(done) < 40
