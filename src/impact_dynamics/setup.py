@@ -14,7 +14,10 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", [str(ROOT_CONFIG / "arm.urdf")]),
+        (
+            f"share/{PACKAGE}/config",
+            [str(ROOT_CONFIG / name) for name in ("arm.urdf", "planar_4r.urdf", "panda.urdf")],
+        ),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -8,7 +8,13 @@ and radians. Modules:
 - :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
 - :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37);
 - :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35);
-- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle.
+- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle;
+- :mod:`.robots`: the arms known by name (``paper_3r``, ``planar_4r``, ``panda``) and loading;
+- :mod:`.serial_chain`: H and J of any revolute chain, batched over configurations;
+- :mod:`.task_indices`: the indices of eqs. 15, 33–37 for a 2-D or 3-D task, n joints;
+- :mod:`.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
+- :mod:`.null_space`: the impact planner for any serial arm (many-start search of the
+  self-motion along the null space).
 """
 
 from .arm import ArmModel, Kinematics, default_urdf_path

@@ -33,15 +33,28 @@ def default_urdf_path() -> Path:
         FileNotFoundError: when no copy is found.
     """
     override = os.environ.get("IMPACT_ARM_URDF")
-    candidates = [Path(override)] if override else []
+    return config_path("arm.urdf", [Path(override)] if override else [])
+
+
+def config_path(name: str, first: Sequence[Path] = ()) -> Path:
+    """Return the path of the configuration file ``name`` (a URDF of ``config/``).
+
+    Looks, in order, at ``first``, the ``impact_dynamics`` share folder of every prefix on
+    ``AMENT_PREFIX_PATH``, and the repository's ``config/`` folder.
+
+    Raises:
+        FileNotFoundError: when no copy is found.
+    """
+    candidates = list(first)
     for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
-        candidates.append(Path(prefix, "share", "impact_dynamics", "config", "arm.urdf"))
+        candidates.append(Path(prefix, "share", "impact_dynamics", "config", name))
     here = Path(__file__).resolve()
-    candidates.extend(parent / "config" / "arm.urdf" for parent in here.parents)
+    candidates.extend(parent / "config" / name for parent in here.parents)
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError("arm.urdf not found (set IMPACT_ARM_URDF or build the workspace)")
+    hint = " (set IMPACT_ARM_URDF or build the workspace)" if name == "arm.urdf" else ""
+    raise FileNotFoundError(f"{name} not found{hint}")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,100 @@
+"""The damping law of Section 3.4 for a task of any dimension m (3 for a spatial arm), n joints.
+
+The same cycle as :func:`.closed_form_2d.damping_cycle_2d` (which stays the paper arm's fast
+path), in a few numpy calls sized for the Panda (m = 3, n = 7), where a loop on Python floats
+costs more than numpy's per-call overhead. With B = H⁻¹ Jᵀ (n×m):
+
+- M⁻¹ = J B (eq. 8); M = (M⁻¹)⁻¹, or (M⁻¹ + λ² I)⁻¹ with λ² = λ_max(M⁻¹)/max_condition when
+  cond(M⁻¹) > max_condition (the damped pseudoinverse near a singularity);
+- J_H⁺ = B M (eq. 6); τ_D = −K_D θ̇ (eq. 16), τ_Dp = Jᵀ (J_H⁺ᵀ τ_D), τ_Dh = τ_D − τ_Dp (eq. 17),
+  scaled by h1, h2 (eqs. 18–19);
+- a_x = h1 (B u)ᵀ K_D (J_H⁺ u) (eqs. 33–35), 1/(uᵀ M⁻¹ u) and uᵀ M u (eq. 15).
+
+The reference functions of :mod:`.operational`, :mod:`.damping` and :mod:`.indices` are what
+the tests compare it with.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .operational import SINGULAR_CONDITION
+
+
+class DampingCycle(NamedTuple):
+    """One evaluation of the law (torques [N m]); the fields of
+    :class:`.closed_form_2d.DampingCycle2D`.
+
+    Attributes:
+        net: h1 τ_Dp (eq. 18); null: h2 τ_Dh (eq. 19).
+        a_x: effective damping along u, h1 included [1/s] (eq. 35).
+        effective_mass: 1/(uᵀ M⁻¹ u) [kg]; effective_mass_locked: uᵀ M u [kg] (eq. 15).
+        condition: cond(J H⁻¹ Jᵀ); damped: M was computed as (M⁻¹ + λ² I)⁻¹.
+    """
+
+    net: tuple[float, ...]
+    null: tuple[float, ...]
+    a_x: float
+    effective_mass: float
+    effective_mass_locked: float
+    condition: float
+    damped: bool
+
+
+def damping_cycle(
+    J: np.ndarray,
+    H_inv: np.ndarray,
+    kd: np.ndarray,
+    dq: np.ndarray,
+    h1: float,
+    h2: float,
+    u: np.ndarray,
+    *,
+    max_condition: float = SINGULAR_CONDITION,
+) -> DampingCycle:
+    """Scaled net/null damping torque and the impact indices along u.
+
+    Args:
+        J: m×n tip position Jacobian [m/rad].
+        H_inv: H⁻¹, n×n, symmetric [1/(kg m²)].
+        kd: diagonal of K_D, n values [N m s/rad] (array).
+        dq: joint rates θ̇, n values [rad/s] (array).
+        h1, h2: net and null scales (eqs. 18–19).
+        u: unit impact direction (= −n) in the task axes, m values.
+        max_condition: cond(M⁻¹) above which M is damped.
+
+    The caller guarantees finite inputs of the right sizes (this runs at 1 kHz).
+    """
+    B = H_inv @ J.T
+    M_inv = J @ B
+    eig = np.linalg.eigvalsh(M_inv)
+    lam_min, lam_max = float(eig[0]), float(eig[-1])
+    condition = lam_max / lam_min if lam_min > 0.0 else math.inf
+    damped = not condition <= max_condition
+    floor = max(lam_max, 0.0) / max_condition
+    if damped:
+        lam2 = floor if floor > 0.0 else 1.0 / max_condition
+        M = np.linalg.inv(M_inv + lam2 * np.eye(M_inv.shape[0]))
+    else:
+        M = np.linalg.inv(M_inv)
+    P = B @ M  # J_H⁺, n×m
+    tau = -kd * dq
+    net_raw = J.T @ (P.T @ tau)
+    Bu = B @ u
+    Pu = P @ u
+    a_x = h1 * float(Bu @ (kd * Pu))
+    u_minv_u = float(u @ M_inv @ u)
+    m_free = 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
+    m_locked = float(u @ M @ u)
+    return DampingCycle(
+        tuple((h1 * net_raw).tolist()),
+        tuple((h2 * (tau - net_raw)).tolist()),
+        a_x,
+        m_free,
+        m_locked,
+        condition,
+        damped,
+    )

@@ -1,0 +1,702 @@
+"""The impact planner for any serial arm: the best configuration on the self-motion of a point.
+
+For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
+has n − m dimensions (m = 3 for a spatial arm, 2 for a planar one; 4 for the Panda, 2 for the
+planar 4R). On it the planner maximises one criterion (paper Section 4.3, eqs. 33–37; the
+names of :data:`.self_motion.CRITERIA`, smaller-is-better ones negated):
+
+1. **many starts**: ``starts`` scrambled-Sobol configurations inside the limits, plus the
+   arm's nominal configuration when given, are brought onto S(p) by damped least-squares
+   inverse kinematics, batched over the starts (joints that a step would take past a limit
+   are frozen for that step), and scored;
+2. **seeds**: the ``refine`` best of them at least :data:`SEED_SPACING` rad apart; a joint that
+   does not move the tip (its axis passes through it, as the Panda's joint 7) is searched over
+   its whole range on a grid first (:meth:`NullSpacePlanner._free_joint_grid`);
+3. **ascent along the null space**: ``iterations`` projected-gradient steps (forward
+   differences, projected onto the null space of J and of the joints held at a limit;
+   Barzilai–Borwein step lengths; each step brought back onto S(p) by the inverse
+   kinematics and kept only when it improves);
+4. **polish**: the ``polish`` best distinct results are refined by sequential quadratic
+   programming (scipy's SLSQP: equality constraint tip(θ) = p with its analytic Jacobian, the
+   joint limits as bounds) to a local optimum;
+5. **distinct local optima**: the end points, merged when closer than
+   :data:`DISTINCT_OPTIMUM` rad, are the local optima found; the best is the answer, its
+   indices recomputed with the single-configuration functions
+   (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
+
+All configurations of the search are evaluated in batches by :class:`.serial_chain.SerialChain`
+(H and J in numpy) and :func:`.task_indices.indices_nd`. The search is deterministic (fixed
+seed), pure and thread-safe (no Pinocchio ``data`` is shared).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pinocchio as pin
+
+from .impact_1d import ImpactPrediction
+from .operational import SingularConfigurationError
+from .self_motion import (
+    CRITERIA,
+    DEFAULT_CRITERION,
+    PLANE_TOLERANCE,
+    PLANNING_MAX_CONDITION,
+    REQUEST_RANGES,
+    IndicesBatch,
+    PlanningError,
+    SelfMotionSweep,
+)
+from .serial_chain import SerialChain
+from .task_indices import ImpactIndices, impact_indices, indices_nd
+
+if TYPE_CHECKING:
+    from .arm import ArmModel
+
+#: Random starts per call (plus the nominal configuration), brought onto the self-motion.
+DEFAULT_STARTS = 1024
+#: Best distinct starts refined by the ascent.
+DEFAULT_REFINE = 16
+#: Best distinct ascent results polished by sequential quadratic programming.
+DEFAULT_POLISH = 4
+#: Grid values of a joint that does not move the tip (:meth:`NullSpacePlanner._free_joint_grid`).
+FREE_JOINT_SAMPLES = 72
+#: Iteration limit of one polish.
+POLISH_ITERATIONS = 100
+#: Ascent iterations per call (an upper bound: converged starts stop earlier).
+DEFAULT_ITERATIONS = 10
+#: Tip error [m] accepted as "on the contact point".
+TIP_TOLERANCE = 1e-9
+#: Damping λ² [m²] of the least-squares inverse kinematics.
+IK_DAMPING = 1e-8
+#: Largest joint step of one inverse-kinematics iteration [rad].
+IK_MAX_STEP = 0.5
+#: Forward-difference step along the null space [rad].
+GRADIENT_STEP = 1e-6
+#: First and smallest ascent step [rad].
+INITIAL_STEP = 0.2
+MIN_STEP = 1e-7
+#: Seeds of the ascent are at least this far apart (Euclidean, joint space [rad]).
+SEED_SPACING = 0.5
+#: End points closer than this (Euclidean, joint space [rad]) are one local optimum.
+DISTINCT_OPTIMUM = 0.1
+
+
+@dataclass(frozen=True)
+class LocalOptimum:
+    """One distinct local optimum found: its configuration [rad] and criterion value."""
+
+    q: np.ndarray
+    value: float
+
+
+@dataclass(frozen=True)
+class NullSpacePlan:
+    """The planner's answer (the attribute names of :class:`.self_motion.ImpactPlan`).
+
+    Attributes:
+        q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
+        branch: 0 (no elbow branch for a general arm).
+        link_angle: planar arm: absolute angle of the last link Σθᵢ [rad]; spatial: 0.
+        wall_angle: planar: angle from u to the last link in (−π, π]; spatial: the angle
+            between the tip frame's z axis and u, in [0, π] [rad].
+        criterion, criterion_value: the criterion optimised and its value at q.
+        a_x, c_x, effective_mass, effective_mass_locked, k_x_over_m_x: the indices at q.
+        prediction, peak_force: the 1-D model's answer (eq. 35) and K_e × its peak [N].
+        sweep: the local optima (one sample each) when requested, else None.
+        local_optima: how many distinct local optima the search ended on.
+        optima: those optima, best first.
+        starts: starts that reached the contact point.
+        tip_error: |tip(q) − p| [m] (Pinocchio's forward kinematics).
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    branch: int
+    link_angle: float
+    wall_angle: float
+    criterion: str
+    criterion_value: float
+    a_x: float
+    c_x: float
+    effective_mass: float
+    effective_mass_locked: float
+    k_x_over_m_x: float
+    prediction: ImpactPrediction
+    peak_force: float
+    sweep: SelfMotionSweep | None
+    local_optima: int
+    optima: tuple[LocalOptimum, ...]
+    starts: int
+    tip_error: float
+
+
+@dataclass(frozen=True)
+class NullSpacePlanner:
+    """Many-start search of the self-motion of a contact point for any serial arm.
+
+    Immutable and thread-safe for :meth:`plan`; build it with :meth:`from_arm`.
+
+    Attributes:
+        chain: batched H and J of the arm.
+        model: the arm's Pinocchio model (read only; each answer makes its own ``data``).
+        tip_frame_id: the tip frame in ``model``.
+        kd: diagonal of K_D [N m s/rad].
+        lower_limits, upper_limits: joint limits [rad].
+        nominal: an extra start (the arm's nominal configuration), or None.
+        starts, refine, polish, iterations, seed: search settings (see the module).
+        max_condition: configurations with cond(J H⁻¹ Jᵀ) above it count as singular.
+    """
+
+    chain: SerialChain
+    model: pin.Model
+    tip_frame_id: int
+    kd: tuple[float, ...]
+    lower_limits: tuple[float, ...]
+    upper_limits: tuple[float, ...]
+    nominal: tuple[float, ...] | None = None
+    starts: int = DEFAULT_STARTS
+    refine: int = DEFAULT_REFINE
+    polish: int = DEFAULT_POLISH
+    iterations: int = DEFAULT_ITERATIONS
+    seed: int = 0
+    max_condition: float = PLANNING_MAX_CONDITION
+
+    @classmethod
+    def from_arm(
+        cls,
+        arm: ArmModel,
+        kd: np.ndarray,
+        *,
+        nominal: np.ndarray | None = None,
+        starts: int = DEFAULT_STARTS,
+        refine: int = DEFAULT_REFINE,
+        polish: int = DEFAULT_POLISH,
+        iterations: int = DEFAULT_ITERATIONS,
+        seed: int = 0,
+        max_condition: float = PLANNING_MAX_CONDITION,
+    ) -> NullSpacePlanner:
+        """Planner for ``arm`` with damping diagonal ``kd`` [N m s/rad].
+
+        Raises:
+            ValueError: not a chain of revolute joints, fewer joints than task axes, or bad
+                kd / starts / iterations / max_condition.
+        """
+        chain = SerialChain.from_arm(arm)
+        if arm.n <= arm.m:
+            raise ValueError(f"the arm has {arm.n} joints for {arm.m} task axes: not redundant")
+        kd_arr = np.asarray(kd, dtype=float)
+        if kd_arr.shape != (arm.n,) or not np.all(np.isfinite(kd_arr)) or np.any(kd_arr <= 0):
+            raise ValueError(f"kd must be {arm.n} finite values > 0, got {kd!r}")
+        if min(starts, refine, polish, iterations) < 1:
+            raise ValueError("starts, refine, polish and iterations must be >= 1")
+        if not max_condition > 1.0:
+            raise ValueError(f"max_condition must be > 1, got {max_condition}")
+        lower = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -math.pi)
+        upper = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, math.pi)
+        nom = None
+        if nominal is not None:
+            nom = tuple(float(v) for v in np.clip(np.asarray(nominal, dtype=float), lower, upper))
+        return cls(
+            chain=chain,
+            model=arm.model,
+            tip_frame_id=arm.tip_frame_id,
+            kd=tuple(float(v) for v in kd_arr),
+            lower_limits=tuple(float(v) for v in lower),
+            upper_limits=tuple(float(v) for v in upper),
+            nominal=nom,
+            starts=int(starts),
+            refine=int(refine),
+            polish=int(polish),
+            iterations=int(iterations),
+            seed=int(seed),
+            max_condition=float(max_condition),
+        )
+
+    @property
+    def dims(self) -> int:
+        """Task dimension m (2: planar, 3: spatial)."""
+        return len(self.chain.task_axes)
+
+    # --- evaluation ----------------------------------------------------------------------
+    def evaluate(
+        self,
+        q: np.ndarray,
+        u: np.ndarray,
+        *,
+        h1: float,
+        wall_stiffness: float,
+        approach_speed: float,
+    ) -> tuple[IndicesBatch, np.ndarray]:
+        """Indices of configurations q (N×n) [rad] along u and their validity.
+
+        Valid: inside the joint limits, cond(J H⁻¹ Jᵀ) ≤ ``max_condition``, finite indices.
+        (Whether the tip is on the contact point is the caller's business.)
+        """
+        H, _, J = self.chain.dynamics(q)
+        ind = indices_nd(
+            H,
+            J,
+            u,
+            np.asarray(self.kd),
+            h1=h1,
+            wall_stiffness=wall_stiffness,
+            approach_speed=approach_speed,
+        )
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        valid = np.all((q >= lower) & (q <= upper), axis=1) & (ind.condition <= self.max_condition)
+        for values in (ind.a_x, ind.c_x, ind.k_x_over_m_x, ind.peak_penetration):
+            valid &= np.isfinite(values)
+        return ind, valid
+
+    def score(
+        self, q: np.ndarray, u: np.ndarray, criterion: str, kw: dict[str, float]
+    ) -> np.ndarray:
+        """The criterion of each configuration, larger is better; −inf where invalid."""
+        ind, valid = self.evaluate(q, u, **kw)
+        return np.where(valid, CRITERIA[criterion] * ind.criterion(criterion), -np.inf)
+
+    def project(
+        self, q: np.ndarray, point: np.ndarray, iterations: int = 40
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``.
+
+        Joints that a step would take past a limit are frozen for that step (their Jacobian
+        column zeroed) and the step recomputed; the result is always inside the limits.
+
+        Returns:
+            the configurations (N×n) [rad] and their tip errors |tip − p| (N) [m].
+        """
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        q = np.clip(np.array(q, dtype=float), lower, upper)
+        eye = IK_DAMPING * np.eye(self.dims)
+        err = np.full(q.shape[0], np.inf)
+        for _ in range(iterations):
+            tip, J = self.chain.tip_and_jacobian(q)
+            e = point - tip
+            err = np.linalg.norm(e, axis=1)
+            active = err > 0.1 * TIP_TOLERANCE
+            if not np.any(active):
+                break
+            step = _dls_step(J, e, eye)
+            out = ((q + step) < lower) | ((q + step) > upper)
+            if np.any(out):
+                step = np.where(
+                    np.any(out, axis=1)[:, None], _dls_step(J * ~out[:, None, :], e, eye), step
+                )
+            largest = np.max(np.abs(step), axis=1)
+            step *= np.minimum(1.0, IK_MAX_STEP / np.maximum(largest, 1e-300))[:, None]
+            q = np.where(active[:, None], np.clip(q + step, lower, upper), q)
+        else:
+            tip, _ = self.chain.tip_and_jacobian(q)
+            err = np.linalg.norm(point - tip, axis=1)
+        return q, err
+
+    # --- search --------------------------------------------------------------------------
+    def plan(
+        self,
+        contact_point: np.ndarray,
+        wall_normal: np.ndarray,
+        *,
+        criterion: str = DEFAULT_CRITERION,
+        approach_speed: float = 0.1,
+        h1: float = 1.0,
+        wall_stiffness: float = 1e5,
+        return_sweep: bool = False,
+        starts: int | None = None,
+    ) -> NullSpacePlan:
+        """The configuration on the self-motion of ``contact_point`` best for ``criterion``.
+
+        Args:
+            contact_point: the point the tip touches [m]: 3 values (z = 0 for a planar arm) or
+                2 for a planar arm.
+            wall_normal: the wall's outward normal n (toward the arm), any length > 0 (in the
+                x–y plane for a planar arm); the impact direction is u = −n/|n|.
+            criterion: a key of :data:`.self_motion.CRITERIA` ("" means ``a_x``).
+            approach_speed: v₀ ≥ 0 along u [m/s]; h1: net damping scale > 0 (eq. 18);
+            wall_stiffness: K_e > 0 [N/m].
+            return_sweep: include the local optima as the sweep.
+            starts: random starts of this call (default: the planner's).
+
+        Raises:
+            PlanningError: bad input, or no start reaches the point inside the limits.
+        """
+        point, u = check_request_nd(
+            contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness, self.dims
+        )
+        criterion = criterion or DEFAULT_CRITERION
+        kw = {"h1": h1, "wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        q0 = self._starts(self.starts if starts is None else int(starts))
+        q, err = self.project(q0, point)
+        on_point = err <= TIP_TOLERANCE
+        if not np.any(on_point):
+            raise PlanningError(
+                f"contact_point unreachable: no configuration inside the joint limits puts the "
+                f"tip on {point.tolist()} m (closest {float(np.min(err)):.4g} m off)"
+            )
+        q = q[on_point]
+        f = self.score(q, u, criterion, kw)
+        if not np.any(np.isfinite(f)):
+            raise PlanningError(
+                "no valid configuration reaches contact_point: every one found is singular"
+            )
+        q, f = q[np.isfinite(f)], f[np.isfinite(f)]
+        seeds = _diverse_best(q, f, self.refine, SEED_SPACING)
+        q, f = self._free_joint_grid(q[seeds], f[seeds], u, criterion, kw)
+        q, f = self._ascend(q, f, point, u, criterion, kw)
+        for i in _diverse_best(q, f, self.polish):
+            q[i], f[i] = self._polish(q[i], f[i], point, u, criterion, kw)
+        q, f = self._free_joint_grid(q, f, u, criterion, kw)
+        order = np.argsort(-f)
+        optima: list[LocalOptimum] = []
+        for i in order:
+            if all(np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima):
+                optima.append(LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])))
+        plan = self._answer(optima[0].q, point, u, criterion, kw, optima, int(on_point.sum()))
+        if return_sweep:
+            plan = self._with_sweep(plan, optima, u, kw)
+        return plan
+
+    def _starts(self, count: int) -> np.ndarray:
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        from scipy.stats import qmc
+
+        unit = qmc.Sobol(lower.size, scramble=True, seed=self.seed).random(count)
+        q = lower + unit * (upper - lower)
+        if self.nominal is not None:
+            q = np.vstack((np.asarray(self.nominal), q))
+        return q
+
+    def _tangent_gradient(
+        self,
+        q: np.ndarray,
+        f: np.ndarray,
+        J: np.ndarray,
+        u: np.ndarray,
+        criterion: str,
+        kw: dict[str, float],
+    ) -> np.ndarray:
+        """The criterion's gradient projected onto the feasible directions of the self-motion.
+
+        Forward differences along every joint (backwards at an upper limit) give the joint-space
+        gradient g; it is projected onto the null space of J and of the joints that sit on a
+        limit with g pushing them out of it (the active set), by the SVD of the stacked rows.
+
+        Returns:
+            K×n [criterion unit/rad]; zero where no feasible direction improves.
+        """
+        K, n = q.shape
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        h = np.where(q + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)  # K×n
+        probes = q[:, None, :] + np.eye(n)[None] * h[:, None, :]
+        fp = self.score(probes.reshape(-1, n), u, criterion, kw).reshape(K, n)
+        with np.errstate(invalid="ignore"):
+            g = (fp - f[:, None]) / h
+        g = np.where(np.isfinite(g), g, 0.0)
+        span = upper - lower
+        active = ((q >= upper - 1e-9 * span) & (g > 0)) | ((q <= lower + 1e-9 * span) & (g < 0))
+        A = np.concatenate((J, np.eye(n)[None] * active[:, :, None]), axis=1)  # K×(m+n)×n
+        _, sv, Vt = np.linalg.svd(A, full_matrices=True)
+        rank = np.sum(sv > 1e-9 * np.maximum(sv[:, :1], 1e-300), axis=1)  # K
+        null = np.arange(n)[None, :] >= rank[:, None]  # rows of Vt spanning the null space
+        coefficients = np.einsum("kin,kn->ki", Vt, g) * null
+        return np.einsum("ki,kin->kn", coefficients, Vt)
+
+    def _free_joint_grid(
+        self, q: np.ndarray, f: np.ndarray, u: np.ndarray, criterion: str, kw: dict[str, float]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Search each joint that does not move the tip over its whole range, on a grid.
+
+        A joint whose axis passes through the tip (its Jacobian column is zero: the Panda's
+        joint 7 carries the TCP on its axis) changes only the orientation of the bodies after
+        it; the criterion's profile along it is nearly flat and has several local optima, which
+        a local ascent does not leave. For each such joint of each configuration,
+        :data:`FREE_JOINT_SAMPLES` values across its limits are evaluated in one batch and the
+        best kept (the tip does not move).
+        """
+        _, J = self.chain.tip_and_jacobian(q)
+        column = np.linalg.norm(J, axis=1)  # K×n
+        free = column <= 1e-9 * np.maximum(column.max(axis=1, keepdims=True), 1e-300)
+        if not np.any(free):
+            return q, f
+        q, f = q.copy(), f.copy()
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        for j in np.flatnonzero(np.any(free, axis=0)):
+            rows = np.flatnonzero(free[:, j])
+            grid = np.linspace(lower[j], upper[j], FREE_JOINT_SAMPLES)
+            trial = np.repeat(q[rows], grid.size, axis=0)
+            trial[:, j] = np.tile(grid, rows.size)
+            scores = self.score(trial, u, criterion, kw).reshape(rows.size, grid.size)
+            best = np.argmax(scores, axis=1)
+            value = scores[np.arange(rows.size), best]
+            better = value > f[rows]
+            q[rows[better], j] = grid[best[better]]
+            f[rows[better]] = value[better]
+        return q, f
+
+    def _polish(
+        self,
+        q: np.ndarray,
+        f: float,
+        point: np.ndarray,
+        u: np.ndarray,
+        criterion: str,
+        kw: dict[str, float],
+    ) -> tuple[np.ndarray, float]:
+        """Sequential quadratic programming (scipy's SLSQP) from q: max f s.t. tip(θ) = p, the
+        joint limits as bounds; the gradient by forward differences in one batch, the
+        constraint's Jacobian analytic. The result is kept only when it is on the point and
+        better than q."""
+        from scipy.optimize import minimize
+
+        n = q.size
+        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        eye = np.eye(n)
+
+        def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
+            x = np.clip(x, lower, upper)
+            h = np.where(x + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)
+            values = self.score(np.vstack((x, x + eye * h)), u, criterion, kw)
+            if not np.all(np.isfinite(values)):
+                return 1e30, np.zeros(n)
+            return -float(values[0]), -(values[1:] - values[0]) / h
+
+        def residual(x: np.ndarray) -> np.ndarray:
+            return self.chain.tip_and_jacobian(x[None])[0][0] - point
+
+        def residual_jacobian(x: np.ndarray) -> np.ndarray:
+            return self.chain.tip_and_jacobian(x[None])[1][0]
+
+        result = minimize(
+            objective,
+            q,
+            jac=True,
+            method="SLSQP",
+            bounds=list(zip(lower, upper, strict=True)),
+            constraints=[{"type": "eq", "fun": residual, "jac": residual_jacobian}],
+            options={"maxiter": POLISH_ITERATIONS, "ftol": 1e-12},
+        )
+        x, err = self.project(np.clip(result.x, lower, upper)[None], point)
+        fx = self.score(x, u, criterion, kw)[0]
+        if err[0] <= TIP_TOLERANCE and fx > f:
+            return x[0], float(fx)
+        return q, f
+
+    def _ascend(
+        self,
+        q: np.ndarray,
+        f: np.ndarray,
+        point: np.ndarray,
+        u: np.ndarray,
+        criterion: str,
+        kw: dict[str, float],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Projected gradient ascent of every row of q inside the self-motion (see module).
+
+        Steps are Barzilai–Borwein lengths α = |sᵀs / sᵀy| on the tangent gradient G (s, y the
+        last changes of θ and G), at most ``INITIAL_STEP`` rad, halved while a trial does not
+        improve; a start whose step falls below ``MIN_STEP`` has converged.
+        """
+        K = q.shape[0]
+        alpha = np.full(K, INITIAL_STEP)
+        prev_q = np.full_like(q, np.nan)
+        prev_G = np.full_like(q, np.nan)
+        done = np.zeros(K, dtype=bool)
+        for _ in range(self.iterations):
+            idx = np.flatnonzero(~done)
+            if idx.size == 0:
+                break
+            ql = q[idx]
+            _, J = self.chain.tip_and_jacobian(ql)
+            G = self._tangent_gradient(ql, f[idx], J, u, criterion, kw)
+            norm = np.linalg.norm(G, axis=1)
+            s_vec, y_vec = ql - prev_q[idx], G - prev_G[idx]
+            sy = np.einsum("kn,kn->k", s_vec, y_vec)
+            ss = np.einsum("kn,kn->k", s_vec, s_vec)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                bb = np.abs(ss / sy)
+            a = np.where(np.isfinite(bb) & (bb > 0), bb, alpha[idx] / np.maximum(norm, 1e-300))
+            a = np.minimum(a, INITIAL_STEP / np.maximum(norm, 1e-300))  # |step| ≤ INITIAL_STEP
+            prev_q[idx], prev_G[idx] = ql, G
+            trial, err = self.project(ql + a[:, None] * G, point, iterations=10)
+            ft = self.score(trial, u, criterion, kw)
+            better = (err <= TIP_TOLERANCE) & (ft > f[idx])
+            q[idx[better]] = trial[better]
+            f[idx[better]] = ft[better]
+            length = a * norm
+            alpha[idx] = np.where(better, length, 0.5 * length)
+            done[idx] = (norm <= 1e-12) | (~better & (0.5 * length < MIN_STEP))
+            # a refused trial: the next iteration starts from the same θ with half the length
+            prev_q[idx[~better]] = np.nan
+        return q, f
+
+    # --- the answer ----------------------------------------------------------------------
+    def _indices(
+        self, q: np.ndarray, u: np.ndarray, kw: dict[str, float]
+    ) -> tuple[ImpactIndices, np.ndarray, np.ndarray]:
+        """Indices at q from Pinocchio's H⁻¹ and J; also the tip position and rotation."""
+        model = self.model
+        data = model.createData()
+        H_inv = pin.computeMinverse(model, data, q)
+        H_inv = np.triu(H_inv) + np.triu(H_inv, 1).T
+        J6 = pin.computeFrameJacobian(model, data, q, self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        placement = data.oMf[self.tip_frame_id]
+        rows = list(self.chain.task_axes)
+        try:
+            ind = impact_indices(
+                J6[rows, :], H_inv, u, np.asarray(self.kd), max_condition=self.max_condition, **kw
+            )
+        except SingularConfigurationError as exc:  # pragma: no cover - excluded by the search
+            raise PlanningError(str(exc)) from exc
+        return ind, np.array(placement.translation)[rows], np.array(placement.rotation)
+
+    def _angles(self, q: np.ndarray, u: np.ndarray, rotation: np.ndarray) -> tuple[float, float]:
+        if self.dims == 2:
+            link = math.remainder(float(np.sum(q)), 2.0 * math.pi)
+            return link, math.remainder(link - math.atan2(u[1], u[0]), 2.0 * math.pi)
+        axis = rotation[:, 2]
+        return 0.0, math.acos(max(-1.0, min(1.0, float(axis @ u))))
+
+    def _answer(
+        self,
+        q: np.ndarray,
+        point: np.ndarray,
+        u: np.ndarray,
+        criterion: str,
+        kw: dict[str, float],
+        optima: list[LocalOptimum],
+        starts: int,
+    ) -> NullSpacePlan:
+        ind, tip, rotation = self._indices(q, u, kw)
+        link_angle, wall_angle = self._angles(q, u, rotation)
+        return NullSpacePlan(
+            q=q.copy(),
+            dq=ind.J_H_pinv @ (kw["approach_speed"] * u),
+            branch=0,
+            link_angle=link_angle,
+            wall_angle=wall_angle,
+            criterion=criterion,
+            criterion_value=ind.value(criterion),
+            a_x=ind.a_x,
+            c_x=ind.c_x,
+            effective_mass=ind.effective_mass,
+            effective_mass_locked=ind.effective_mass_locked,
+            k_x_over_m_x=ind.k_x_over_m_x,
+            prediction=ind.prediction,
+            peak_force=ind.peak_force,
+            sweep=None,
+            local_optima=len(optima),
+            optima=tuple(optima),
+            starts=starts,
+            tip_error=float(np.linalg.norm(tip - point)),
+        )
+
+    def _with_sweep(
+        self,
+        plan: NullSpacePlan,
+        optima: list[LocalOptimum],
+        u: np.ndarray,
+        kw: dict[str, float],
+    ) -> NullSpacePlan:
+        q = np.array([o.q for o in optima])
+        ind, _ = self.evaluate(q, u, **kw)
+        rotations, _ = self.chain.tip_pose(q)
+        angles = np.array([self._angles(qi, u, Ri) for qi, Ri in zip(q, rotations, strict=True)])
+        sweep = SelfMotionSweep(
+            link_angle=angles[:, 0],
+            branch=np.zeros(len(optima), dtype=np.int8),
+            wall_angle=angles[:, 1],
+            a_x=ind.a_x,
+            k_x_over_m_x=ind.k_x_over_m_x,
+            effective_mass=ind.effective_mass,
+            peak_penetration=ind.peak_penetration,
+        )
+        return NullSpacePlan(**{**plan.__dict__, "sweep": sweep})
+
+
+def _diverse_best(q: np.ndarray, f: np.ndarray, count: int, spacing: float = 0.0) -> np.ndarray:
+    """Indices of up to ``count`` best rows of q, each farther than ``spacing`` (default
+    DISTINCT_OPTIMUM) [rad] from the ones picked before it (best first)."""
+    spacing = spacing or DISTINCT_OPTIMUM
+    picked: list[int] = []
+    for i in np.argsort(-f):
+        if all(np.linalg.norm(q[i] - q[j]) > spacing for j in picked):
+            picked.append(int(i))
+            if len(picked) == count:
+                break
+    return np.asarray(picked)
+
+
+def _dls_step(J: np.ndarray, e: np.ndarray, damping: np.ndarray) -> np.ndarray:
+    """Jᵀ (J Jᵀ + λ² I)⁻¹ e for each row: N×n [rad]."""
+    JJt = J @ np.swapaxes(J, 1, 2) + damping
+    y = np.linalg.solve(JJt, e[..., None])[..., 0]
+    return np.einsum("nmi,nm->ni", J, y)
+
+
+def _inside(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    return (q >= lower) & (q <= upper)
+
+
+def check_request_nd(
+    contact_point: np.ndarray,
+    wall_normal: np.ndarray,
+    criterion: str,
+    approach_speed: float,
+    h1: float,
+    wall_stiffness: float,
+    dims: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Validate a request for a ``dims``-D task; return the point and the unit u = −n/|n|.
+
+    The ranges are :data:`.self_motion.REQUEST_RANGES`; a planar task (dims = 2) needs z = 0
+    in the point and the normal, as the paper arm's planner does.
+
+    Raises:
+        PlanningError: the first problem found, naming the field.
+    """
+    if criterion and criterion not in CRITERIA:
+        raise PlanningError(
+            f"criterion: unknown {criterion!r}; expected one of {', '.join(CRITERIA)} "
+            "(empty means a_x)"
+        )
+    for name, value in (
+        ("approach_speed", approach_speed),
+        ("h1", h1),
+        ("wall_stiffness", wall_stiffness),
+    ):
+        if not math.isfinite(value):
+            raise PlanningError(f"{name} must be finite, got {value!r}")
+        low, high = REQUEST_RANGES[name]
+        if not low <= value <= high:
+            raise PlanningError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
+    sizes = "2 or 3" if dims == 2 else "3 (a spatial arm: 3-D)"
+    n = np.asarray(wall_normal, dtype=float).ravel()
+    if n.size not in (dims, 3) or not np.all(np.isfinite(n)):
+        raise PlanningError(f"wall_normal must be {sizes} finite numbers, got {n.tolist()}")
+    scale = float(np.max(np.abs(n)))
+    n = n / scale if scale > 0.0 else n
+    if float(np.linalg.norm(n)) * scale < 1e-9:
+        raise PlanningError(f"wall_normal must be non-zero, got {(n * scale).tolist()}")
+    p = np.asarray(contact_point, dtype=float).ravel()
+    if p.size not in (dims, 3) or not np.all(np.isfinite(p)):
+        raise PlanningError(f"contact_point must be {sizes} finite numbers, got {p.tolist()}")
+    low, high = REQUEST_RANGES["contact_point"]
+    if not np.all((p >= low) & (p <= high)):
+        raise PlanningError(
+            f"contact_point coordinates must be in [{low:g}, {high:g}] m, got {p.tolist()}"
+        )
+    if dims == 2:
+        if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * float(np.linalg.norm(n)):
+            raise PlanningError(
+                f"wall_normal must lie in the arm's x-y plane (z = 0), got {(n * scale).tolist()}"
+            )
+        if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
+            raise PlanningError(
+                f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"
+            )
+        n, p = n[:2], p[:2]
+    return p.copy(), -n / float(np.linalg.norm(n))

@@ -1,0 +1,155 @@
+"""The impact indices of eqs. 15 and 33–37 for any task dimension m (2 or 3) and n joints.
+
+Along the impact direction u (unit, u = −n for the wall's outward normal n), with M⁻¹ = J H⁻¹ Jᵀ
+(eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33) and K_T = (J K_D⁻¹ Jᵀ)⁻¹
+(eq. 36):
+
+- a_x = uᵀ A u [1/s], c_x = K_e uᵀ M⁻¹ u [1/s²] (eq. 35);
+- the frictionless-wall mass 1/(uᵀ M⁻¹ u) and the locked-tangent mass uᵀ M u (eq. 15) [kg];
+- k_x/m_x = (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37);
+- the 1-D model's peak penetration (eq. 35) for approach speed v₀.
+
+:func:`impact_indices` evaluates one configuration with the single-configuration functions of
+:mod:`.operational`, :mod:`.indices` and :mod:`.impact_1d` (the reference); :func:`indices_nd`
+evaluates N configurations at once in numpy for the planner. For the paper's planar arm both
+agree with :func:`.self_motion.indices_batch` (its 2×2 closed forms); the tests check that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .impact_1d import ImpactPrediction, predict_impact
+from .indices import (
+    cartesian_damping,
+    damping_map,
+    damping_to_mass_ratio,
+    effective_damping,
+    effective_stiffness_ratio,
+)
+from .operational import (
+    SINGULAR_CONDITION,
+    effective_mass_free,
+    effective_mass_locked,
+    operational_inertia,
+    unit_direction,
+)
+from .self_motion import IndicesBatch, peak_penetration_batch
+
+
+@dataclass(frozen=True)
+class ImpactIndices:
+    """The indices of one configuration along u.
+
+    Attributes:
+        a_x [1/s], c_x [1/s²], effective_mass [kg] (1/(uᵀM⁻¹u)), effective_mass_locked [kg]
+            (uᵀ M u), k_x_over_m_x [1/s]: eqs. 15, 35–37.
+        prediction: the 1-D model's peak, time to peak and separation (eq. 35).
+        peak_force: K_e × the predicted peak penetration [N].
+        J_H_pinv: the inertia-weighted pseudoinverse, n×m [rad/m] (for net-only approach rates).
+        condition: cond(J H⁻¹ Jᵀ).
+    """
+
+    a_x: float
+    c_x: float
+    effective_mass: float
+    effective_mass_locked: float
+    k_x_over_m_x: float
+    prediction: ImpactPrediction
+    peak_force: float
+    J_H_pinv: np.ndarray
+    condition: float
+
+    def value(self, criterion: str) -> float:
+        """The value of a planner criterion (``a_x``, ``k_x_over_m_x``, ``effective_mass``,
+        ``peak_penetration``)."""
+        if criterion == "peak_penetration":
+            return self.prediction.peak_penetration
+        return float(getattr(self, criterion))
+
+
+def impact_indices(
+    J: np.ndarray,
+    H_inv: np.ndarray,
+    u: np.ndarray,
+    kd: np.ndarray,
+    *,
+    h1: float = 1.0,
+    wall_stiffness: float = 1e5,
+    approach_speed: float = 0.1,
+    max_condition: float = SINGULAR_CONDITION,
+) -> ImpactIndices:
+    """Eqs. 15, 33–37 at one configuration (J: m×n [m/rad], H⁻¹: n×n, u: m, kd: n [N m s/rad]).
+
+    Raises:
+        SingularConfigurationError: cond(J H⁻¹ Jᵀ) above ``max_condition``.
+        ValueError: non-finite input or a zero u.
+    """
+    u = unit_direction(u, J.shape[0])
+    kd = np.asarray(kd, dtype=float)
+    op = operational_inertia(J, H_inv, max_condition=max_condition)
+    a_x = effective_damping(damping_map(J, H_inv, kd, op.J_H_pinv, h1), u)
+    c_x = effective_stiffness_ratio(op.M_inv, wall_stiffness, u)
+    prediction = predict_impact(max(a_x, 0.0), c_x, approach_speed)
+    return ImpactIndices(
+        a_x=a_x,
+        c_x=c_x,
+        effective_mass=effective_mass_free(op.M_inv, u),
+        effective_mass_locked=effective_mass_locked(op.M, u),
+        k_x_over_m_x=damping_to_mass_ratio(cartesian_damping(J, kd), op.M, u),
+        prediction=prediction,
+        peak_force=prediction.peak_force(wall_stiffness),
+        J_H_pinv=op.J_H_pinv,
+        condition=op.condition,
+    )
+
+
+def indices_nd(
+    H: np.ndarray,
+    J: np.ndarray,
+    u: np.ndarray,
+    kd: np.ndarray,
+    *,
+    h1: float,
+    wall_stiffness: float,
+    approach_speed: float,
+) -> IndicesBatch:
+    """The indices of N configurations, H (N×n×n) and J (N×m×n), along the unit u (m).
+
+    Singular samples give inf/NaN entries and an infinite condition number (the caller masks
+    them); no warning is raised for them.
+    """
+    kd = np.asarray(kd, dtype=float)
+    m = J.shape[1]
+    with np.errstate(all="ignore"):
+        H_inv = np.linalg.inv(H)
+        B = H_inv @ np.swapaxes(J, 1, 2)  # H⁻¹ Jᵀ, N×n×m
+        M_inv = J @ B
+        M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
+        eig = np.linalg.eigvalsh(M_inv)  # ascending
+        condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
+        ok = condition < 1e15
+        safe = np.where(ok[:, None, None], M_inv, np.eye(m))
+        M = np.linalg.inv(safe)
+        Bu = B @ u  # H⁻¹ Jᵀ u, N×n
+        Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
+        a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
+        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
+        m_locked = np.einsum("i,nij,j->n", u, M, u)
+        JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
+        JKJ_safe = np.where(ok[:, None, None], JKJ, np.eye(m))
+        kt_uu = np.einsum("i,nij,j->n", u, np.linalg.inv(JKJ_safe), u)
+        c_x = wall_stiffness * minv_uu
+        penetration = peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed)
+        bad = ~ok
+        return IndicesBatch(
+            a_x=np.where(bad, np.nan, a_x),
+            c_x=np.where(bad, np.nan, c_x),
+            effective_mass=np.where(bad, np.nan, 1.0 / minv_uu),
+            effective_mass_locked=np.where(bad, np.nan, m_locked),
+            k_x_over_m_x=np.where(bad, np.nan, kt_uu / m_locked),
+            peak_penetration=np.where(bad, np.nan, penetration),
+            condition=condition,
+        )

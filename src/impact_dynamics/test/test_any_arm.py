@@ -1,0 +1,362 @@
+"""Any serial arm (issue 16): robot descriptions, batched chain dynamics, n-D indices and law,
+and the n-joint self-motion planner, without ROS.
+
+Each algorithm is checked against an independent one: the batched chain against Pinocchio's
+``crba`` and frame Jacobian; the n-D indices and damping cycle against the paper arm's planar
+closed forms and the single-configuration reference functions; the planner on the planar 4R
+against a dense grid of its two-parameter self-motion (closed-form inverse kinematics, the planar
+closed-form dynamics), and on the Panda against a much longer search and a large random sample.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from impact_dynamics import (
+    ArmModel,
+    damping_map,
+    effective_damping,
+    effective_mass_free,
+    effective_mass_locked,
+    operational_inertia,
+    predict_impact,
+    split_net_null,
+)
+from impact_dynamics.closed_form_2d import damping_cycle_2d
+from impact_dynamics.damping_nd import damping_cycle
+from impact_dynamics.null_space import NullSpacePlanner, check_request_nd
+from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
+from impact_dynamics.self_motion import (
+    CRITERIA,
+    PlanarChainDynamics,
+    PlanningError,
+    SelfMotionPlanner,
+    indices_batch,
+)
+from impact_dynamics.serial_chain import SerialChain
+from impact_dynamics.task_indices import impact_indices, indices_nd
+
+KE = 1e5
+V0 = 0.1
+PANDA_POINT = (0.5, 0.0, 0.2)
+TABLE_NORMAL = (0.0, 0.0, 1.0)
+
+
+@pytest.fixture(scope="module")
+def robots() -> dict:
+    return {name: load_robot(name) for name in ROBOTS}
+
+
+# --- descriptions ----------------------------------------------------------------------------
+def test_every_robot_loads_with_its_description(robots: dict) -> None:
+    for name, loaded in robots.items():
+        arm, desc = loaded.arm, loaded.description
+        assert arm.n == len(desc.nominal_q) == len(desc.kd), name
+        assert arm.task_axes == desc.task_axes
+        assert arm.within_limits(np.asarray(desc.nominal_q)), name
+        assert len(desc.wall_point) == len(desc.wall_normal) == arm.m
+    assert robots["panda"].arm.joint_names == tuple(f"panda_joint{i}" for i in range(1, 8))
+    assert robots["panda"].arm.model.frames[robots["panda"].arm.tip_frame_id].name == (
+        "panda_hand_tcp"
+    )
+    # the 4R's nominal configuration touches its default wall point
+    four = robots["planar_4r"]
+    np.testing.assert_allclose(
+        four.arm.tip_position(np.asarray(four.description.nominal_q)),
+        four.description.wall_point,
+        atol=1e-12,
+    )
+
+
+def test_paper_arm_is_the_arm_the_suite_always_loaded(robots: dict) -> None:
+    loaded = robots["paper_3r"]
+    assert loaded.is_paper_arm
+    reference = ArmModel()
+    assert loaded.arm.urdf_path == reference.urdf_path
+    q = np.radians([60.0, -60.0, -60.0])
+    np.testing.assert_array_equal(loaded.arm.mass_matrix(q), reference.mass_matrix(q))
+
+
+def test_panda_ready_pose_matches_franka(robots: dict) -> None:
+    """Franka documents the ready pose's TCP at about (0.307, 0, 0.487) m, pointing down."""
+    arm = robots["panda"].arm
+    q = np.asarray(ROBOTS["panda"].nominal_q)
+    np.testing.assert_allclose(arm.tip_position(q), (0.3069, 0.0, 0.4869), atol=5e-4)
+    pin.framesForwardKinematics(arm.model, arm.data, q)
+    np.testing.assert_allclose(
+        arm.data.oMf[arm.tip_frame_id].rotation @ [0, 0, 1], (0, 0, -1), atol=1e-9
+    )
+    lower, upper = arm.lower_limits, arm.upper_limits
+    assert lower[3] == pytest.approx(-3.0718) and upper[3] == pytest.approx(-0.0698)
+    assert arm.effort_limits.tolist() == [87.0] * 4 + [12.0] * 3
+
+
+def test_custom_urdf_detects_planar_and_spatial(tmp_path: Path, robots: dict) -> None:
+    copy = tmp_path / "copy_of_panda.urdf"
+    shutil.copyfile(robots["panda"].arm.urdf_path, copy)
+    custom = load_robot("paper_3r", urdf_path=copy, tip_frame="panda_hand_tcp")
+    assert custom.custom and not custom.is_paper_arm
+    assert custom.arm.task_axes == (0, 1, 2)
+    assert len(custom.description.nominal_q) == 7
+    planar = load_robot(urdf_path=robots["planar_4r"].arm.urdf_path)
+    assert planar.arm.task_axes == (0, 1) == detect_task_axes(planar.arm)
+    with pytest.raises(ValueError, match="robot must be one of"):
+        load_robot("kuka")
+    with pytest.raises(ValueError, match="not in"):
+        load_robot("panda", tip_frame="no_such_frame")
+
+
+# --- batched chain ---------------------------------------------------------------------------
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_serial_chain_matches_pinocchio(robots: dict, name: str) -> None:
+    arm = robots[name].arm
+    chain = SerialChain.from_arm(arm)
+    q = np.random.default_rng(5).uniform(arm.lower_limits, arm.upper_limits, (25, arm.n))
+    H, tip, J = chain.dynamics(q)
+    tip2, J2 = chain.tip_and_jacobian(q)
+    for i in range(q.shape[0]):
+        kin = arm.kinematics(q[i])
+        np.testing.assert_allclose(H[i], kin.H, atol=1e-12)
+        np.testing.assert_allclose(J[i], kin.J, atol=1e-12)
+        np.testing.assert_allclose(J2[i], kin.J, atol=1e-12)
+        np.testing.assert_allclose(tip[i], kin.tip, atol=1e-12)
+        np.testing.assert_allclose(tip2[i], kin.tip, atol=1e-12)
+
+
+# --- n-D indices and damping cycle -----------------------------------------------------------
+def test_nd_indices_agree_with_planar_closed_forms(robots: dict) -> None:
+    arm = robots["paper_3r"].arm
+    kd = np.asarray(ROBOTS["paper_3r"].kd)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-2.5, 2.5, (40, 3))
+    q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
+    u = np.array([math.cos(2.1), math.sin(2.1)])
+    H, J, _ = PlanarChainDynamics.from_arm(arm).kinematics_batch(q)
+    planar = indices_batch(H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0)
+    nd = indices_nd(H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0)
+    for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
+        np.testing.assert_allclose(getattr(nd, name), getattr(planar, name), rtol=1e-9)
+    np.testing.assert_allclose(nd.peak_penetration, planar.peak_penetration, rtol=1e-8)
+    np.testing.assert_allclose(nd.condition, planar.condition, rtol=1e-6)
+    for i in range(0, 40, 7):
+        kin = arm.kinematics(q[i])
+        single = impact_indices(
+            kin.J, kin.H_inv, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0
+        )
+        assert single.a_x == pytest.approx(planar.a_x[i], rel=1e-9)
+        assert single.effective_mass == pytest.approx(planar.effective_mass[i], rel=1e-9)
+        assert single.prediction.peak_penetration == pytest.approx(
+            planar.peak_penetration[i], rel=1e-8
+        )
+
+
+def test_nd_indices_on_the_panda_match_reference_functions(robots: dict) -> None:
+    arm = robots["panda"].arm
+    kd = np.asarray(ROBOTS["panda"].kd)
+    q = np.random.default_rng(8).uniform(arm.lower_limits, arm.upper_limits, (12, 7))
+    u = np.array([0.2, -0.3, -0.9]) / np.linalg.norm([0.2, -0.3, -0.9])
+    H, _, J = SerialChain.from_arm(arm).dynamics(q)
+    nd = indices_nd(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
+    for i in range(q.shape[0]):
+        kin = arm.kinematics(q[i])
+        op = operational_inertia(kin.J, kin.H_inv)
+        a_x = effective_damping(damping_map(kin.J, kin.H_inv, kd, op.J_H_pinv), u)
+        assert nd.a_x[i] == pytest.approx(a_x, rel=1e-8)
+        assert nd.effective_mass[i] == pytest.approx(effective_mass_free(op.M_inv, u), rel=1e-8)
+        assert nd.effective_mass_locked[i] == pytest.approx(
+            effective_mass_locked(op.M, u), rel=1e-8
+        )
+
+
+def test_damping_cycle_nd_agrees_with_the_2d_closed_form(robots: dict) -> None:
+    arm = robots["paper_3r"].arm
+    kd = np.asarray(ROBOTS["paper_3r"].kd)
+    rng = np.random.default_rng(4)
+    for _ in range(30):
+        q = rng.uniform(-2.5, 2.5, 3)
+        q[1] = math.copysign(max(abs(q[1]), 0.3), q[1])
+        dq = rng.normal(0.0, 1.0, 3)
+        kin = arm.kinematics(q)
+        u = rng.normal(size=2)
+        u /= np.linalg.norm(u)
+        ref = damping_cycle_2d(kin.J.tolist(), kin.H_inv.tolist(), kd, dq, 1.7, 0.4, tuple(u))
+        got = damping_cycle(kin.J, kin.H_inv, kd, dq, 1.7, 0.4, u)
+        np.testing.assert_allclose(got.net, ref.net, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(got.null, ref.null, rtol=1e-9, atol=1e-12)
+        for name in ("a_x", "effective_mass", "effective_mass_locked", "condition"):
+            assert getattr(got, name) == pytest.approx(getattr(ref, name), rel=1e-9)
+        assert got.damped == ref.damped
+
+
+def test_damping_cycle_on_the_panda_splits_like_the_reference(robots: dict) -> None:
+    arm = robots["panda"].arm
+    kd = np.asarray(ROBOTS["panda"].kd)
+    rng = np.random.default_rng(6)
+    for _ in range(10):
+        q = rng.uniform(arm.lower_limits, arm.upper_limits)
+        dq = rng.normal(0.0, 0.5, 7)
+        kin = arm.kinematics(q)
+        op = operational_inertia(kin.J, kin.H_inv)
+        split = split_net_null(-kd * dq, kin.J, op.J_H_pinv)
+        u = np.array([0.0, 0.0, -1.0])
+        got = damping_cycle(kin.J, kin.H_inv, kd, dq, 2.0, 0.5, u)
+        np.testing.assert_allclose(got.net, 2.0 * split.net, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(got.null, 0.5 * split.null, rtol=1e-8, atol=1e-12)
+        # the null part gives no tip acceleration: J H⁻¹ τ_null = 0
+        np.testing.assert_allclose(kin.J @ kin.H_inv @ np.asarray(got.null), 0.0, atol=1e-9)
+        a_x = effective_damping(damping_map(kin.J, kin.H_inv, kd, op.J_H_pinv, 2.0), u)
+        assert got.a_x == pytest.approx(a_x, rel=1e-8)
+
+
+# --- the planner on the planar 4R against a dense grid ----------------------------------------
+def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, count: int):
+    """Every valid configuration of a (q1, φ) grid × both elbow branches of the middle 2R,
+    by closed-form inverse kinematics; indices by PlanarChainDynamics + indices_batch."""
+    chain = PlanarChainDynamics.from_arm(arm)
+    l1, l2, l3 = chain.link_lengths
+    l4 = chain.tip_length
+    q1, phi = np.meshgrid(
+        np.linspace(-math.pi, math.pi, count), np.linspace(-math.pi, math.pi, count)
+    )
+    q1, phi = q1.ravel(), phi.ravel()
+    configurations = []
+    for branch in (1.0, -1.0):
+        elbow = np.stack((l1 * np.cos(q1), l1 * np.sin(q1)), axis=1)
+        wrist = point - l4 * np.stack((np.cos(phi), np.sin(phi)), axis=1)
+        d = wrist - elbow
+        c3 = (np.sum(d * d, axis=1) - l2 * l2 - l3 * l3) / (2 * l2 * l3)
+        ok = np.abs(c3) <= 1.0
+        q3 = branch * np.arccos(np.clip(c3, -1, 1))
+        a2 = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(l3 * np.sin(q3), l2 + l3 * np.cos(q3))
+        q2 = np.remainder(a2 - q1 + math.pi, 2 * math.pi) - math.pi
+        q4 = np.remainder(phi - q1 - q2 - q3 + math.pi, 2 * math.pi) - math.pi
+        configurations.append(np.stack((q1, q2, q3, q4), axis=1)[ok])
+    q = np.concatenate(configurations)
+    q = q[np.all((q >= arm.lower_limits) & (q <= arm.upper_limits), axis=1)]
+    H, J, tip = chain.kinematics_batch(q)
+    np.testing.assert_allclose(tip, np.broadcast_to(point, tip.shape), atol=1e-9)
+    ind = indices_batch(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
+    valid = ind.condition <= 1e4
+    return q[valid], ind, valid
+
+
+@pytest.mark.parametrize(
+    ("point", "normal"),
+    [((1.6, 0.0), (-1.0, 0.0)), ((0.9, 1.1), (-0.6, -0.8)), ((-1.2, 0.5), (1.0, 0.0))],
+)
+@pytest.mark.parametrize("criterion", list(CRITERIA))
+def test_4r_planner_within_half_a_percent_of_a_dense_grid(
+    robots: dict, point, normal, criterion: str
+) -> None:
+    loaded = robots["planar_4r"]
+    arm, kd = loaded.arm, np.asarray(loaded.description.kd)
+    planner = NullSpacePlanner.from_arm(arm, kd, nominal=loaded.description.nominal_q)
+    plan = planner.plan((*point, 0.0), (*normal, 0.0), criterion=criterion)
+    u = -np.asarray(normal) / np.linalg.norm(normal)
+    _, ind, valid = _grid_4r(arm, np.asarray(point), u, kd, 500)
+    values = getattr(ind, criterion)[valid]
+    if CRITERIA[criterion] > 0:
+        best = float(np.max(values))
+        assert plan.criterion_value >= best * (1 - 0.005), (plan.criterion_value, best)
+    else:
+        best = float(np.min(values))
+        assert plan.criterion_value <= best * (1 + 0.005), (plan.criterion_value, best)
+    assert arm.within_limits(plan.q)
+    assert np.linalg.norm(arm.tip_position(plan.q) - point) <= 1e-9
+    assert plan.local_optima >= 1
+
+
+# --- the planner on the Panda ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def panda_planner(robots: dict) -> NullSpacePlanner:
+    loaded = robots["panda"]
+    return NullSpacePlanner.from_arm(
+        loaded.arm, loaded.description.kd, nominal=loaded.description.nominal_q
+    )
+
+
+def test_panda_plan_of_the_done_when_case(robots: dict, panda_planner: NullSpacePlanner) -> None:
+    arm = robots["panda"].arm
+    plan = panda_planner.plan(PANDA_POINT, TABLE_NORMAL)
+    assert plan.q.shape == (7,)
+    assert arm.within_limits(plan.q)
+    assert np.linalg.norm(arm.tip_position(plan.q) - PANDA_POINT) <= 1e-3
+    assert plan.tip_error <= 1e-9
+    assert plan.a_x > 0
+    expected = predict_impact(plan.a_x, plan.c_x, V0)
+    assert plan.prediction.peak_penetration == pytest.approx(expected.peak_penetration)
+    assert plan.local_optima >= 1 and len(plan.optima) == plan.local_optima
+    # net-only approach: J θ̇ = v₀ u with u = −n
+    np.testing.assert_allclose(arm.jacobian(plan.q) @ plan.dq, (0, 0, -V0), atol=1e-12)
+    # the nominal configuration's IK solution is worse than the optimum
+    nominal = panda_planner.project(np.asarray(ROBOTS["panda"].nominal_q)[None], PANDA_POINT)[0]
+    kin = arm.kinematics(nominal[0])
+    a_nominal = impact_indices(kin.J, kin.H_inv, (0, 0, -1), ROBOTS["panda"].kd).a_x
+    assert plan.a_x > a_nominal
+
+
+@pytest.mark.parametrize(
+    ("point", "normal"),
+    [(PANDA_POINT, TABLE_NORMAL), ((0.4, 0.3, 0.1), TABLE_NORMAL), ((0.3, 0.1, 0.5), (-1, 0, 0))],
+)
+@pytest.mark.parametrize("criterion", ["a_x", "peak_penetration"])
+def test_panda_planner_covers_a_much_longer_search(
+    robots: dict, panda_planner: NullSpacePlanner, point, normal, criterion: str
+) -> None:
+    """Within 0.5 % of the same search with 4× the starts, 4× the seeds and 6× the ascent
+    iterations, and never worse than the best of its own 1024 projected samples."""
+    arm = robots["panda"].arm
+    plan = panda_planner.plan(point, normal, criterion=criterion)
+    longer = NullSpacePlanner.from_arm(
+        arm,
+        ROBOTS["panda"].kd,
+        starts=4096,
+        refine=64,
+        iterations=60,
+        polish=8,
+        seed=7,
+    ).plan(point, normal, criterion=criterion)
+    sign = CRITERIA[criterion]
+    assert sign * plan.criterion_value >= sign * longer.criterion_value - 0.005 * abs(
+        longer.criterion_value
+    ), (plan.criterion_value, longer.criterion_value)
+    u = -np.asarray(normal, float) / np.linalg.norm(normal)
+    kw = {"h1": 1.0, "wall_stiffness": KE, "approach_speed": V0}
+    q, err = panda_planner.project(panda_planner._starts(4096), np.asarray(point, float))
+    sampled = panda_planner.score(q[err <= 1e-9], u, criterion, kw)
+    assert sign * plan.criterion_value >= float(np.max(sampled)) - 1e-12
+
+
+def test_request_checks_name_the_field() -> None:
+    with pytest.raises(PlanningError, match="criterion"):
+        check_request_nd(PANDA_POINT, TABLE_NORMAL, "speed", 0.1, 1.0, KE, 3)
+    with pytest.raises(PlanningError, match="wall_normal must be non-zero"):
+        check_request_nd(PANDA_POINT, (0, 0, 0), "", 0.1, 1.0, KE, 3)
+    with pytest.raises(PlanningError, match="x-y plane"):
+        check_request_nd((1.0, 0.0, 0.3), (-1, 0, 0), "", 0.1, 1.0, KE, 2)
+    with pytest.raises(PlanningError, match="3-D"):
+        check_request_nd((0.5, 0.0), (0, 1), "", 0.1, 1.0, KE, 3)
+    with pytest.raises(PlanningError, match="approach_speed"):
+        check_request_nd(PANDA_POINT, TABLE_NORMAL, "", math.inf, 1.0, KE, 3)
+    point, u = check_request_nd(PANDA_POINT, (0, 0, 5.0), "", 0.1, 1.0, KE, 3)
+    np.testing.assert_allclose(u, (0, 0, -1))
+
+
+def test_unreachable_point_is_refused(panda_planner: NullSpacePlanner) -> None:
+    with pytest.raises(PlanningError, match="unreachable"):
+        panda_planner.plan((2.0, 0.0, 0.3), TABLE_NORMAL)
+
+
+def test_paper_arm_planner_is_unchanged(robots: dict) -> None:
+    """The paper's arm keeps its grid search; the n-joint planner agrees with it there."""
+    arm = robots["paper_3r"].arm
+    kd = ROBOTS["paper_3r"].kd
+    grid = SelfMotionPlanner.from_arm(arm, np.asarray(kd)).plan((2.0, 0.0), (-1.0, 0.0))
+    nd = NullSpacePlanner.from_arm(arm, kd).plan((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    assert nd.a_x == pytest.approx(grid.a_x, rel=1e-6)
