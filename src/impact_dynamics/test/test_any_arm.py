@@ -345,6 +345,7 @@ def test_request_checks_name_the_field() -> None:
     with pytest.raises(PlanningError, match="approach_speed"):
         check_request_nd(PANDA_POINT, TABLE_NORMAL, "", math.inf, 1.0, KE, 3)
     point, u = check_request_nd(PANDA_POINT, (0, 0, 5.0), "", 0.1, 1.0, KE, 3)
+    np.testing.assert_allclose(point, PANDA_POINT)
     np.testing.assert_allclose(u, (0, 0, -1))
 
 
