@@ -10,6 +10,14 @@ this module only converts messages and keeps counters.
 Run-time parameters: ``h1``, ``h2``, ``kd``, ``torque_limit`` (``ros2 param set``; invalid values
 are refused with a reason and the old value stays).
 
+Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
+``tip_frame``): joint-sized parameters then have the arm's n values and its defaults, a spatial
+arm's ``default_normal`` three. ``gravity`` (non-zero) adds gravity compensation G(θ) to the
+command. ``command_format`` = ``float64_multi_array`` publishes the torques as
+std_msgs/Float64MultiArray on ``command_topic`` (a ros2_control forward effort controller's
+``~/commands``) instead of a JointState; ``wrench_topic`` names the F/T wrench input (the force
+of the environment on the tip, world frame).
+
 Refused at the door, counted and never fed to the maths: joint states with wrong names or
 lengths, non-finite values, positions outside the URDF limits or speeds above
 ``max_joint_speed`` (``dropped_states``); wrenches that are not finite or exceed
@@ -34,6 +42,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from impact_common.guard import CallbackGuard, RateLimitedLog
 from impact_common.joint_state import InvalidMessage, JointStateReader
@@ -47,13 +56,14 @@ from impact_common.params import (
     one_of,
     positive,
 )
+from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel
 from impact_interfaces.msg import ImpactControllerState
 
 from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
 
 N_JOINTS = 3
+COMMAND_FORMATS = ("joint_state", "float64_multi_array")
 #: Largest accepted K_D entry [N m s/rad] and h1, h2: far above any useful value, low enough
 #: that no torque of the law can overflow.
 MAX_KD = 1e6
@@ -147,7 +157,26 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "wrenches with a force magnitude above this are dropped [N]",
         checks=(positive,),
     ),
-    ParamSpec("urdf_path", "", "arm URDF; empty for the paper's arm (impact_dynamics)"),
+    ParamSpec(
+        "command_format",
+        "joint_state",
+        "joint_state: sensor_msgs/JointState on command_topic (stamp = answered state); "
+        "float64_multi_array: std_msgs/Float64MultiArray of the torques (a ros2_control "
+        "forward effort controller's commands)",
+        checks=(one_of(*COMMAND_FORMATS),),
+    ),
+    ParamSpec("command_topic", "/joint_commands", "topic of the torque command"),
+    ParamSpec("wrench_topic", "/wall/wrench", "WrenchStamped of the wall's force on the tip"),
+)
+
+#: Chosen with the arm, before the other parameters (impact_common.robot_params).
+ARM_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "gravity",
+        [0.0, 0.0, 0.0],
+        "gravity in world [m/s^2]; non-zero adds gravity compensation G(q) to the command",
+        checks=(length(3), finite),
+    ),
 )
 
 
@@ -170,8 +199,22 @@ class ImpactControllerNode(Node):
 
     def __init__(self, **node_kwargs: object) -> None:
         super().__init__("impact_controller", **node_kwargs)
-        values = declare_parameters(self, PARAMETERS)
-        self.arm = ArmModel(values["urdf_path"] or None)
+        loaded, arm_values = declare_robot(self, ARM_PARAMETERS, gravity_name="gravity")
+        self.arm = loaded.arm
+        desc = loaded.description
+        values = declare_parameters(
+            self,
+            for_arm(
+                PARAMETERS,
+                loaded,
+                {
+                    "kd": (list(desc.kd), length, self.arm.n),
+                    "torque_limit": (self.arm.effort_limits.tolist(), length, self.arm.n),
+                    "default_normal": (list(desc.wall_normal), length, self.arm.m),
+                },
+            ),
+        )
+        values.update(arm_values)
         self.law = ImpactControlLaw(
             self.arm,
             kd=values["kd"],
@@ -203,10 +246,7 @@ class ImpactControllerNode(Node):
         self._log = RateLimitedLog(self.get_logger())
         self.state_timeout = float(values["state_timeout"])
         n = math.hypot(*values["default_normal"])
-        self.normal: tuple[float, float] = (
-            values["default_normal"][0] / n,
-            values["default_normal"][1] / n,
-        )
+        self.normal: tuple[float, ...] = tuple(v / n for v in values["default_normal"])
         self.in_contact = False
         self.commands_sent = 0
         self.dropped_states = 0
@@ -226,7 +266,13 @@ class ImpactControllerNode(Node):
         self.add_post_set_parameters_callback(
             self.guard.call("parameters", self._apply_parameters)
         )
-        self.command_pub = self.create_publisher(JointState, "/joint_commands", OUTPUT_QOS)
+        self._multi_array = values["command_format"] == "float64_multi_array"
+        self._multi_msg = Float64MultiArray()
+        self.command_pub = self.create_publisher(
+            Float64MultiArray if self._multi_array else JointState,
+            values["command_topic"],
+            OUTPUT_QOS,
+        )
         self.state_pub = self.create_publisher(
             ImpactControllerState, "/impact_controller/state", OUTPUT_QOS
         )
@@ -242,7 +288,7 @@ class ImpactControllerNode(Node):
             enable_rosout=False,
         )
         self._wrench_sub = self._wrench_node.create_subscription(
-            WrenchStamped, "/wall/wrench", self._on_wrench, INPUT_QOS
+            WrenchStamped, values["wrench_topic"], self._on_wrench, INPUT_QOS
         )
         self.create_subscription(
             JointState,
@@ -282,7 +328,10 @@ class ImpactControllerNode(Node):
             )
             return
         self.in_contact = self.gate.in_contact(magnitude)
-        if self.in_contact:
+        if self.in_contact and self.arm.m == 3:
+            if magnitude > 1e-12:
+                self.normal = (fx / magnitude, fy / magnitude, fz / magnitude)
+        elif self.in_contact:
             axes = (fx, fy, fz)
             n0, n1 = axes[self._axes[0]], axes[self._axes[1]]
             norm = math.hypot(n0, n1)
@@ -338,7 +387,7 @@ class ImpactControllerNode(Node):
         command = self._command
         command.header.stamp = stamp
         command.effort = array("d", out.tau_command) if active else self._zero
-        self.command_pub.publish(command)
+        self._send(command)
         self.commands_sent += 1
         self.last_output = out
         self._publish_state(stamp, out, active, time.perf_counter() - received)
@@ -350,9 +399,17 @@ class ImpactControllerNode(Node):
         command = self._command
         command.header.stamp = msg.header.stamp
         command.effort = self._zero
-        self.command_pub.publish(command)
+        self._send(command)
         self.commands_sent += 1
         self._publish_state(msg.header.stamp, None, False, 0.0, f"{STATUS_ERROR}: {reason}")
+
+    def _send(self, command: JointState) -> None:
+        """Publish the command in the configured ``command_format``."""
+        if self._multi_array:
+            self._multi_msg.data = command.effort
+            self.command_pub.publish(self._multi_msg)
+        else:
+            self.command_pub.publish(command)
 
     def _publish_state(
         self,
@@ -379,7 +436,8 @@ class ImpactControllerNode(Node):
             state.damped_pseudoinverse = out.damped
             normal = state.contact_normal
             normal3 = [0.0, 0.0, 0.0]
-            normal3[self._axes[0]], normal3[self._axes[1]] = out.normal
+            for axis, value in zip(self._axes, out.normal, strict=True):
+                normal3[axis] = value
             normal.x, normal.y, normal.z = normal3
             # exactly singular: cond = inf; publish the largest finite float, never inf/NaN
             cond = out.condition
@@ -421,7 +479,7 @@ class ImpactControllerNode(Node):
         # keeps the stamp of the last answered state (0 before any): a stamp of the node's clock
         # (wall time unless use_sim_time) lies in the simulator's future and was dropped there
         command.effort = self._zero
-        self.command_pub.publish(command)
+        self._send(command)
         self.commands_sent += 1
         self._publish_state(command.header.stamp, None, False, 0.0)
         self.get_logger().warning(

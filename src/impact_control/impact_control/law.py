@@ -11,6 +11,12 @@ One call of :meth:`ImpactControlLaw.compute` is one 1 kHz control cycle:
    (:func:`impact_dynamics.saturation.saturate_net_first`);
 4. diagnostics: a_x and the effective masses along the impact direction u = −n.
 
+A spatial arm (three task axes, e.g. the Panda) takes the same law with the 3-D position
+Jacobian of the tip and a 3-D normal (:func:`impact_dynamics.damping_nd.damping_cycle`); a
+planar arm keeps the closed form on two axes. When the arm model has gravity, the command also
+carries the gravity torque G(θ) (compensation); the damping torque is then saturated within
+what the limits leave beside |G|.
+
 :class:`ContactGate` decides when the law is applied (``activation`` = ``on_contact`` or
 ``always``).
 """
@@ -27,6 +33,7 @@ import pinocchio as pin
 
 from impact_dynamics import ArmModel
 from impact_dynamics.closed_form_2d import damping_cycle_2d
+from impact_dynamics.damping_nd import damping_cycle
 from impact_dynamics.operational import SINGULAR_CONDITION
 from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
 
@@ -57,7 +64,7 @@ class ControlOutput(NamedTuple):
     tau_null: tuple[float, ...]
     tau_command: tuple[float, ...]
     saturation: SaturatedTorque
-    normal: tuple[float, float]
+    normal: tuple[float, ...]
     a_x: float
     effective_mass: float
     effective_mass_locked: float
@@ -98,8 +105,8 @@ def check_gains(
 class ImpactControlLaw:
     """Net/null-scaled joint damping with net-first saturation (eqs. 16–20).
 
-    Not thread-safe (it owns the arm's Pinocchio scratch data). The arm's task must be 2-D
-    (the paper's planar arm).
+    Not thread-safe (it owns the arm's Pinocchio scratch data). The arm's task is 2-D (a planar
+    arm, the closed form) or 3-D (a spatial arm).
 
     Args:
         arm: the arm model; its ``data`` is used as scratch.
@@ -109,7 +116,7 @@ class ImpactControlLaw:
         max_condition: cond(J H⁻¹ Jᵀ) above which the damped pseudoinverse is used.
 
     Raises:
-        ValueError: invalid gains or an arm whose task is not 2-D.
+        ValueError: invalid gains or an arm whose task is neither 2-D nor 3-D.
     """
 
     def __init__(
@@ -122,9 +129,11 @@ class ImpactControlLaw:
         torque_limit: Sequence[float] | None = None,
         max_condition: float = SINGULAR_CONDITION,
     ) -> None:
-        if arm.m != 2:
-            raise ValueError(f"the closed-form law needs a 2-D task, the arm has {arm.m} axes")
+        if arm.m not in (2, 3):
+            raise ValueError(f"the law needs a 2-D or 3-D task, the arm has {arm.m} axes")
         self.arm = arm
+        self._spatial = arm.m == 3
+        self.gravity_compensation = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         self.n = arm.n
         self.max_condition = float(max_condition)
         self._model = arm.model
@@ -166,7 +175,7 @@ class ImpactControlLaw:
         self,
         q: np.ndarray,
         dq: Sequence[float],
-        normal: tuple[float, float] = DEFAULT_NORMAL,
+        normal: tuple[float, ...] = DEFAULT_NORMAL,
     ) -> ControlOutput:
         """One control cycle at θ = ``q`` [rad], θ̇ = ``dq`` [rad/s].
 
@@ -179,6 +188,8 @@ class ImpactControlLaw:
             the saturated command and diagnostics; never NaN for finite inputs.
         """
         start = time.perf_counter()
+        if self._spatial or self.gravity_compensation:
+            return self._compute_nd(q, dq, normal, start)
         model, data = self._model, self._data
         H_inv = pin.computeMinverse(model, data, q).tolist()
         J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
@@ -200,6 +211,66 @@ class ImpactControlLaw:
             sat.command,
             sat,
             normal,
+            cycle.a_x,
+            cycle.effective_mass,
+            cycle.effective_mass_locked,
+            cycle.condition,
+            cycle.damped,
+            time.perf_counter() - start,
+        )
+
+    def _compute_nd(
+        self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...], start: float
+    ) -> ControlOutput:
+        """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation."""
+        model, data = self._model, self._data
+        H_inv = pin.computeMinverse(model, data, q)
+        H_inv = np.triu(H_inv) + np.triu(H_inv, 1).T
+        J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
+        J = J6[list(self._rows)]
+        u = -np.asarray(normal, dtype=float)
+        if self._spatial:
+            cycle = damping_cycle(
+                J,
+                H_inv,
+                np.asarray(self.kd),
+                np.asarray(dq, dtype=float),
+                self.h1,
+                self.h2,
+                u,
+                max_condition=self.max_condition,
+            )
+        else:
+            cycle = damping_cycle_2d(
+                (J[0].tolist(), J[1].tolist()),
+                H_inv.tolist(),
+                self.kd,
+                dq,
+                self.h1,
+                self.h2,
+                (u[0], u[1]),
+                max_condition=self.max_condition,
+            )
+        limits = self.torque_limit
+        if self.gravity_compensation:
+            gravity = pin.computeGeneralizedGravity(model, data, q).tolist()
+            # the damping gets what the limits leave beside the gravity torque
+            limits = tuple(
+                max(lim - abs(g), 1e-9 * lim) for lim, g in zip(limits, gravity, strict=True)
+            )
+        sat = saturate_net_first(cycle.net, cycle.null, limits)
+        command = sat.command
+        if self.gravity_compensation:
+            command = tuple(
+                min(lim, max(-lim, c + g))
+                for c, g, lim in zip(command, gravity, self.torque_limit, strict=True)
+            )
+        return ControlOutput(
+            sat.net,
+            sat.null,
+            command,
+            sat,
+            tuple(normal),
             cycle.a_x,
             cycle.effective_mass,
             cycle.effective_mass_locked,

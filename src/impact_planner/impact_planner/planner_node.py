@@ -6,6 +6,12 @@ net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/r
 is :class:`impact_dynamics.self_motion.SelfMotionPlanner`; this module only declares parameters
 and converts messages.
 
+Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
+``tip_frame``): a planar 3R chain keeps the paper's grid search; any other arm is searched by
+:class:`impact_dynamics.null_space.NullSpacePlanner` (many starts, ascent along the null space),
+whose answer also says how many distinct local optima it found (``local_optima``). ``kd`` then
+has the arm's n values (default: the robot's).
+
 Several clients may call at once: the request queue is deep and the executable answers them in
 turn (see :func:`main`). The service sits in a reentrant callback group and the planner is
 immutable (no shared Pinocchio data), so a multi-threaded executor, as a test uses, also works
@@ -25,15 +31,27 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from impact_common.guard import CallbackGuard
-from impact_common.params import Check, ParamSpec, at_most, declare_parameters, length, positive
+from impact_common.params import (
+    Check,
+    ParameterConfigError,
+    ParamSpec,
+    at_most,
+    declare_parameters,
+    length,
+    positive,
+)
+from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel
+from impact_dynamics.null_space import DEFAULT_STARTS, NullSpacePlanner
+from impact_dynamics.robots import LoadedRobot
 from impact_dynamics.self_motion import (
     DEFAULT_CANDIDATES,
     DEFAULT_SAMPLES,
     DEFAULT_TOLERANCE,
     PLANNING_MAX_CONDITION,
     ImpactPlan,
+    PlanarChainDynamics,
     PlanningError,
     SelfMotionPlanner,
 )
@@ -120,6 +138,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         read_only=False,
         checks=(_greater_than(1.0),),
     ),
+    ParamSpec(
+        "starts",
+        DEFAULT_STARTS,
+        "n-joint planner (any arm but a planar 3R): starts of the many-start search",
+        read_only=False,
+        checks=(_at_least(1), at_most(100000)),
+    ),
 )
 
 
@@ -137,8 +162,17 @@ class ImpactPlannerNode(Node):
 
     def __init__(self, arm: ArmModel | None = None, **node_kwargs: Any) -> None:
         super().__init__("impact_planner", **node_kwargs)
-        self._values = declare_parameters(self, PARAMETERS)
-        self._arm = arm if arm is not None else ArmModel()
+        loaded, _ = declare_robot(self)
+        if arm is not None:  # an arm given by the caller replaces the robot's
+            loaded = LoadedRobot(
+                arm, loaded.description, custom=arm.urdf_path != loaded.arm.urdf_path
+            )
+        self._loaded = loaded
+        self._arm = loaded.arm
+        self._values = declare_parameters(
+            self,
+            for_arm(PARAMETERS, loaded, {"kd": (list(self._default_kd()), length, self._arm.n)}),
+        )
         self._joint_names = list(self._arm.joint_names)
         self._planner = self._build_planner(self._values)
         self.guard = CallbackGuard(self.get_logger())
@@ -159,7 +193,27 @@ class ImpactPlannerNode(Node):
         )
 
     # --- parameters ------------------------------------------------------------------------
-    def _build_planner(self, values: dict[str, Any]) -> SelfMotionPlanner:
+    def _default_kd(self) -> tuple[float, ...]:
+        kd = self._loaded.description.kd
+        return kd if len(kd) == self._arm.n else (100.0,) * self._arm.n
+
+    def _build_planner(self, values: dict[str, Any]) -> SelfMotionPlanner | NullSpacePlanner:
+        try:
+            return self._build_planner_for_arm(values)
+        except ValueError as exc:
+            raise ParameterConfigError(f"invalid parameters: {exc}") from exc
+
+    def _build_planner_for_arm(
+        self, values: dict[str, Any]
+    ) -> SelfMotionPlanner | NullSpacePlanner:
+        if not _is_planar_3r(self._arm):
+            return NullSpacePlanner.from_arm(
+                self._arm,
+                np.asarray(values["kd"], dtype=float),
+                nominal=np.asarray(self._loaded.description.nominal_q),
+                starts=int(values["starts"]),
+                max_condition=float(values["max_condition"]),
+            )
         return SelfMotionPlanner.from_arm(
             self._arm,
             np.asarray(values["kd"], dtype=float),
@@ -175,13 +229,21 @@ class ImpactPlannerNode(Node):
         for param in params:
             if param.name in values:
                 values[param.name] = param.value
-        planner = replace(
-            self._planner,
-            kd=tuple(float(k) for k in values["kd"]),
-            samples=int(values["samples"]),
-            tolerance=float(values["tolerance"]),
-            max_condition=float(values["max_condition"]),
-        )
+        if isinstance(self._planner, NullSpacePlanner):
+            planner = replace(
+                self._planner,
+                kd=tuple(float(k) for k in values["kd"]),
+                starts=int(values["starts"]),
+                max_condition=float(values["max_condition"]),
+            )
+        else:
+            planner = replace(
+                self._planner,
+                kd=tuple(float(k) for k in values["kd"]),
+                samples=int(values["samples"]),
+                tolerance=float(values["tolerance"]),
+                max_condition=float(values["max_condition"]),
+            )
         # two attribute stores; a concurrent call sees either the old or the new planner
         self._planner, self._values = planner, values
 
@@ -219,6 +281,13 @@ class ImpactPlannerNode(Node):
             f"best {plan.criterion} = {plan.criterion_value:.6g} on branch {plan.branch:+d} "
             f"at last-link angle {plan.link_angle:.6f} rad"
         )
+        local_optima = getattr(plan, "local_optima", 0)
+        if local_optima:
+            response.message = (
+                f"best {plan.criterion} = {plan.criterion_value:.6g} among {local_optima} "
+                f"distinct local optima found from {plan.starts} starts on the contact point"
+            )
+            response.local_optima = local_optima
         state = response.configuration
         state.header.stamp = self.get_clock().now().to_msg()
         state.name = self._joint_names
@@ -245,6 +314,14 @@ class ImpactPlannerNode(Node):
             response.sweep_k_x_over_m_x = sweep.k_x_over_m_x.tolist()
             response.sweep_effective_mass = sweep.effective_mass.tolist()
             response.sweep_predicted_penetration = sweep.peak_penetration.tolist()
+
+
+def _is_planar_3r(arm: ArmModel) -> bool:
+    """True when ``arm`` is a planar chain of three revolute z joints (the paper's search)."""
+    try:
+        return PlanarChainDynamics.from_arm(arm).n == 3
+    except ValueError:
+        return False
 
 
 def _or_default(value: float, default: float) -> float:

@@ -1,9 +1,10 @@
 """Contact models of the spring wall (paper Section 3.2: the environment is a spring).
 
-The wall is a line in the arm's plane through ``point`` with outward unit normal n (toward the
-arm). With the tip at p, the penetration is x = (p_wall − p)·n [m], positive inside the wall, and
-its rate ẋ = −n·ṗ [m/s] is positive moving into the wall. The wall pushes the tip with F = f n,
-f ≥ 0 [N] (unilateral, frictionless):
+The wall is a line in the arm's plane (2-D point and normal, a planar arm) or a plane in space
+(3-D point and normal, a spatial arm such as the Panda's table) through ``point`` with outward
+unit normal n (toward the arm). With the tip at p, the penetration is x = (p_wall − p)·n [m],
+positive inside the wall, and its rate ẋ = −n·ṗ [m/s] is positive moving into the wall. The
+wall pushes the tip with F = f n, f ≥ 0 [N] (unilateral, frictionless):
 
 - ``ideal_spring`` (the paper's wall): f = K_e x for x > 0, else 0;
 - ``kelvin_voigt``: f = max(K_e x + D ẋ, 0) for x > 0 (spring and damper, never pulling);
@@ -30,23 +31,24 @@ ACCURATE_OMEGA_STEP = 0.5
 MAX_WALL_COORDINATE = 1e6
 
 
-def _unit_normal(normal: Sequence[float]) -> tuple[float, float]:
+def _unit_normal(normal: Sequence[float]) -> tuple[float, ...]:
     n = np.asarray(normal, dtype=float)
-    if n.shape != (2,) or not np.all(np.isfinite(n)):
-        raise ValueError(f"wall normal must be 2 finite numbers, got {list(normal)!r}")
-    norm = float(math.hypot(n[0], n[1]))
+    if n.shape not in ((2,), (3,)) or not np.all(np.isfinite(n)):
+        raise ValueError(f"wall normal must be 2 or 3 finite numbers, got {list(normal)!r}")
+    norm = float(math.hypot(*n))
     if norm < 1e-9:
         raise ValueError(f"wall normal must be non-zero, got {n.tolist()}")
-    return float(n[0] / norm), float(n[1] / norm)
+    return tuple(float(v / norm) for v in n)
 
 
 @dataclass(frozen=True)
 class Wall:
-    """A spring wall in the task plane.
+    """A spring wall in the task space: a line of the plane (2-D) or a plane in space (3-D).
 
     Attributes:
-        point: a point on the wall surface (x, y) [m].
-        normal: outward unit normal (toward the arm); normalised on construction.
+        point: a point on the wall surface, (x, y) or (x, y, z) [m].
+        normal: outward unit normal (toward the arm), as many components as ``point``;
+            normalised on construction.
         stiffness: K_e [N/m], > 0.
         model: one of :data:`CONTACT_MODELS`.
         damping: D [N s/m] of ``kelvin_voigt``, ≥ 0.
@@ -56,8 +58,8 @@ class Wall:
         ValueError: any value out of range or non-finite.
     """
 
-    point: tuple[float, float]
-    normal: tuple[float, float]
+    point: tuple[float, ...]
+    normal: tuple[float, ...]
     stiffness: float = 1e5
     model: str = "ideal_spring"
     damping: float = 0.0
@@ -65,14 +67,21 @@ class Wall:
 
     def __post_init__(self) -> None:
         point = tuple(float(v) for v in self.point)
-        if len(point) != 2 or not all(math.isfinite(v) for v in point):
-            raise ValueError(f"wall point must be 2 finite numbers, got {list(self.point)!r}")
+        if len(point) not in (2, 3) or not all(math.isfinite(v) for v in point):
+            raise ValueError(
+                f"wall point must be 2 or 3 finite numbers, got {list(self.point)!r}"
+            )
         if max(abs(v) for v in point) > MAX_WALL_COORDINATE:
             raise ValueError(
                 f"wall point {list(point)!r} m is outside ±{MAX_WALL_COORDINATE:g} m"
             )
         object.__setattr__(self, "point", point)
         object.__setattr__(self, "normal", _unit_normal(self.normal))
+        if len(self.normal) != len(point):
+            raise ValueError(
+                f"wall point and normal need the same number of components, got {len(point)} "
+                f"and {len(self.normal)}"
+            )
         if not (math.isfinite(self.stiffness) and self.stiffness > 0):
             raise ValueError(f"wall stiffness must be finite and > 0, got {self.stiffness!r}")
         if self.model not in CONTACT_MODELS:
@@ -91,11 +100,15 @@ class Wall:
 
     def penetration(self, tip: Sequence[float]) -> float:
         """x = (p_wall − p_tip)·n [m], > 0 inside the wall."""
+        if len(self.normal) == 3:
+            return sum(n * (w - p) for n, w, p in zip(self.normal, self.point, tip, strict=True))
         n0, n1 = self.normal
         return n0 * (self.point[0] - tip[0]) + n1 * (self.point[1] - tip[1])
 
     def penetration_rate(self, tip_velocity: Sequence[float]) -> float:
         """ẋ = −n·ṗ_tip [m/s], > 0 moving into the wall."""
+        if len(self.normal) == 3:
+            return -sum(n * v for n, v in zip(self.normal, tip_velocity, strict=True))
         return -(self.normal[0] * tip_velocity[0] + self.normal[1] * tip_velocity[1])
 
     def force(self, x: float, x_rate: float = 0.0) -> float:

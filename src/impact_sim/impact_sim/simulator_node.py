@@ -24,6 +24,13 @@ Modes:
   ``realtime_priority`` > 0 puts the thread running the timer under SCHED_FIFO (opt-in).
 - ``lockstep``: state k is published, the command stamped with state k triggers the step; with
   no such command within ``lockstep_timeout`` (wall clock) the step is taken with zero torque.
+
+Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
+``tip_frame``): ``initial_position_deg`` then has the arm's n values (default: its nominal
+configuration), and a spatial arm's ``wall_point`` / ``wall_normal`` three (a plane of any point
+and normal; default: the robot's, the Panda's table at (0.5, 0, 0.2) m facing +z). Messages keep
+their fields: for a spatial arm the tip, wall point and normal and the wrench carry z too, and a
+reset may move the wall to any 3-D plane.
 """
 
 from __future__ import annotations
@@ -56,8 +63,9 @@ from impact_common.params import (
     one_of,
     positive,
 )
+from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel, inverse_task_mass
+from impact_dynamics import inverse_task_mass
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
@@ -116,7 +124,6 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "hunt_crossley d [s/m]: f = K x (1 + d x_dot)",
         checks=(non_negative,),
     ),
-    ParamSpec("gravity", [0.0, 0.0, 0.0], "gravity in world [m/s^2]", checks=(length(3), finite)),
     ParamSpec("publish_period", 1e-3, "publish period [s] (sim time)", checks=(positive,)),
     ParamSpec("substep", 1e-4, "RK4 step [s]; divides publish_period", checks=(positive,)),
     ParamSpec("mode", "realtime", "realtime | lockstep", checks=(one_of(*MODES),)),
@@ -152,7 +159,6 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "limits (10 rad/s for the paper's arm), 50 rad/s where the URDF gives none",
         checks=(non_negative,),
     ),
-    ParamSpec("urdf_path", "", "URDF of the arm (empty: the installed config/arm.urdf)"),
     ParamSpec(
         "realtime_priority",
         0,
@@ -166,6 +172,12 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "realtime: log the achieved rate every this many wall s",
         checks=(positive,),
     ),
+)
+
+
+#: Chosen with the arm, before the other parameters (impact_common.robot_params).
+ARM_PARAMETERS: tuple[ParamSpec, ...] = (
+    ParamSpec("gravity", [0.0, 0.0, 0.0], "gravity in world [m/s^2]", checks=(length(3), finite)),
 )
 
 
@@ -186,10 +198,25 @@ class SimulatorNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("impact_sim", **node_kwargs)
-        p = declare_parameters(self, PARAMETERS)
+        loaded, arm_values = declare_robot(self, ARM_PARAMETERS, gravity_name="gravity")
+        desc = loaded.description
+        n, m = loaded.arm.n, loaded.arm.m
+        p = declare_parameters(
+            self,
+            for_arm(
+                PARAMETERS,
+                loaded,
+                {
+                    "initial_position_deg": ([math.degrees(v) for v in desc.nominal_q], length, n),
+                    "wall_point": (list(desc.wall_point), length, m),
+                    "wall_normal": (list(desc.wall_normal), length, m),
+                },
+            ),
+        )
+        p.update(arm_values)
         try:
             substeps_per_period(p["publish_period"], p["substep"])
-            self._arm = ArmModel(p["urdf_path"] or None, gravity=p["gravity"])
+            self._arm = loaded.arm
             wall = Wall(
                 point=tuple(p["wall_point"]),
                 normal=tuple(p["wall_normal"]),
@@ -326,17 +353,27 @@ class SimulatorNode(Node):
         joints.effort = array("d", s.tau.tolist())
         wrench = self._msg_wrench
         wrench.header.stamp = stamp
-        wrench.wrench.force.x, wrench.wrench.force.y = r.force
+        if len(r.force) == 3:  # a spatial arm
+            force = wrench.wrench.force
+            force.x, force.y, force.z = r.force
+        else:
+            wrench.wrench.force.x, wrench.wrench.force.y = r.force
         contact = self._msg_contact
         contact.header.stamp = stamp
         contact.in_contact = r.in_contact
         contact.penetration = r.penetration
         contact.normal_velocity = r.normal_velocity
         contact.normal_force = r.normal_force
-        contact.tip.x, contact.tip.y = r.tip
         wall = s.wall
-        contact.wall_point.x, contact.wall_point.y = wall.point
-        contact.wall_normal.x, contact.wall_normal.y = wall.normal
+        if len(r.tip) == 3:
+            tip, point, normal = contact.tip, contact.wall_point, contact.wall_normal
+            tip.x, tip.y, tip.z = r.tip
+            point.x, point.y, point.z = wall.point
+            normal.x, normal.y, normal.z = wall.normal
+        else:
+            contact.tip.x, contact.tip.y = r.tip
+            contact.wall_point.x, contact.wall_point.y = wall.point
+            contact.wall_normal.x, contact.wall_normal.y = wall.normal
         contact.wall_stiffness = wall.stiffness
         contact.diverged = s.diverged
         contact.status = s.status
@@ -473,11 +510,14 @@ class SimulatorNode(Node):
                 ]
                 if not all(math.isfinite(v) for v in values):
                     raise ValueError(f"wall point and normal must be finite, got {values}")
-                if abs(normal.z) > 1e-9 * max(1.0, math.hypot(normal.x, normal.y)):
+                if self._arm.m == 3:  # a spatial arm: any plane
+                    wall = wall.moved(tuple(values[:3]), tuple(values[3:]))
+                elif abs(normal.z) > 1e-9 * max(1.0, math.hypot(normal.x, normal.y)):
                     raise ValueError(f"wall normal must lie in the arm's plane (z = {normal.z})")
-                wall = wall.moved(
-                    (request.wall_point.x, request.wall_point.y), (normal.x, normal.y)
-                )
+                else:
+                    wall = wall.moved(
+                        (request.wall_point.x, request.wall_point.y), (normal.x, normal.y)
+                    )
             state = request.state
             q = (
                 self._initial_q

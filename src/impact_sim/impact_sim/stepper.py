@@ -15,7 +15,9 @@ arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
 reused argument arrays; on vectors of three, every numpy operation costs more than its
 arithmetic (the profile of the numpy version: ≈ 45 % stage arithmetic, 25 % ``aba``, 15 % tip
 kinematics). Any other arm uses the numpy version (:meth:`Stepper.acceleration` with RK4 on
-arrays), which is also the reference the tests compare the float version with.
+arrays), which is also the reference the tests compare the float version with. A spatial arm
+(three task axes, e.g. the Panda) meets a plane wall of any point and normal in 3-D; gravity
+(the arm model's) enters ``aba`` and :meth:`Stepper.energy`.
 """
 
 from __future__ import annotations
@@ -45,20 +47,20 @@ class ContactReading:
     """What a force sensor and the joint encoders of the real robot would show at one instant.
 
     Attributes:
-        tip: tip position (x, y) [m].
-        tip_velocity: tip velocity (x, y) [m/s].
+        tip: tip position in the task axes, (x, y) or (x, y, z) [m].
+        tip_velocity: tip velocity in the task axes [m/s].
         penetration: x [m], > 0 inside the wall.
         normal_velocity: ẋ [m/s], > 0 moving into the wall.
         normal_force: f ≥ 0 [N], the push along n.
-        force: the wall's force on the tip f n (x, y) [N].
+        force: the wall's force on the tip f n in the task axes [N].
     """
 
-    tip: tuple[float, float]
-    tip_velocity: tuple[float, float]
+    tip: tuple[float, ...]
+    tip_velocity: tuple[float, ...]
     penetration: float
     normal_velocity: float
     normal_force: float
-    force: tuple[float, float]
+    force: tuple[float, ...]
 
     @property
     def in_contact(self) -> bool:
@@ -107,8 +109,8 @@ class Stepper:
         max_penetration: float = 0.05,
         closed_form: bool = True,
     ) -> None:
-        if arm.m != 2:
-            raise ValueError("the wall lives in a plane: the arm needs two task axes")
+        if arm.m not in (2, 3):
+            raise ValueError("the arm needs two (planar) or three (spatial) task axes")
         if not (math.isfinite(max_penetration) and max_penetration > 0):
             raise ValueError(f"max_penetration must be > 0, got {max_penetration!r}")
         self.arm = arm
@@ -119,7 +121,9 @@ class Stepper:
         self._model = arm.model
         self._data = arm.data
         self._frame = arm.tip_frame_id
-        self._ax0, self._ax1 = arm.task_axes
+        self._axes = list(arm.task_axes)
+        self._ax0, self._ax1 = arm.task_axes[:2]
+        self._gravity = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         self._planar: PlanarTip3R | None = None
         if closed_form:
             with contextlib.suppress(ValueError):  # not a planar 3R chain: the numpy version
@@ -149,9 +153,15 @@ class Stepper:
 
     @wall.setter
     def wall(self, wall: Wall) -> None:
+        if len(wall.normal) != self.arm.m:
+            raise ValueError(
+                f"a {len(wall.normal)}-D wall for an arm with {self.arm.m} task axes"
+            )
         self._wall = wall
-        self._w0, self._w1 = wall.point
-        self._n0, self._n1 = wall.normal
+        self._w0, self._w1 = wall.point[:2]
+        self._n0, self._n1 = wall.normal[:2]
+        self._wall_point = np.asarray(wall.point)
+        self._wall_normal = np.asarray(wall.normal)
         self._uses_rate = wall.uses_rate
 
     @property
@@ -178,6 +188,15 @@ class Stepper:
         model, data, frame = self._model, self._data, self._frame
         pin.forwardKinematics(model, data, q)
         p = pin.updateFramePlacement(model, data, frame).translation
+        if self.arm.m == 3:  # a spatial arm against a plane: the same with three components
+            normal = self._wall_normal
+            x = float(normal @ (self._wall_point - p))
+            if x <= 0.0:
+                return pin.aba(model, data, q, dq, tau)
+            J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+            Jn = normal @ J[:3]
+            x_rate = -float(Jn @ dq) if self._uses_rate else 0.0
+            return pin.aba(model, data, q, dq, tau + self._wall.force(x, x_rate) * Jn)
         n0, n1 = self._n0, self._n1
         x = n0 * (self._w0 - p[self._ax0]) + n1 * (self._w1 - p[self._ax1])
         if x <= 0.0:
@@ -283,9 +302,11 @@ class Stepper:
         self.q, self.dq, self.tau = q, dq, tau
 
     # --- measurements ---------------------------------------------------------------------
-    def _tip(self, q: np.ndarray) -> tuple[float, float]:
+    def _tip(self, q: np.ndarray) -> tuple[float, ...]:
         pin.forwardKinematics(self._model, self._data, q)
         p = pin.updateFramePlacement(self._model, self._data, self._frame).translation
+        if self.arm.m == 3:
+            return float(p[0]), float(p[1]), float(p[2])
         return float(p[self._ax0]), float(p[self._ax1])
 
     def reading(self) -> ContactReading:
@@ -294,8 +315,12 @@ class Stepper:
             self._model, self._data, self.q, self._frame, pin.LOCAL_WORLD_ALIGNED
         )
         p = self._data.oMf[self._frame].translation
-        tip = (float(p[self._ax0]), float(p[self._ax1]))
-        v = (float(J[self._ax0] @ self.dq), float(J[self._ax1] @ self.dq))
+        if self.arm.m == 3:
+            tip = tuple(float(v) for v in p)
+            v = tuple((J[:3] @ self.dq).tolist())
+        else:
+            tip = (float(p[self._ax0]), float(p[self._ax1]))
+            v = (float(J[self._ax0] @ self.dq), float(J[self._ax1] @ self.dq))
         wall = self._wall
         x = wall.penetration(tip)
         x_rate = wall.penetration_rate(v)
@@ -306,13 +331,17 @@ class Stepper:
             penetration=x,
             normal_velocity=x_rate,
             normal_force=f,
-            force=(f * wall.normal[0], f * wall.normal[1]),
+            force=tuple(f * c for c in wall.normal),
         )
 
     def energy(self) -> float:
-        """Kinetic energy ½ θ̇ᵀHθ̇ plus the wall spring's ½ K_e x² [J] (zero gravity assumed)."""
+        """Kinetic energy ½ θ̇ᵀHθ̇ plus the wall spring's ½ K_e x² [J], plus the potential
+        energy of gravity when the arm model has gravity."""
         x = self._wall.penetration(self._tip(self.q))
-        return self.arm.kinetic_energy(self.q, self.dq) + self._wall.potential_energy(x)
+        energy = self.arm.kinetic_energy(self.q, self.dq) + self._wall.potential_energy(x)
+        if self._gravity:
+            energy += float(pin.computePotentialEnergy(self._model, self._data, self.q))
+        return energy
 
 
 # --- reset ---------------------------------------------------------------------------------
