@@ -13,6 +13,12 @@ and radians. Modules:
   held over each control period, exact by the matrix exponential) and the stability limit of
   the sampled loop;
 - :mod:`.hermite`: cubic Hermite peaks and zero crossings between samples of a value and rate.
+- :mod:`.robots`: the arms known by name (``paper_3r``, ``planar_4r``, ``panda``) and loading;
+- :mod:`.serial_chain`: H and J of any revolute chain, batched over configurations;
+- :mod:`.task_indices`: the indices of eqs. 15, 33–37 for a 2-D or 3-D task, n joints;
+- :mod:`.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
+- :mod:`.null_space`: the impact planner for any serial arm (many-start search of the
+  self-motion along the null space).
 """
 
 from . import paper
