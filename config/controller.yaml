@@ -3,6 +3,8 @@
 # values (negative, non-finite, wrong length) are refused with a reason and the old value stays.
 impact_controller:
   ros__parameters:
+    robot: paper_3r                    # paper_3r | planar_4r | panda
+    tip_frame: ""                      # empty: the robot's own (tip, panda_hand_tcp)
     kd: [200.0, 150.0, 100.0]            # K_D diagonal [N m s/rad] (Table 1), > 0
     h1: 1.0                              # net damping scale (eq. 18), >= 0
     h2: 1.0                              # null damping scale (eq. 19), >= 0
@@ -19,3 +21,7 @@ impact_controller:
     control_period: 0.001                # state period = torque hold, for that check [s]
     use_sim_time: false                  # true when the simulator publishes /clock
     executor: hot_loop                   # hot_loop | single_threaded (rclpy's SingleThreadedExecutor)
+    gravity: [0.0, 0.0, 0.0]             # [m/s^2] non-zero: gravity compensation G(q) in the command
+    command_format: joint_state          # joint_state | float64_multi_array (ros2_control forward effort)
+    command_topic: /joint_commands       # topic of the torque command
+    wrench_topic: /wall/wrench           # WrenchStamped of the wall's force on the tip

@@ -2,6 +2,9 @@
 # All may change at run time (`ros2 param set`); bad values are refused with a reason.
 impact_planner:
   ros__parameters:
+    robot: paper_3r                    # paper_3r | planar_4r | panda
+    tip_frame: ""                      # empty: the robot's own (tip, panda_hand_tcp)
+    urdf_path: ""                        # empty: the robot's own URDF
     kd: [200.0, 150.0, 100.0]            # K_D diagonal [N m s/rad] (Table 1)
     wall_stiffness: 100000.0             # default K_e [N/m] when a request gives 0
     approach_speed: 0.1                  # default v0 along -n [m/s] when a request gives 0
@@ -12,3 +15,4 @@ impact_planner:
     samples: 720                         # grid samples per elbow branch over a full turn of phi
     tolerance: 1.0e-6                    # refinement tolerance on the last link's angle [rad]
     max_condition: 10000.0               # cond(J H^-1 J^T) above this counts as singular
+    starts: 1024                         # n-joint planner (any arm but a planar 3R): many-start search starts

@@ -2,6 +2,8 @@
 # SI units and radians; *_deg keys are in degrees. Invalid values stop the node at start (exit 2).
 impact_sim:
   ros__parameters:
+    robot: paper_3r                              # paper_3r | planar_4r | panda
+    tip_frame: ""                                # empty: the robot's own (tip, panda_hand_tcp)
     initial_position_deg: [60.0, -60.0, -60.0]   # the paper's test configuration (Figure 4)
     approach_speed: 0.1                          # [m/s] tip speed along -n at start, net motion only
     wall_point: [2.0, 0.0]                       # [m] a point on the wall (the tip at the paper's configuration)

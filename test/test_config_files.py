@@ -12,10 +12,18 @@ from pathlib import Path
 import pytest
 import yaml
 
-from impact_control.controller_node import PARAMETERS as CONTROLLER
+from impact_common.robot_params import ROBOT_PARAMETERS
+from impact_control.controller_node import ARM_PARAMETERS as CONTROLLER_ARM
+from impact_control.controller_node import PARAMETERS as CONTROLLER_TABLE
 from impact_dynamics import paper
-from impact_planner.planner_node import PARAMETERS as PLANNER
-from impact_sim.simulator_node import PARAMETERS as SIMULATOR
+from impact_planner.planner_node import PARAMETERS as PLANNER_TABLE
+from impact_sim.simulator_node import ARM_PARAMETERS as SIMULATOR_ARM
+from impact_sim.simulator_node import PARAMETERS as SIMULATOR_TABLE
+
+# Every node declares the robot's parameters first, then its own arm-dependent ones.
+SIMULATOR = (*ROBOT_PARAMETERS, *SIMULATOR_ARM, *SIMULATOR_TABLE)
+CONTROLLER = (*ROBOT_PARAMETERS, *CONTROLLER_ARM, *CONTROLLER_TABLE)
+PLANNER = (*ROBOT_PARAMETERS, *PLANNER_TABLE)
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 TABLES = {

@@ -257,6 +257,15 @@ class ImpactPlannerNode(Node):
         ``success = false`` and "internal error: ..." and the node keeps serving."""
         self.calls += 1
         values, planner = self._values, self._planner
+        # the sampled linear model (h2, control period) is the paper arm's planner's
+        sampled = (
+            {
+                "h2": _or_default(request.h2, values["h2"]),
+                "control_period": _or_default(request.control_period, values["control_period"]),
+            }
+            if isinstance(planner, SelfMotionPlanner)
+            else {}
+        )
         try:
             plan = planner.plan(
                 (request.contact_point.x, request.contact_point.y, request.contact_point.z),
@@ -266,8 +275,7 @@ class ImpactPlannerNode(Node):
                 h1=_or_default(request.h1, values["h1"]),
                 wall_stiffness=_or_default(request.wall_stiffness, values["wall_stiffness"]),
                 return_sweep=request.return_sweep,
-                h2=_or_default(request.h2, values["h2"]),
-                control_period=_or_default(request.control_period, values["control_period"]),
+                **sampled,
             )
         except PlanningError as exc:
             self.failures += 1
@@ -322,7 +330,7 @@ class ImpactPlannerNode(Node):
 def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
     """The linear model's prediction and the stability margin at the plan's h1 (-1 for
     "none" / "no limit")."""
-    linear, stability = plan.linear, plan.stability
+    linear, stability = getattr(plan, "linear", None), getattr(plan, "stability", None)
     if linear is not None:
         response.predicted_linear_peak_penetration = linear.peak_penetration
         response.predicted_linear_time_to_peak = linear.time_of_peak
