@@ -56,6 +56,7 @@ class JobConfig:
     duration: float = 0.1
     kd: tuple[float, float, float] = (200.0, 150.0, 100.0)
     wall_stiffness: float = 1e5
+    robot: str = "paper_3r"
 
     def planned_impacts(self) -> int:
         """How many impacts the chosen experiments run (for progress)."""
@@ -371,9 +372,9 @@ class ExperimentRunner:
         pen = np.array([m.msg.penetration for m in contact])
         force = np.array([m.msg.normal_force for m in contact])
         metrics = impact_metrics(t, pen, force)
-        rows = window_rows(window)
+        rows = self.window_rows(window)
         csv_path = self.csv_dir / f"{name}.csv"
-        write_csv(csv_path, CSV_HEADER, rows)
+        write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
         run = ImpactRun(
             name=name,
@@ -395,6 +396,13 @@ class ExperimentRunner:
         self.done += 1
         self.progress(self.done, self.total, name)
         return run
+
+    #: Columns of each impact's CSV (another arm's runner has its own).
+    csv_header: tuple[str, ...] = CSV_HEADER
+
+    def window_rows(self, window: ImpactWindow) -> list[list[Any]]:
+        """The CSV rows of one impact (:func:`window_rows`)."""
+        return window_rows(window)
 
     # --- experiments --------------------------------------------------------------------
     def paper_q(self) -> np.ndarray:

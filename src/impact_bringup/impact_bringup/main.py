@@ -30,6 +30,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from impact_bringup.arm_scenario import (
+    ArmExperimentRunner,
+    arm_job_config,
+    arm_suite_overrides,
+    rename_baseline,
+    write_arm_figures,
+)
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, SuiteClient, SuiteError
 from impact_bringup.experiments import (
@@ -45,6 +52,8 @@ from impact_bringup.recording import McapRecorder
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.testing import Spinner, wait_for
 from impact_dynamics import ArmModel
+from impact_dynamics.null_space import NullSpacePlanner
+from impact_dynamics.robots import DEFAULT_ROBOT, load_robot, robot_names
 from impact_dynamics.self_motion import PlanningError, SelfMotionPlanner
 
 INCOMPLETE = "INCOMPLETE"
@@ -90,6 +99,13 @@ def _pair(text: str) -> tuple[float, float]:
     return values  # type: ignore[return-value]
 
 
+def _point(text: str) -> tuple[float, ...]:
+    values = _floats(text)
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected X,Y (a planar arm) or X,Y,Z, got {text!r}")
+    return values
+
+
 def _triple(text: str) -> tuple[float, float, float]:
     values = _floats(text)
     if len(values) != 3:
@@ -129,13 +145,25 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help=f"comma-separated subset of {','.join(EXPERIMENTS)}",
     )
     p.add_argument(
-        "--wall-point", type=_pair, default=d.wall_point, help="contact point on the wall X,Y [m]"
+        "--robot",
+        choices=robot_names(),
+        default=DEFAULT_ROBOT,
+        help="the arm: the paper's (Figs. 4-8) or another arm's scenario (panda: impacts on a "
+        "table at the planner's configurations and the nominal one)",
+    )
+    p.add_argument(
+        "--wall-point",
+        type=_point,
+        default=d.wall_point,
+        help="contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default for another "
+        "robot: its own, the Panda's table at 0.5,0,0.2)",
     )
     p.add_argument(
         "--wall-normal",
-        type=_pair,
+        type=_point,
         default=d.wall_normal,
-        help="outward wall normal (toward the arm) NX,NY",
+        help="outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; the "
+        "Panda's default: 0,0,1)",
     )
     p.add_argument(
         "--test-q-deg",
@@ -186,11 +214,27 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         p.error("h1 and h2 values must be >= 0")
     if math.hypot(*args.wall_normal) < 1e-9:
         p.error("--wall-normal must be non-zero")
+    dims = 2 if args.robot == DEFAULT_ROBOT else load_robot(args.robot).arm.m
+    for name in ("wall_point", "wall_normal"):
+        value = getattr(args, name)
+        if args.robot != DEFAULT_ROBOT and value == getattr(d, name):
+            setattr(args, name, None)  # the robot's own default
+        elif len(value) != dims:
+            p.error(f"--{name.replace('_', '-')} needs {dims} values for {args.robot}")
     return args
 
 
 def config_from_args(args: argparse.Namespace) -> JobConfig:
     """The :class:`JobConfig` the options describe."""
+    if getattr(args, "robot", DEFAULT_ROBOT) != DEFAULT_ROBOT:
+        return arm_job_config(
+            args.robot,
+            wall_point=args.wall_point,
+            wall_normal=args.wall_normal,
+            approach_speed=args.approach_speed,
+            duration=args.duration,
+            sweep_points=args.sweep_points,
+        )
     return JobConfig(
         experiments=args.experiments,
         wall_point=args.wall_point,
@@ -214,7 +258,11 @@ def unreachable_wall(config: JobConfig) -> str | None:
     outside the workspace, or one every configuration of which leaves the joint limits or is
     singular, is refused.
     """
-    planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
+    if config.robot != DEFAULT_ROBOT:
+        loaded = load_robot(config.robot)
+        planner = NullSpacePlanner.from_arm(loaded.arm, config.kd)
+    else:
+        planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
     try:
         planner.plan(
             np.asarray(config.wall_point, dtype=float),
@@ -242,6 +290,8 @@ def new_run_dir(parent: Path) -> Path:
 
 def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
     """Parameters each node gets for the job (lockstep simulator on the configured wall)."""
+    if config.robot != DEFAULT_ROBOT:
+        return arm_suite_overrides(config)
     return {
         "impact_sim": {
             "mode": "lockstep",
@@ -416,8 +466,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if refused is not None:
         print(
             f"error: the arm cannot touch the wall at --wall-point "
-            f"{config.wall_point[0]:g},{config.wall_point[1]:g} (normal "
-            f"{config.wall_normal[0]:g},{config.wall_normal[1]:g}): {refused}",
+            f"{','.join(f'{v:g}' for v in config.wall_point)} (normal "
+            f"{','.join(f'{v:g}' for v in config.wall_normal)}): {refused}",
             file=sys.stderr,
         )
         return EXIT_USAGE
@@ -453,7 +503,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     run_dir / "recording.mcap", {t: v[0] for t, v in RECORDED_TOPICS.items()}
                 )
                 (run_dir / "csv").mkdir()
-                runner = ExperimentRunner(
+                runner_class = (
+                    ExperimentRunner if config.robot == DEFAULT_ROBOT else ArmExperimentRunner
+                )
+                runner = runner_class(
                     client, recorder, run_dir / "csv", config, CheckedProgress(suite)
                 )
                 print(
@@ -488,7 +541,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             results.setdefault(run.experiment, []).append(run)
     counts = recorder.counts if recorder else {}
     skipped = runner.skipped if runner is not None else []
-    figures = write_figures(results, run_dir / "figures") if results else []
+    other_arm = config.robot != DEFAULT_ROBOT
+    if other_arm:
+        figures = write_arm_figures(results, run_dir / "figures", config.robot) if results else []
+    else:
+        figures = write_figures(results, run_dir / "figures") if results else []
     summary = write_summary(
         run_dir,
         config,
@@ -502,6 +559,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if code == 0:
         (run_dir / INCOMPLETE).unlink()
     claims = json.loads(summary.read_text())["claims"]
+    if other_arm:
+        claims = rename_baseline(claims)
     lines = table_lines(results, skipped)
     print()
     print("\n".join(lines))
@@ -509,7 +568,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for c in claims:
         print(f"  [{c['verdict']:>10s}] {c['claim']}\n               {c['evidence']}")
     if args.docs and code == 0:
-        write_docs(args.docs, run_dir, figures, lines, claims, time.monotonic() - started)
+        # another arm's copy goes beside the paper arm's, in docs/<robot>/
+        docs = args.docs / config.robot if other_arm else args.docs
+        write_docs(docs, run_dir, figures, lines, claims, time.monotonic() - started)
     print()
     status = "complete" if code == 0 else f"INCOMPLETE ({error})"
     print(f"run {status} in {time.monotonic() - started:.1f} s")

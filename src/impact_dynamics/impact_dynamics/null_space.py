@@ -81,6 +81,9 @@ INITIAL_STEP = 0.2
 MIN_STEP = 1e-7
 #: Seeds of the ascent are at least this far apart (Euclidean, joint space [rad]).
 SEED_SPACING = 0.5
+#: Distance kept from every joint limit [rad]: an impact moves the joints, and a configuration
+#: on a limit would leave it (the nodes refuse states outside the URDF limits).
+DEFAULT_LIMIT_MARGIN = 0.1
 #: End points closer than this (Euclidean, joint space [rad]) are one local optimum.
 DISTINCT_OPTIMUM = 0.1
 
@@ -145,7 +148,8 @@ class NullSpacePlanner:
         model: the arm's Pinocchio model (read only; each answer makes its own ``data``).
         tip_frame_id: the tip frame in ``model``.
         kd: diagonal of K_D [N m s/rad].
-        lower_limits, upper_limits: joint limits [rad].
+        lower_limits, upper_limits: joint limits of the search [rad]: the URDF's, moved
+            ``limit_margin`` inwards.
         nominal: an extra start (the arm's nominal configuration), or None.
         starts, refine, polish, iterations, seed: search settings (see the module).
         max_condition: configurations with cond(J H⁻¹ Jᵀ) above it count as singular.
@@ -178,8 +182,12 @@ class NullSpacePlanner:
         iterations: int = DEFAULT_ITERATIONS,
         seed: int = 0,
         max_condition: float = PLANNING_MAX_CONDITION,
+        limit_margin: float = DEFAULT_LIMIT_MARGIN,
     ) -> NullSpacePlanner:
         """Planner for ``arm`` with damping diagonal ``kd`` [N m s/rad].
+
+        The search keeps ``limit_margin`` [rad] from every joint limit (at most a quarter of
+        the joint's range).
 
         Raises:
             ValueError: not a chain of revolute joints, fewer joints than task axes, or bad
@@ -195,8 +203,12 @@ class NullSpacePlanner:
             raise ValueError("starts, refine, polish and iterations must be >= 1")
         if not max_condition > 1.0:
             raise ValueError(f"max_condition must be > 1, got {max_condition}")
+        if not (math.isfinite(limit_margin) and limit_margin >= 0.0):
+            raise ValueError(f"limit_margin must be >= 0, got {limit_margin}")
         lower = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -math.pi)
         upper = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, math.pi)
+        margin = np.minimum(limit_margin, 0.25 * (upper - lower))
+        lower, upper = lower + margin, upper - margin
         nom = None
         if nominal is not None:
             nom = tuple(float(v) for v in np.clip(np.asarray(nominal, dtype=float), lower, upper))

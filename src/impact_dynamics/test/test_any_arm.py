@@ -238,7 +238,8 @@ def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, co
         q4 = np.remainder(phi - q1 - q2 - q3 + math.pi, 2 * math.pi) - math.pi
         configurations.append(np.stack((q1, q2, q3, q4), axis=1)[ok])
     q = np.concatenate(configurations)
-    q = q[np.all((q >= arm.lower_limits) & (q <= arm.upper_limits), axis=1)]
+    margin = 0.1  # the planner's DEFAULT_LIMIT_MARGIN
+    q = q[np.all((q >= arm.lower_limits + margin) & (q <= arm.upper_limits - margin), axis=1)]
     H, J, tip = chain.kinematics_batch(q)
     np.testing.assert_allclose(tip, np.broadcast_to(point, tip.shape), atol=1e-9)
     ind = indices_batch(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
@@ -268,6 +269,8 @@ def test_4r_planner_within_half_a_percent_of_a_dense_grid(
         best = float(np.min(values))
         assert plan.criterion_value <= best * (1 + 0.005), (plan.criterion_value, best)
     assert arm.within_limits(plan.q)
+    assert np.all(plan.q >= arm.lower_limits + 0.1 - 1e-12)
+    assert np.all(plan.q <= arm.upper_limits - 0.1 + 1e-12)
     assert np.linalg.norm(arm.tip_position(plan.q) - point) <= 1e-9
     assert plan.local_optima >= 1
 
