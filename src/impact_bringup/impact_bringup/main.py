@@ -102,7 +102,9 @@ def _pair(text: str) -> tuple[float, float]:
 def _point(text: str) -> tuple[float, ...]:
     values = _floats(text)
     if len(values) not in (2, 3):
-        raise argparse.ArgumentTypeError(f"expected X,Y (a planar arm) or X,Y,Z, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected two numbers X,Y (three X,Y,Z for a spatial arm), got {text!r}"
+        )
     return values
 
 

@@ -133,6 +133,7 @@ class ImpactControlLaw:
             raise ValueError(f"the law needs a 2-D or 3-D task, the arm has {arm.m} axes")
         self.arm = arm
         self._spatial = arm.m == 3
+        self._lower = np.tril_indices(arm.n, -1)
         self.gravity_compensation = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         self.n = arm.n
         self.max_condition = float(max_condition)
@@ -224,10 +225,11 @@ class ImpactControlLaw:
     ) -> ControlOutput:
         """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation."""
         model, data = self._model, self._data
-        H_inv = pin.computeMinverse(model, data, q)
-        H_inv = np.triu(H_inv) + np.triu(H_inv, 1).T
+        H_inv = pin.computeMinverse(model, data, q)  # upper triangle filled
+        lower = self._lower
+        H_inv[lower] = H_inv.T[lower]
         J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
-        J = J6[list(self._rows)]
+        J = J6[:3] if self._spatial else J6[list(self._rows)]
         u = -np.asarray(normal, dtype=float)
         if self._spatial:
             cycle = damping_cycle(

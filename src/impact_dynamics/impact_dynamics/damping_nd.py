@@ -70,25 +70,28 @@ def damping_cycle(
     """
     B = H_inv @ J.T
     M_inv = J @ B
-    eig = np.linalg.eigvalsh(M_inv)
-    lam_min, lam_max = float(eig[0]), float(eig[-1])
-    condition = lam_max / lam_min if lam_min > 0.0 else math.inf
-    damped = not condition <= max_condition
-    floor = max(lam_max, 0.0) / max_condition
-    if damped:
-        lam2 = floor if floor > 0.0 else 1.0 / max_condition
-        M = np.linalg.inv(M_inv + lam2 * np.eye(M_inv.shape[0]))
+    if M_inv.shape == (3, 3):
+        M, condition, floor, lam_max = _inverse_sym3(M_inv.tolist(), max_condition)
     else:
-        M = np.linalg.inv(M_inv)
+        eig = np.linalg.eigvalsh(M_inv)
+        lam_min, lam_max = float(eig[0]), float(eig[-1])
+        condition = lam_max / lam_min if lam_min > 0.0 else math.inf
+        floor = max(lam_max, 0.0) / max_condition
+        if not condition <= max_condition:
+            lam2 = floor if floor > 0.0 else 1.0 / max_condition
+            M = np.linalg.inv(M_inv + lam2 * np.eye(M_inv.shape[0]))
+        else:
+            M = np.linalg.inv(M_inv)
+    damped = not condition <= max_condition
     P = B @ M  # J_H⁺, n×m
     tau = -kd * dq
     net_raw = J.T @ (P.T @ tau)
     Bu = B @ u
     Pu = P @ u
     a_x = h1 * float(Bu @ (kd * Pu))
-    u_minv_u = float(u @ M_inv @ u)
+    u_minv_u = float(u @ (J @ Bu))
     m_free = 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
-    m_locked = float(u @ M @ u)
+    m_locked = float(u @ (M @ u))
     return DampingCycle(
         tuple((h1 * net_raw).tolist()),
         tuple((h2 * (tau - net_raw)).tolist()),
@@ -98,3 +101,40 @@ def damping_cycle(
         condition,
         damped,
     )
+
+
+def _inverse_sym3(
+    m: list[list[float]], max_condition: float
+) -> tuple[np.ndarray, float, float, float]:
+    """(M⁻¹ or its damped version)⁻¹ of a symmetric 3×3 M⁻¹, in closed form on floats.
+
+    Eigenvalues by the trigonometric solution of the characteristic cubic (O. K. Smith,
+    "Eigenvalues of a symmetric 3 × 3 matrix", Comm. ACM 4(4), 1961); the inverse by the
+    adjugate. Returns (M, cond(M⁻¹), λ_max/max_condition, λ_max).
+    """
+    a, b, c = m[0]
+    d, e = m[1][1], m[1][2]
+    f = m[2][2]
+    p1 = b * b + c * c + e * e
+    q = (a + d + f) / 3.0
+    p2 = (a - q) ** 2 + (d - q) ** 2 + (f - q) ** 2 + 2.0 * p1
+    if p2 <= 0.0:
+        lam_max = lam_min = q
+    else:
+        p = math.sqrt(p2 / 6.0)
+        ba, bd, bf = (a - q) / p, (d - q) / p, (f - q) / p
+        bb, bc, be = b / p, c / p, e / p
+        r = 0.5 * (ba * (bd * bf - be * be) - bb * (bb * bf - be * bc) + bc * (bb * be - bd * bc))
+        phi = math.acos(max(-1.0, min(1.0, r))) / 3.0
+        lam_max = q + 2.0 * p * math.cos(phi)
+        lam_min = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    condition = lam_max / lam_min if lam_min > 0.0 else math.inf
+    floor = max(lam_max, 0.0) / max_condition
+    if not condition <= max_condition:
+        lam2 = floor if floor > 0.0 else 1.0 / max_condition
+        a, d, f = a + lam2, d + lam2, f + lam2
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    det = a * c00 + b * c01 + c * c02
+    M = np.array(((c00, c01, c02), (c01, c11, c12), (c02, c12, c22))) / det
+    return M, condition, floor, lam_max

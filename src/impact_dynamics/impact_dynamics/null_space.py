@@ -65,7 +65,7 @@ DEFAULT_POLISH = 4
 #: Grid values of a joint that does not move the tip (:meth:`NullSpacePlanner._free_joint_grid`).
 FREE_JOINT_SAMPLES = 72
 #: Iteration limit of one polish.
-POLISH_ITERATIONS = 100
+POLISH_ITERATIONS = 40
 #: Ascent iterations per call (an upper bound: converged starts stop earlier).
 DEFAULT_ITERATIONS = 10
 #: Tip error [m] accepted as "on the contact point".
@@ -286,25 +286,29 @@ class NullSpacePlanner:
         q = np.clip(np.array(q, dtype=float), lower, upper)
         eye = IK_DAMPING * np.eye(self.dims)
         err = np.full(q.shape[0], np.inf)
+        rows = np.arange(q.shape[0])  # the rows still moving: converged ones stop
         for _ in range(iterations):
-            tip, J = self.chain.tip_and_jacobian(q)
+            qa = q[rows]
+            tip, J = self.chain.tip_and_jacobian(qa)
             e = point - tip
-            err = np.linalg.norm(e, axis=1)
-            active = err > 0.1 * TIP_TOLERANCE
-            if not np.any(active):
+            err[rows] = np.linalg.norm(e, axis=1)
+            active = err[rows] > 0.1 * TIP_TOLERANCE
+            rows, qa, J, e = rows[active], qa[active], J[active], e[active]
+            if rows.size == 0:
                 break
             step = _dls_step(J, e, eye)
-            out = ((q + step) < lower) | ((q + step) > upper)
+            out = ((qa + step) < lower) | ((qa + step) > upper)
             if np.any(out):
                 step = np.where(
                     np.any(out, axis=1)[:, None], _dls_step(J * ~out[:, None, :], e, eye), step
                 )
             largest = np.max(np.abs(step), axis=1)
             step *= np.minimum(1.0, IK_MAX_STEP / np.maximum(largest, 1e-300))[:, None]
-            q = np.where(active[:, None], np.clip(q + step, lower, upper), q)
+            q[rows] = np.clip(qa + step, lower, upper)
         else:
-            tip, _ = self.chain.tip_and_jacobian(q)
-            err = np.linalg.norm(point - tip, axis=1)
+            if rows.size:
+                tip, _ = self.chain.tip_and_jacobian(q[rows])
+                err[rows] = np.linalg.norm(point - tip, axis=1)
         return q, err
 
     # --- search --------------------------------------------------------------------------

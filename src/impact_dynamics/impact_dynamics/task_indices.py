@@ -124,8 +124,7 @@ def indices_nd(
     kd = np.asarray(kd, dtype=float)
     m = J.shape[1]
     with np.errstate(all="ignore"):
-        H_inv = np.linalg.inv(H)
-        B = H_inv @ np.swapaxes(J, 1, 2)  # H⁻¹ Jᵀ, N×n×m
+        B = np.linalg.solve(H, np.swapaxes(J, 1, 2))  # H⁻¹ Jᵀ, N×n×m
         M_inv = J @ B
         M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
         eig = np.linalg.eigvalsh(M_inv)  # ascending

@@ -364,3 +364,19 @@ def test_paper_arm_planner_is_unchanged(robots: dict) -> None:
     grid = SelfMotionPlanner.from_arm(arm, np.asarray(kd)).plan((2.0, 0.0), (-1.0, 0.0))
     nd = NullSpacePlanner.from_arm(arm, kd).plan((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
     assert nd.a_x == pytest.approx(grid.a_x, rel=1e-6)
+
+
+def test_closed_form_3x3_inverse_and_condition_match_numpy() -> None:
+    from impact_dynamics.damping_nd import _inverse_sym3
+
+    rng = np.random.default_rng(12)
+    for scale in (1.0, 1e-3, 1e-6, 1e-9):
+        for _ in range(20):
+            R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            eig = np.array([1.0, rng.uniform(0.1, 1.0), scale])
+            A = (R * eig) @ R.T
+            M, condition, _, lam_max = _inverse_sym3(A.tolist(), 1e8)
+            assert condition == pytest.approx(np.linalg.cond(A), rel=1e-5)
+            assert lam_max == pytest.approx(1.0, rel=1e-7)
+            damped = np.linalg.inv(A + (1e-8 * np.eye(3) if condition > 1e8 else 0.0))
+            np.testing.assert_allclose(M, damped, rtol=1e-6 if scale > 1e-9 else 1e-3)
