@@ -79,6 +79,7 @@ class JobConfig:
     beyond_limit_fraction: float = 1.03
     #: the planner's least-penetration answer is compared with its neighbours at ± this [rad]
     planner_neighbour_step: float = math.radians(0.5)
+    robot: str = "paper_3r"
 
     def planned_impacts(self) -> int:
         """How many impacts the chosen experiments run (for progress)."""
@@ -483,9 +484,9 @@ class ExperimentRunner:
                 bool(m.msg.saturated) for m in window.messages["/impact_controller/state"]
             ),
         }
-        rows = window_rows(window)
+        rows = self.window_rows(window)
         csv_path = self.csv_dir / f"{name}.csv"
-        write_csv(csv_path, CSV_HEADER, rows)
+        write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
         linear, budget = self.linear_prediction(
             np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
@@ -515,6 +516,13 @@ class ExperimentRunner:
         self.done += 1
         self.progress(self.done, self.total, name)
         return run
+
+    #: Columns of each impact's CSV (another arm's runner has its own).
+    csv_header: tuple[str, ...] = CSV_HEADER
+
+    def window_rows(self, window: ImpactWindow) -> list[list[Any]]:
+        """The CSV rows of one impact (:func:`window_rows`)."""
+        return window_rows(window)
 
     # --- experiments --------------------------------------------------------------------
     def paper_q(self) -> np.ndarray:

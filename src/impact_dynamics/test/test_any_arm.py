@@ -238,7 +238,8 @@ def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, co
         q4 = np.remainder(phi - q1 - q2 - q3 + math.pi, 2 * math.pi) - math.pi
         configurations.append(np.stack((q1, q2, q3, q4), axis=1)[ok])
     q = np.concatenate(configurations)
-    q = q[np.all((q >= arm.lower_limits) & (q <= arm.upper_limits), axis=1)]
+    margin = 0.1  # the planner's DEFAULT_LIMIT_MARGIN
+    q = q[np.all((q >= arm.lower_limits + margin) & (q <= arm.upper_limits - margin), axis=1)]
     H, J, tip = chain.kinematics_batch(q)
     np.testing.assert_allclose(tip, np.broadcast_to(point, tip.shape), atol=1e-9)
     ind = indices_batch(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
@@ -268,6 +269,8 @@ def test_4r_planner_within_half_a_percent_of_a_dense_grid(
         best = float(np.min(values))
         assert plan.criterion_value <= best * (1 + 0.005), (plan.criterion_value, best)
     assert arm.within_limits(plan.q)
+    assert np.all(plan.q >= arm.lower_limits + 0.1 - 1e-12)
+    assert np.all(plan.q <= arm.upper_limits - 0.1 + 1e-12)
     assert np.linalg.norm(arm.tip_position(plan.q) - point) <= 1e-9
     assert plan.local_optima >= 1
 
@@ -361,3 +364,19 @@ def test_paper_arm_planner_is_unchanged(robots: dict) -> None:
     grid = SelfMotionPlanner.from_arm(arm, np.asarray(kd)).plan((2.0, 0.0), (-1.0, 0.0))
     nd = NullSpacePlanner.from_arm(arm, kd).plan((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
     assert nd.a_x == pytest.approx(grid.a_x, rel=1e-6)
+
+
+def test_closed_form_3x3_inverse_and_condition_match_numpy() -> None:
+    from impact_dynamics.damping_nd import _inverse_sym3
+
+    rng = np.random.default_rng(12)
+    for scale in (1.0, 1e-3, 1e-6, 1e-9):
+        for _ in range(20):
+            R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+            eig = np.array([1.0, rng.uniform(0.1, 1.0), scale])
+            A = (R * eig) @ R.T
+            M, condition, _, lam_max = _inverse_sym3(A.tolist(), 1e8)
+            assert condition == pytest.approx(np.linalg.cond(A), rel=1e-5)
+            assert lam_max == pytest.approx(1.0, rel=1e-7)
+            damped = np.linalg.inv(A + (1e-8 * np.eye(3) if condition > 1e8 else 0.0))
+            np.testing.assert_allclose(M, damped, rtol=1e-6 if scale > 1e-9 else 1e-3)
