@@ -12,6 +12,7 @@ reason and keep the old value. The checks decide; the descriptor only describes 
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -291,7 +292,14 @@ def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]
     Raises:
         ParameterConfigError: a start value has the wrong type or fails a check.
     """
-    by_name = {spec.name: spec for spec in specs}
+    # One pair of callbacks per node, however many tables it declares (the robot's first, then
+    # its own): rclpy hands every pre-set callback the original list and joins their results,
+    # so a second pair would let the unchecked original through to rclpy's range check.
+    by_name = _GUARDED.get(node)
+    first_table = by_name is None
+    if by_name is None:
+        by_name = _GUARDED[node] = {}
+    by_name.update({spec.name: spec for spec in specs})
     problems: list[str] = []
     values: dict[str, Any] = {}
     for spec in specs:
@@ -347,6 +355,11 @@ def declare_parameters(node: Node, specs: Sequence[ParamSpec]) -> dict[str, Any]
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
-    node.add_pre_set_parameters_callback(pre_set)
-    node.add_on_set_parameters_callback(on_set)
+    if first_table:
+        node.add_pre_set_parameters_callback(pre_set)
+        node.add_on_set_parameters_callback(on_set)
     return values
+
+
+#: node → the specs its parameter callbacks check (every table declared on it).
+_GUARDED: weakref.WeakKeyDictionary[Node, dict[str, ParamSpec]] = weakref.WeakKeyDictionary()
