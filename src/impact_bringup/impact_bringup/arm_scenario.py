@@ -266,6 +266,12 @@ class ArmExperimentRunner(ExperimentRunner):
             )
         return rows
 
+    def planner_check(self) -> list[ImpactRun]:
+        """None here: the paper arm's check simulates the answer's neighbours on its
+        one-parameter self-motion (φ ± a step), which a general arm does not have."""
+        self.total -= 3  # the paper arm's planner experiment counts them
+        return []
+
     def fig78(self) -> list[ImpactRun]:
         """Impacts along the self-motion: 2 × sweep_points configurations on the contact point,
         spread evenly over the range of a_x found by the search's projected samples."""

@@ -179,7 +179,7 @@ def evaluate_claims(
             out.append(not_applicable(text, gone))
             continue
         best = planner.get(f"planner_{criterion}_optimum")
-        if best is None or paper is None:
+        if best is None or paper is None or not paper.metrics.peak_penetration > 0:
             continue
         gain = 1.0 - best.metrics.peak_penetration / paper.metrics.peak_penetration
         out.append(

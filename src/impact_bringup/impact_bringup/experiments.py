@@ -441,7 +441,9 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
-        markers = record_window_markers(self.recorder, window, self.arm)
+        # the 3-D scene is drawn for planar arms (impact_sim.scene); a spatial arm's recording
+        # has its states, wrenches and /robot_description
+        markers = record_window_markers(self.recorder, window, self.arm) if self.arm.m == 2 else 0
         self.recorder.add_metadata(
             f"impact/{name}",
             {

@@ -318,6 +318,9 @@ class Stepper:
             self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
         )
         p = self._data.oMf[self._frame].translation
+        if self.arm.m == 3:  # a spatial arm against a plane
+            normal = self._wall_normal
+            return float(normal @ (self._wall_point - p)), -float((normal @ J[:3]) @ dq)
         n0, n1 = self._n0, self._n1
         x = n0 * (self._w0 - p[self._ax0]) + n1 * (self._w1 - p[self._ax1])
         rate = -float((n0 * J[self._ax0] + n1 * J[self._ax1]) @ dq)

@@ -67,3 +67,21 @@ def test_spatial_walls_are_checked(panda) -> None:
     below = np.asarray(PANDA.nominal_q)
     with pytest.raises(ValueError, match="inside the wall"):
         validate_reset(panda, Wall((0.0, 0.0, 0.6), (0.0, 0.0, 1.0)), below, None, 0.1)
+
+
+def test_panda_within_step_peak_is_the_reference_peak(panda) -> None:
+    """The exact peak the simulator publishes (ContactState.peak_penetration) for a spatial
+    arm: the largest within-step peak over the impact equals DOP853's peak."""
+    point, normal = (0.5, 0.0, 0.2), (0.0, 0.0, 1.0)
+    wall = Wall(point, normal)
+    plan = NullSpacePlanner.from_arm(panda, PANDA.kd, starts=128).plan(point, normal)
+    dq = net_motion_velocity(panda, plan.q, 0.1, wall)
+    reference = reference_impact(panda, wall, plan.q, dq, t_end=0.05)
+    stepper = Stepper(panda, wall)
+    stepper.set_state(plan.q, dq)
+    peaks = []
+    for _ in range(50):
+        stepper.step(np.zeros(panda.n))
+        peaks.append(stepper.step_peak().penetration)
+    assert max(peaks) == pytest.approx(reference.peak_penetration, rel=1e-6)
+    assert max(peaks) > 1e-5
