@@ -9,7 +9,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from impact_bringup.arm_scenario import arm_job_config
 from impact_bringup.experiments import EXPERIMENTS, JobConfig
+from impact_dynamics.robots import DEFAULT_ROBOT, load_robot, robot_names
 
 #: Exit status for options the job refuses before starting anything (as argparse does).
 EXIT_USAGE = 2
@@ -46,11 +48,13 @@ def _floats(text: str) -> tuple[float, ...]:
     return values
 
 
-def _pair(text: str) -> tuple[float, float]:
+def _point(text: str) -> tuple[float, ...]:
     values = _floats(text)
-    if len(values) != 2:
-        raise argparse.ArgumentTypeError(f"expected two numbers X,Y, got {text!r}")
-    return values  # type: ignore[return-value]
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(
+            f"expected two numbers X,Y (three X,Y,Z for a spatial arm), got {text!r}"
+        )
+    return values
 
 
 def _triple(text: str) -> tuple[float, float, float]:
@@ -92,13 +96,25 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help=f"comma-separated subset of {','.join(EXPERIMENTS)}",
     )
     p.add_argument(
-        "--wall-point", type=_pair, default=d.wall_point, help="contact point on the wall X,Y [m]"
+        "--robot",
+        choices=robot_names(),
+        default=DEFAULT_ROBOT,
+        help="the arm: the paper's (Figs. 4-8) or another arm's scenario (panda: impacts on a "
+        "table at the planner's configurations and the nominal one)",
+    )
+    p.add_argument(
+        "--wall-point",
+        type=_point,
+        default=d.wall_point,
+        help="contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default for another "
+        "robot: its own, the Panda's table at 0.5,0,0.2)",
     )
     p.add_argument(
         "--wall-normal",
-        type=_pair,
+        type=_point,
         default=d.wall_normal,
-        help="outward wall normal (toward the arm) NX,NY",
+        help="outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; the "
+        "Panda's default: 0,0,1)",
     )
     p.add_argument(
         "--test-q-deg",
@@ -150,11 +166,27 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         p.error("h1 and h2 values must be >= 0")
     if math.hypot(*args.wall_normal) < 1e-9:
         p.error("--wall-normal must be non-zero")
+    dims = 2 if args.robot == DEFAULT_ROBOT else load_robot(args.robot).arm.m
+    for name in ("wall_point", "wall_normal"):
+        value = getattr(args, name)
+        if args.robot != DEFAULT_ROBOT and value == getattr(d, name):
+            setattr(args, name, None)  # the robot's own default
+        elif len(value) != dims:
+            p.error(f"--{name.replace('_', '-')} needs {dims} values for {args.robot}")
     return args
 
 
 def config_from_args(args: argparse.Namespace) -> JobConfig:
     """The :class:`JobConfig` the options describe."""
+    if getattr(args, "robot", DEFAULT_ROBOT) != DEFAULT_ROBOT:
+        return arm_job_config(
+            args.robot,
+            wall_point=args.wall_point,
+            wall_normal=args.wall_normal,
+            approach_speed=args.approach_speed,
+            duration=args.duration,
+            sweep_points=args.sweep_points,
+        )
     return JobConfig(
         experiments=args.experiments,
         wall_point=args.wall_point,

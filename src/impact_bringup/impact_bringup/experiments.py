@@ -116,6 +116,8 @@ class JobConfig:
     beyond_limit_fraction: float = 1.03
     #: the planner's least-penetration answer is compared with its neighbours at ± this [rad]
     planner_neighbour_step: float = math.radians(0.5)
+    #: the arm (impact_dynamics.robots): the paper's, or another arm's scenario
+    robot: str = "paper_3r"
 
     def planned_impacts(self) -> int:
         """How many impacts the chosen experiments run (for progress)."""
@@ -233,7 +235,10 @@ def planner(runner: ExperimentRunner) -> list[ImpactRun]:
     runs.append(
         runner.run_impact(PAPER_CONFIGURATION, PLANNER, runner.paper_q(), 1.0, 1.0)
     )
-    runs.extend(_planner_check(runner))
+    if runner.planner_check_applies:
+        runs.extend(_planner_check(runner))
+    else:
+        runner.total -= len(NEIGHBOURS) + 1
     return runs
 
 
@@ -313,7 +318,9 @@ def run_experiments(
     seconds["warm_up"] = time.monotonic() - started
     for name in runner.config.experiments:
         started = time.monotonic()
-        results[name] = [run for run in REGISTRY[name].run(runner) if run is not None]
+        own = runner.own_experiment(name)
+        runs = own() if own is not None else REGISTRY[name].run(runner)
+        results[name] = [run for run in runs if run is not None]
         seconds[name] = time.monotonic() - started
     return results, seconds
 

@@ -23,6 +23,11 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from impact_bringup.arm_scenario import (
+    ArmExperimentRunner,
+    arm_suite_overrides,
+    rename_baseline,
+)
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, NodeDiedError, SuiteClient, SuiteError
 from impact_bringup.experiments import (
@@ -37,6 +42,8 @@ from impact_bringup.scene_recording import SCENE_TOPICS
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
 from impact_dynamics import ArmModel
+from impact_dynamics.null_space import NullSpacePlanner
+from impact_dynamics.robots import DEFAULT_ROBOT, load_robot
 from impact_dynamics.self_motion import PlanningError, SelfMotionPlanner
 
 #: The file a run folder keeps until its run has finished.
@@ -85,7 +92,10 @@ def unreachable_wall(config: JobConfig) -> str | None:
     outside the workspace, or one every configuration of which leaves the joint limits or is
     singular, is refused.
     """
-    planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
+    if config.robot != DEFAULT_ROBOT:
+        planner = NullSpacePlanner.from_arm(load_robot(config.robot).arm, config.kd)
+    else:
+        planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
     try:
         planner.plan(
             np.asarray(config.wall_point, dtype=float),
@@ -113,6 +123,8 @@ def new_run_dir(parent: Path) -> Path:
 
 def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
     """Parameters each node gets for the job (lockstep simulator on the configured wall)."""
+    if config.robot != DEFAULT_ROBOT:
+        return arm_suite_overrides(config)
     return {
         "impact_sim": {
             "mode": "lockstep",
@@ -246,7 +258,10 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
                 now = client.sim_time_ns()  # before the first impact: the 3-D panel has it
                 recorder.write("/robot_description", client.wait_for_robot_description(), now, now)
                 (run_dir / "csv").mkdir()
-                runner = ExperimentRunner(
+                runner_class = (
+                    ExperimentRunner if config.robot == DEFAULT_ROBOT else ArmExperimentRunner
+                )
+                runner = runner_class(
                     client, recorder, run_dir / "csv", config, CheckedProgress(suite)
                 )
                 print(
@@ -280,4 +295,6 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
     outcome.skipped = runner.skipped if runner is not None else []
     if outcome.complete or outcome.results:
         outcome.claims = evaluate_claims(outcome.results, outcome.skipped)
+        if config.robot != DEFAULT_ROBOT:
+            outcome.claims = rename_baseline(outcome.claims)
     return outcome

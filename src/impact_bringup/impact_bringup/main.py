@@ -33,8 +33,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if refused is not None:
         print(
             f"error: the arm cannot touch the wall at --wall-point "
-            f"{config.wall_point[0]:g},{config.wall_point[1]:g} (normal "
-            f"{config.wall_normal[0]:g},{config.wall_normal[1]:g}): {refused}",
+            f"{','.join(f'{v:g}' for v in config.wall_point)} (normal "
+            f"{','.join(f'{v:g}' for v in config.wall_normal)}): {refused}",
             file=sys.stderr,
         )
         return EXIT_USAGE

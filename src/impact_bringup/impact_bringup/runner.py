@@ -244,7 +244,9 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
-        markers = record_window_markers(self.recorder, window, self.arm)
+        # the 3-D scene is drawn for planar arms (impact_sim.scene); a spatial arm's recording
+        # has its states, wrenches and /robot_description
+        markers = record_window_markers(self.recorder, window, self.arm) if self.arm.m == 2 else 0
         self.recorder.add_metadata(
             f"impact/{name}",
             {
@@ -287,9 +289,9 @@ class ExperimentRunner:
                 bool(m.msg.saturated) for m in window.messages["/impact_controller/state"]
             ),
         }
-        rows = window_rows(window)
+        rows = self.window_rows(window)
         csv_path = self.csv_dir / f"{name}.csv"
-        write_csv(csv_path, CSV_HEADER, rows)
+        write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
         linear, budget = self.linear_prediction(
             np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
@@ -321,6 +323,21 @@ class ExperimentRunner:
         return run
 
     # --- shared by the experiments ----------------------------------------------------
+    #: Columns of each impact's CSV (another arm's runner has its own).
+    csv_header: tuple[str, ...] = CSV_HEADER
+    #: The planner experiment's check of the answer's φ ± step neighbours on the paper arm's
+    #: one-parameter self-motion (another arm has no such parameter).
+    planner_check_applies: bool = True
+
+    def window_rows(self, window: ImpactWindow) -> list[list[Any]]:
+        """The CSV rows of one impact (:func:`impact_bringup.impact_run.window_rows`)."""
+        return window_rows(window)
+
+    def own_experiment(self, name: str) -> Callable[[], list[ImpactRun | None]] | None:
+        """This runner's own version of the registered experiment ``name``, or None to run
+        the registered one (another arm's runner replaces the planar self-motion sweep)."""
+        return None
+
     def paper_q(self) -> np.ndarray:
         """The paper's test configuration [rad]."""
         return np.radians(self.config.paper_q_deg)
