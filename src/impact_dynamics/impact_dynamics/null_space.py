@@ -39,6 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from .impact_1d import ImpactPrediction
+from .indices import IndicesBatch
 from .operational import SingularConfigurationError
 from .self_motion import (
     CRITERIA,
@@ -46,7 +47,6 @@ from .self_motion import (
     PLANE_TOLERANCE,
     PLANNING_MAX_CONDITION,
     REQUEST_RANGES,
-    IndicesBatch,
     PlanningError,
     SelfMotionSweep,
 )

@@ -21,8 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .impact_1d import ImpactPrediction, predict_impact
+from .impact_1d import ImpactPrediction, peak_penetration_batch, predict_impact
 from .indices import (
+    IndicesBatch,
     cartesian_damping,
     damping_map,
     damping_to_mass_ratio,
@@ -36,7 +37,6 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
-from .self_motion import IndicesBatch, peak_penetration_batch
 
 
 @dataclass(frozen=True)

@@ -30,15 +30,11 @@ from impact_dynamics import (
 )
 from impact_dynamics.closed_form_2d import damping_cycle_2d
 from impact_dynamics.damping_nd import damping_cycle
+from impact_dynamics.indices import indices_batch
 from impact_dynamics.null_space import NullSpacePlanner, check_request_nd
+from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
-from impact_dynamics.self_motion import (
-    CRITERIA,
-    PlanarChainDynamics,
-    PlanningError,
-    SelfMotionPlanner,
-    indices_batch,
-)
+from impact_dynamics.self_motion import CRITERIA, PlanningError, SelfMotionPlanner
 from impact_dynamics.serial_chain import SerialChain
 from impact_dynamics.task_indices import impact_indices, indices_nd
 

@@ -46,6 +46,7 @@ from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
 from impact_dynamics.null_space import DEFAULT_STARTS, NullSpacePlanner
+from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import LoadedRobot
 from impact_dynamics.self_motion import (
     DEFAULT_CANDIDATES,
@@ -53,7 +54,6 @@ from impact_dynamics.self_motion import (
     DEFAULT_TOLERANCE,
     PLANNING_MAX_CONDITION,
     ImpactPlan,
-    PlanarChainDynamics,
     PlanningError,
     SelfMotionPlanner,
 )
