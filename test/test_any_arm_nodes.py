@@ -266,7 +266,9 @@ def _panda_rig(context, gravity=(0.0, 0.0, 0.0)):
         parameter_overrides=[
             *arm_params,
             Parameter("mode", value="lockstep"),
-            Parameter("lockstep_timeout", value=0.5),
+            # long: a step taken without the controller's command (a timeout) is what the test
+            # rules out, and a loaded machine can delay one answer by more than 0.5 s
+            Parameter("lockstep_timeout", value=5.0),
             Parameter("command_reliability", value="reliable"),
         ],
     )

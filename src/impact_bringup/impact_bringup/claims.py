@@ -54,10 +54,32 @@ def _spread(values: np.ndarray) -> float:
     return float((values.max() - values.min()) / values.min())
 
 
+#: Values closer than this (relative) are ties for the rank correlation: mirror-image
+#: configurations of the sweep have peaks equal to ~1e-12, and their order must not decide it.
+TIE_TOLERANCE = 1e-9
+
+
+def _ranks(values: np.ndarray) -> np.ndarray:
+    """Ranks 0..n-1 with ties (within :data:`TIE_TOLERANCE`) given their average rank."""
+    values = np.asarray(values, dtype=float)
+    order = np.argsort(values, kind="stable")
+    ranks = np.empty(len(values))
+    start = 0
+    while start < len(order):
+        end = start + 1
+        scale = max(abs(values[order[start]]), 1e-300)
+        while end < len(order) and values[order[end]] - values[order[start]] <= (
+            TIE_TOLERANCE * scale
+        ):
+            end += 1
+        ranks[order[start:end]] = 0.5 * (start + end - 1)
+        start = end
+    return ranks
+
+
 def _rank_correlation(x: np.ndarray, y: np.ndarray) -> float:
-    """Spearman's rank correlation (no ties expected)."""
-    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
-    return float(np.corrcoef(rx, ry)[0, 1])
+    """Spearman's rank correlation, ties at their average rank."""
+    return float(np.corrcoef(_ranks(x), _ranks(y))[0, 1])
 
 
 def claim(text: str, held: bool | None, evidence: str, **numbers: Any) -> dict[str, Any]:

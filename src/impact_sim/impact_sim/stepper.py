@@ -472,6 +472,12 @@ def net_motion_velocity(arm: ArmModel, q: np.ndarray, speed: float, wall: Wall) 
     return op.J_H_pinv @ (speed * u)
 
 
+#: Fastest accepted approach of the tip at a reset [m/s]: far beyond any impact, and small
+#: enough that the net-only joint rates J_H⁺ v u cannot overflow (they are then checked
+#: against the joint speed limits).
+MAX_APPROACH_SPEED = 100.0
+
+
 def validate_reset(
     arm: ArmModel,
     wall: Wall,
@@ -511,8 +517,10 @@ def validate_reset(
     if x > contact_tolerance:
         raise ValueError(f"the tip would start {x:.6g} m inside the wall")
     if dq is None:
-        if not (math.isfinite(approach_speed) and approach_speed >= 0):
-            raise ValueError(f"approach_speed must be finite and >= 0, got {approach_speed!r}")
+        if not 0.0 <= approach_speed <= MAX_APPROACH_SPEED:  # also NaN
+            raise ValueError(
+                f"approach_speed must be in [0, {MAX_APPROACH_SPEED:g}] m/s, got {approach_speed!r}"
+            )
         try:
             dq = net_motion_velocity(arm, q, approach_speed, wall)
         except ValueError as exc:  # SingularConfigurationError is a ValueError
