@@ -34,7 +34,7 @@ def _straightforward_law(arm, q, dq, kd, h1, h2, limits, u):
     )
 
     kin = arm.kinematics(q)
-    op = operational_inertia(kin.J, kin.H_inv, damping=1e-8)
+    op = operational_inertia(kin.J, kin.H_inv, allow_damping=True)
     split = scaled_damping_torque(kd, dq, kin.J, op.J_H_pinv, h1, h2)
     net, null = split.net, split.null
     alpha = min(1.0, float(np.min(limits / np.maximum(np.abs(net), 1e-300))))

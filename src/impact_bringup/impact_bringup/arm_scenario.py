@@ -27,12 +27,11 @@ from impact_bringup.client import ImpactWindow
 from impact_bringup.experiments import JobConfig
 from impact_bringup.impact_run import ImpactRun
 from impact_bringup.runner import ExperimentRunner
-from impact_dynamics import predict_impact, unit_direction
+from impact_dynamics import predict_impact
 from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.robots import ROBOTS, load_robot
 from impact_dynamics.task_indices import impact_indices
 from impact_interfaces.srv import PlanImpact, ResetSimulation
-from impact_sim.contact import Wall
 
 #: Words of the paper arm's claims and what they mean in another arm's scenario.
 BASELINE_WORDS = ("the paper's test configuration", "the nominal configuration")
@@ -122,23 +121,7 @@ class ArmExperimentRunner(ExperimentRunner):
         config: JobConfig,
         progress: Any = None,
     ) -> None:
-        self.client = client
-        self.recorder = recorder
-        self.csv_dir = csv_dir
-        self.config = config
-        self.progress = progress or (lambda done, total, name: None)
-        loaded = load_robot(config.robot)
-        self.arm = loaded.arm
-        self.total = config.planned_impacts()
-        self.done = 0
-        self.runs: list[ImpactRun] = []
-        self.skipped: list = []
-        self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), self.arm.m)
-        self.wall = Wall(
-            point=tuple(config.wall_point),
-            normal=tuple(self.normal),
-            stiffness=config.wall_stiffness,
-        )
+        super().__init__(client, recorder, csv_dir, config, progress)
         self.search = NullSpacePlanner.from_arm(self.arm, config.kd)
         self.nominal = nominal_contact_configuration(config)
         names = self.arm.joint_names
@@ -159,6 +142,10 @@ class ArmExperimentRunner(ExperimentRunner):
             "ctrl_saturated",
             "ctrl_a_x",
         )
+
+    def load_arm(self, config: JobConfig) -> Any:
+        """The job's robot (impact_dynamics.robots)."""
+        return load_robot(config.robot).arm
 
     def paper_q(self) -> np.ndarray:
         """The baseline: the nominal configuration's inverse kinematics solution [rad]."""

@@ -68,15 +68,21 @@ class ExperimentRunner:
         self.csv_dir = csv_dir
         self.config = config
         self.progress = progress or (lambda done, total, name: None)
-        self.arm = ArmModel()
+        self.arm = self.load_arm(config)
         self.total = config.planned_impacts()
         self.done = 0
         self.runs: list[ImpactRun] = []
         self.skipped: list[SkippedImpact] = []
-        self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), 2)
+        self.normal = unit_direction(np.asarray(config.wall_normal, dtype=float), self.arm.m)
         self.wall = Wall(
-            point=config.wall_point, normal=tuple(self.normal), stiffness=config.wall_stiffness
+            point=tuple(config.wall_point),
+            normal=tuple(self.normal),
+            stiffness=config.wall_stiffness,
         )
+
+    def load_arm(self, config: JobConfig) -> ArmModel:
+        """The arm of the job: the paper's (another arm's runner loads its own)."""
+        return ArmModel()
 
     # --- feasibility --------------------------------------------------------------------
     def why_not(self, q: np.ndarray) -> str | None:

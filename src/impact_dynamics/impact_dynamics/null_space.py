@@ -44,11 +44,10 @@ from .operational import SingularConfigurationError
 from .self_motion import (
     CRITERIA,
     DEFAULT_CRITERION,
-    PLANE_TOLERANCE,
     PLANNING_MAX_CONDITION,
-    REQUEST_RANGES,
     PlanningError,
     SelfMotionSweep,
+    check_request,
 )
 from .serial_chain import SerialChain
 from .task_indices import ImpactIndices, impact_indices, indices_nd
@@ -340,7 +339,7 @@ class NullSpacePlanner:
         Raises:
             PlanningError: bad input, or no start reaches the point inside the limits.
         """
-        point, u = check_request_nd(
+        point, u = check_request(
             contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness, self.dims
         )
         criterion = criterion or DEFAULT_CRITERION
@@ -655,64 +654,3 @@ def _dls_step(J: np.ndarray, e: np.ndarray, damping: np.ndarray) -> np.ndarray:
 
 def _inside(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     return (q >= lower) & (q <= upper)
-
-
-def check_request_nd(
-    contact_point: np.ndarray,
-    wall_normal: np.ndarray,
-    criterion: str,
-    approach_speed: float,
-    h1: float,
-    wall_stiffness: float,
-    dims: int,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a request for a ``dims``-D task; return the point and the unit u = −n/|n|.
-
-    The ranges are :data:`.self_motion.REQUEST_RANGES`; a planar task (dims = 2) needs z = 0
-    in the point and the normal, as the paper arm's planner does.
-
-    Raises:
-        PlanningError: the first problem found, naming the field.
-    """
-    if criterion and criterion not in CRITERIA:
-        raise PlanningError(
-            f"criterion: unknown {criterion!r}; expected one of {', '.join(CRITERIA)} "
-            "(empty means a_x)"
-        )
-    for name, value in (
-        ("approach_speed", approach_speed),
-        ("h1", h1),
-        ("wall_stiffness", wall_stiffness),
-    ):
-        if not math.isfinite(value):
-            raise PlanningError(f"{name} must be finite, got {value!r}")
-        low, high = REQUEST_RANGES[name]
-        if not low <= value <= high:
-            raise PlanningError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
-    sizes = "2 or 3" if dims == 2 else "3 (a spatial arm: 3-D)"
-    n = np.asarray(wall_normal, dtype=float).ravel()
-    if n.size not in (dims, 3) or not np.all(np.isfinite(n)):
-        raise PlanningError(f"wall_normal must be {sizes} finite numbers, got {n.tolist()}")
-    scale = float(np.max(np.abs(n)))
-    n = n / scale if scale > 0.0 else n
-    if float(np.linalg.norm(n)) * scale < 1e-9:
-        raise PlanningError(f"wall_normal must be non-zero, got {(n * scale).tolist()}")
-    p = np.asarray(contact_point, dtype=float).ravel()
-    if p.size not in (dims, 3) or not np.all(np.isfinite(p)):
-        raise PlanningError(f"contact_point must be {sizes} finite numbers, got {p.tolist()}")
-    low, high = REQUEST_RANGES["contact_point"]
-    if not np.all((p >= low) & (p <= high)):
-        raise PlanningError(
-            f"contact_point coordinates must be in [{low:g}, {high:g}] m, got {p.tolist()}"
-        )
-    if dims == 2:
-        if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * float(np.linalg.norm(n)):
-            raise PlanningError(
-                f"wall_normal must lie in the arm's x-y plane (z = 0), got {(n * scale).tolist()}"
-            )
-        if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
-            raise PlanningError(
-                f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"
-            )
-        n, p = n[:2], p[:2]
-    return p.copy(), -n / float(np.linalg.norm(n))

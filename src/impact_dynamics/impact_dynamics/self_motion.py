@@ -302,7 +302,7 @@ class SelfMotionPlanner:
         Raises:
             PlanningError: bad input, unreachable point, or no valid configuration.
         """
-        point, u = _check_request(
+        point, u = check_request(
             contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness
         )
         for name, value in (("h2", h2), ("control_period", control_period)):
@@ -503,15 +503,20 @@ def _with_sweep(
     return ImpactPlan(**{**plan.__dict__, "sweep": sweep})
 
 
-def _check_request(
+def check_request(
     contact_point: np.ndarray,
     wall_normal: np.ndarray,
     criterion: str,
     approach_speed: float,
     h1: float,
     wall_stiffness: float,
+    dims: int = 2,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a request; return the planar point and unit impact direction u = −n/|n|.
+    """Validate a planning request for a ``dims``-D task (2: a planar arm, 3: a spatial one);
+    return the contact point and the unit impact direction u = −n/|n|, both ``dims`` long.
+
+    The numbers must lie in :data:`REQUEST_RANGES`; a planar task takes (x, y) or (x, y, 0) and
+    needs z = 0 in the point and the normal.
 
     Raises:
         PlanningError: the first problem found, naming the field.
@@ -531,32 +536,31 @@ def _check_request(
         low, high = REQUEST_RANGES[name]
         if not low <= value <= high:
             raise PlanningError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
+    sizes = "2 or 3" if dims == 2 else "3 (a spatial arm: 3-D)"
     n = np.asarray(wall_normal, dtype=float).ravel()
-    if n.size not in (2, 3) or not np.all(np.isfinite(n)):
-        raise PlanningError(f"wall_normal must be finite, got {n.tolist()}")
+    if n.size not in (dims, 3) or not np.all(np.isfinite(n)):
+        raise PlanningError(f"wall_normal must be finite, {sizes} numbers, got {n.tolist()}")
     # |n| of huge components overflows, of tiny ones underflows: scale by the largest first
     scale = float(np.max(np.abs(n)))
-    if scale > 0.0:
-        n = n / scale
-    norm = float(np.linalg.norm(n)) * scale
-    if norm < 1e-9:
+    n = n / scale if scale > 0.0 else n
+    if float(np.linalg.norm(n)) * scale < 1e-9:
         raise PlanningError(f"wall_normal must be non-zero, got {(n * scale).tolist()}")
-    if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * norm:
-        raise PlanningError(
-            f"wall_normal must lie in the arm's x-y plane (z = 0), got {n.tolist()}"
-        )
     p = np.asarray(contact_point, dtype=float).ravel()
-    if p.size not in (2, 3) or not np.all(np.isfinite(p)):
-        raise PlanningError(f"contact_point must be finite, got {p.tolist()}")
+    if p.size not in (dims, 3) or not np.all(np.isfinite(p)):
+        raise PlanningError(f"contact_point must be finite, {sizes} numbers, got {p.tolist()}")
     low, high = REQUEST_RANGES["contact_point"]
     if not np.all((p >= low) & (p <= high)):
         raise PlanningError(
             f"contact_point coordinates must be in [{low:g}, {high:g}] m, got {p.tolist()}"
         )
-    if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
-        raise PlanningError(
-            f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"
-        )
-    planar_n = n[:2]
-    planar_norm = float(np.linalg.norm(planar_n))
-    return p[:2].copy(), -planar_n / planar_norm
+    if dims == 2:
+        if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * float(np.linalg.norm(n)):
+            raise PlanningError(
+                f"wall_normal must lie in the arm's x-y plane (z = 0), got {(n * scale).tolist()}"
+            )
+        if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
+            raise PlanningError(
+                f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"
+            )
+        n, p = n[:2], p[:2]
+    return p.copy(), -n / float(np.linalg.norm(n))

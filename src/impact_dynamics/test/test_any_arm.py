@@ -31,10 +31,10 @@ from impact_dynamics import (
 from impact_dynamics.closed_form_2d import damping_cycle_2d
 from impact_dynamics.damping_nd import damping_cycle
 from impact_dynamics.indices import indices_batch
-from impact_dynamics.null_space import NullSpacePlanner, check_request_nd
+from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
-from impact_dynamics.self_motion import CRITERIA, PlanningError, SelfMotionPlanner
+from impact_dynamics.self_motion import CRITERIA, PlanningError, SelfMotionPlanner, check_request
 from impact_dynamics.serial_chain import SerialChain
 from impact_dynamics.task_indices import impact_indices, indices_nd
 
@@ -334,16 +334,16 @@ def test_panda_planner_covers_a_much_longer_search(
 
 def test_request_checks_name_the_field() -> None:
     with pytest.raises(PlanningError, match="criterion"):
-        check_request_nd(PANDA_POINT, TABLE_NORMAL, "speed", 0.1, 1.0, KE, 3)
+        check_request(PANDA_POINT, TABLE_NORMAL, "speed", 0.1, 1.0, KE, 3)
     with pytest.raises(PlanningError, match="wall_normal must be non-zero"):
-        check_request_nd(PANDA_POINT, (0, 0, 0), "", 0.1, 1.0, KE, 3)
+        check_request(PANDA_POINT, (0, 0, 0), "", 0.1, 1.0, KE, 3)
     with pytest.raises(PlanningError, match="x-y plane"):
-        check_request_nd((1.0, 0.0, 0.3), (-1, 0, 0), "", 0.1, 1.0, KE, 2)
+        check_request((1.0, 0.0, 0.3), (-1, 0, 0), "", 0.1, 1.0, KE, 2)
     with pytest.raises(PlanningError, match="3-D"):
-        check_request_nd((0.5, 0.0), (0, 1), "", 0.1, 1.0, KE, 3)
+        check_request((0.5, 0.0), (0, 1), "", 0.1, 1.0, KE, 3)
     with pytest.raises(PlanningError, match="approach_speed"):
-        check_request_nd(PANDA_POINT, TABLE_NORMAL, "", math.inf, 1.0, KE, 3)
-    point, u = check_request_nd(PANDA_POINT, (0, 0, 5.0), "", 0.1, 1.0, KE, 3)
+        check_request(PANDA_POINT, TABLE_NORMAL, "", math.inf, 1.0, KE, 3)
+    point, u = check_request(PANDA_POINT, (0, 0, 5.0), "", 0.1, 1.0, KE, 3)
     np.testing.assert_allclose(point, PANDA_POINT)
     np.testing.assert_allclose(u, (0, 0, -1))
 
