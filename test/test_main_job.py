@@ -302,3 +302,29 @@ def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     assert sum(1 for topic, _t, _m in messages if topic == "/joint_states") == sum(
         r["messages"]["/joint_states"] for r in done
     )
+
+
+def test_panda_job_completes_and_reduces_the_penetration(tmp_path):
+    """The Panda's table scenario (issue 16), reduced: the job runs it through the same graph,
+    its CSVs have one value per column, and the planner's configurations penetrate less than
+    the nominal one."""
+    proc = subprocess.run(
+        _job(tmp_path, "--robot", "panda", "--sweep-points", "2", "--duration", "0.06"),
+        capture_output=True, text=True, timeout=600, env=domain_env(14),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(tmp_path.iterdir())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is True
+    planner = {r["name"]: r for r in summary["experiments"]["planner"]}
+    nominal = planner["planner_paper_configuration"]["measured"]["peak_penetration"]
+    for name in ("planner_a_x_optimum", "planner_peak_penetration_optimum"):
+        run = planner[name]
+        assert len(run["q_deg"]) == 7
+        assert 0 < run["measured"]["peak_penetration"] < nominal, name
+    with open(planner["planner_a_x_optimum"]["csv"], newline="") as handle:
+        rows = list(csv.reader(handle))
+    header, body = rows[0], rows[1:]
+    assert "tip_z" in header and "panda_joint7" in header
+    assert body and all(len(row) == len(header) for row in body)
+    assert (run_dir / "figures" / "panda_penetration_vs_ax.png").read_bytes().startswith(PNG_MAGIC)

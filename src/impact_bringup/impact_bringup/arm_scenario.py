@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 
 from impact_bringup.client import ImpactWindow
 from impact_bringup.experiments import JobConfig
-from impact_bringup.impact_run import ImpactRun
+from impact_bringup.impact_run import ImpactRun, window_rows
 from impact_bringup.runner import ExperimentRunner
 from impact_dynamics import predict_impact
 from impact_dynamics.null_space import NullSpacePlanner
@@ -135,12 +135,14 @@ class ArmExperimentRunner(ExperimentRunner):
             "normal_force",
             "tip_x",
             "tip_y",
-            "tip_z",
+            *(("tip_z",) if self.arm.m == 3 else ()),
             "in_contact",
             *(f"cmd_{n}" for n in names),
             "ctrl_active",
             "ctrl_saturated",
             "ctrl_a_x",
+            "peak_penetration",
+            "peak_penetration_t",
         )
 
     def load_arm(self, config: JobConfig) -> Any:
@@ -213,47 +215,7 @@ class ArmExperimentRunner(ExperimentRunner):
 
     def window_rows(self, window: ImpactWindow) -> list[list[Any]]:
         """One CSV row per joint state, joined by stamp with contact and command (n joints)."""
-        n = self.arm.n
-        by_stamp = {
-            topic: {m.stamp_ns: m.msg for m in window.messages[topic]}
-            for topic in ("/impact_sim/contact", "/joint_commands", "/impact_controller/state")
-        }
-        nan = [math.nan] * n
-        rows = []
-        for rec in window.messages["/joint_states"]:
-            js, stamp = rec.msg, rec.stamp_ns
-            contact = by_stamp["/impact_sim/contact"].get(stamp)
-            command = by_stamp["/joint_commands"].get(stamp)
-            state = by_stamp["/impact_controller/state"].get(stamp)
-            contact_row = (
-                [
-                    contact.penetration,
-                    contact.normal_velocity,
-                    contact.normal_force,
-                    contact.tip.x,
-                    contact.tip.y,
-                    contact.tip.z,
-                    int(contact.in_contact),
-                ]
-                if contact
-                else [math.nan] * 7
-            )
-            rows.append(
-                [
-                    (stamp - window.start_ns) / 1e9,
-                    *js.position,
-                    *js.velocity,
-                    *(js.effort if len(js.effort) == n else nan),
-                    *contact_row,
-                    *(command.effort if command and len(command.effort) == n else nan),
-                    *(
-                        [int(state.active), int(state.saturated), state.a_x]
-                        if state
-                        else [math.nan] * 3
-                    ),
-                ]
-            )
-        return rows
+        return window_rows(window, self.arm.n, spatial=self.arm.m == 3)
 
     planner_check_applies = False
 

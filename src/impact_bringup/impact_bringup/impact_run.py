@@ -99,52 +99,54 @@ CSV_HEADER = (
 )
 
 
-def window_rows(window: ImpactWindow) -> list[list[Any]]:
-    """One CSV row per joint state of the window, joined by stamp with contact and command."""
+def window_rows(window: ImpactWindow, n: int = 3, spatial: bool = False) -> list[list[Any]]:
+    """One CSV row per joint state of the window, joined by stamp with contact and command.
+
+    Args:
+        n: the arm's joints (the paper's: 3).
+        spatial: the tip has three coordinates (a spatial arm), else (x, y).
+    """
     by_stamp: dict[str, dict[int, Any]] = {
         topic: {m.stamp_ns: m.msg for m in window.messages[topic]}
         for topic in ("/impact_sim/contact", "/joint_commands", "/impact_controller/state")
     }
+    nan = [math.nan] * n
     rows = []
     for rec in window.messages["/joint_states"]:
         js, stamp = rec.msg, rec.stamp_ns
         contact = by_stamp["/impact_sim/contact"].get(stamp)
         command = by_stamp["/joint_commands"].get(stamp)
         state = by_stamp["/impact_controller/state"].get(stamp)
-        nan3 = [math.nan] * 3
+        if contact:
+            tip = (contact.tip.x, contact.tip.y, contact.tip.z)[: 3 if spatial else 2]
+            contact_row = [
+                contact.penetration,
+                contact.normal_velocity,
+                contact.normal_force,
+                *tip,
+                int(contact.in_contact),
+            ]
+            # the largest penetration within the step that ended here, and when
+            peak_row = [
+                contact.peak_penetration,
+                contact.peak_penetration_time - window.start_ns / 1e9,
+            ]
+        else:
+            contact_row, peak_row = [math.nan] * (6 + spatial), [math.nan] * 2
         rows.append(
             [
                 (stamp - window.start_ns) / 1e9,
                 *js.position,
                 *js.velocity,
-                *(js.effort if len(js.effort) == 3 else nan3),
-                *(
-                    [
-                        contact.penetration,
-                        contact.normal_velocity,
-                        contact.normal_force,
-                        contact.tip.x,
-                        contact.tip.y,
-                        int(contact.in_contact),
-                    ]
-                    if contact
-                    else [math.nan] * 6
-                ),
-                *(command.effort if command and len(command.effort) == 3 else nan3),
+                *(js.effort if len(js.effort) == n else nan),
+                *contact_row,
+                *(command.effort if command and len(command.effort) == n else nan),
                 *(
                     [int(state.active), int(state.saturated), state.a_x]
                     if state
                     else [math.nan] * 3
                 ),
-                # the largest penetration within the step that ended here, and when
-                *(
-                    [
-                        contact.peak_penetration,
-                        contact.peak_penetration_time - window.start_ns / 1e9,
-                    ]
-                    if contact
-                    else [math.nan] * 2
-                ),
+                *peak_row,
             ]
         )
     return rows
