@@ -38,13 +38,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .impact_1d import ImpactPrediction
 from .indices import IndicesBatch
 from .operational import SingularConfigurationError
 from .self_motion import (
     CRITERIA,
     DEFAULT_CRITERION,
     PLANNING_MAX_CONDITION,
+    ImpactPlan,
     PlanningError,
     SelfMotionSweep,
     check_request,
@@ -96,8 +96,9 @@ class LocalOptimum:
 
 
 @dataclass(frozen=True)
-class NullSpacePlan:
-    """The planner's answer (the attribute names of :class:`.self_motion.ImpactPlan`).
+class NullSpacePlan(ImpactPlan):
+    """The n-joint planner's answer: a :class:`.self_motion.ImpactPlan` (no linear model:
+    ``linear`` and ``stability`` are None) with what the many-start search found.
 
     Attributes:
         q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
@@ -115,25 +116,9 @@ class NullSpacePlan:
         tip_error: |tip(q) − p| [m] (Pinocchio's forward kinematics).
     """
 
-    q: np.ndarray
-    dq: np.ndarray
-    branch: int
-    link_angle: float
-    wall_angle: float
-    criterion: str
-    criterion_value: float
-    a_x: float
-    c_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    k_x_over_m_x: float
-    prediction: ImpactPrediction
-    peak_force: float
-    sweep: SelfMotionSweep | None
-    local_optima: int
-    optima: tuple[LocalOptimum, ...]
-    starts: int
-    tip_error: float
+    optima: tuple[LocalOptimum, ...] = ()
+    starts: int = 0
+    tip_error: float = 0.0
 
 
 @dataclass(frozen=True)

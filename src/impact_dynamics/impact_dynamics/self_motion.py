@@ -138,6 +138,8 @@ class ImpactPlan:
     sweep: SelfMotionSweep | None
     linear: LinearImpact | None = None
     stability: StabilityLimit | None = None
+    #: distinct local optima the search ended on (0: the grid search does not count them)
+    local_optima: int = 0
 
 
 @dataclass(frozen=True)

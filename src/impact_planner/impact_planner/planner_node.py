@@ -291,7 +291,7 @@ class ImpactPlannerNode(Node):
             f"best {plan.criterion} = {plan.criterion_value:.6g} on branch {plan.branch:+d} "
             f"at last-link angle {plan.link_angle:.6f} rad"
         )
-        local_optima = getattr(plan, "local_optima", 0)
+        local_optima = plan.local_optima
         if local_optima:
             response.message = (
                 f"best {plan.criterion} = {plan.criterion_value:.6g} among {local_optima} "
@@ -330,7 +330,7 @@ class ImpactPlannerNode(Node):
 def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
     """The linear model's prediction and the stability margin at the plan's h1 (-1 for
     "none" / "no limit")."""
-    linear, stability = getattr(plan, "linear", None), getattr(plan, "stability", None)
+    linear, stability = plan.linear, plan.stability
     if linear is not None:
         response.predicted_linear_peak_penetration = linear.peak_penetration
         response.predicted_linear_time_to_peak = linear.time_of_peak
