@@ -13,8 +13,8 @@ import pytest
 import yaml
 
 from impact_common.robot_params import ROBOT_PARAMETERS
-from impact_control.controller_node import ARM_PARAMETERS as CONTROLLER_ARM
-from impact_control.controller_node import PARAMETERS as CONTROLLER_TABLE
+from impact_control.controller_params import ARM_PARAMETERS as CONTROLLER_ARM
+from impact_control.controller_params import PARAMETERS as CONTROLLER_TABLE
 from impact_dynamics import paper
 from impact_planner.planner_node import PARAMETERS as PLANNER_TABLE
 from impact_sim.simulator_node import ARM_PARAMETERS as SIMULATOR_ARM

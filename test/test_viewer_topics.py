@@ -22,7 +22,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
-from impact_control.controller_node import PARAMETERS as CONTROLLER_PARAMETERS
+from impact_control.controller_params import PARAMETERS as CONTROLLER_PARAMETERS
 from impact_dynamics.arm import default_urdf_path
 
 TIMEOUT = 60.0

@@ -7,16 +7,8 @@ and ``/impact_controller/state`` (impact_interfaces/ImpactControllerState), one 
 valid joint state, computed in the state callback. The maths is :class:`~.law.ImpactControlLaw`;
 this module only converts messages and keeps counters.
 
-Run-time parameters: ``h1``, ``h2``, ``kd``, ``torque_limit`` (``ros2 param set``; invalid values
-are refused with a reason and the old value stays).
-
-Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
-``tip_frame``): joint-sized parameters then have the arm's n values and its defaults, a spatial
-arm's ``default_normal`` three. ``gravity`` (non-zero) adds gravity compensation G(θ) to the
-command. ``command_format`` = ``float64_multi_array`` publishes the torques as
-std_msgs/Float64MultiArray on ``command_topic`` (a ros2_control forward effort controller's
-``~/commands``) instead of a JointState; ``wrench_topic`` names the F/T wrench input (the force
-of the environment on the tip, world frame).
+The parameters (run-time gains ``kd``, ``h1``, ``h2``, ``torque_limit``; the arm; the command
+format and topics) are the table of :mod:`.controller_params`.
 
 Refused at the door, counted and never fed to the maths: joint states with wrong names or
 lengths, non-finite values, positions outside the URDF limits or speeds above
@@ -24,15 +16,10 @@ lengths, non-finite values, positions outside the URDF limits or speeds above
 ``max_wall_force`` (``dropped_wrenches``). An exception while handling a state (a bug, or an
 overflow the checks did not foresee) is caught at the node's edge: that state is answered with
 zero torque, counted in ``dropped_states`` and named in the state's ``status``.
-Stability of the sampled loop: the torque is held for a control period, and beyond some h1 the
-1 kHz loop is unstable (:func:`impact_dynamics.sampled_stability.stable_h1_limit`; 32.6 at the
-paper's configuration). The node computes that limit at the last state's configuration every
-second and on every gain change, publishes it with the margin h1_limit / h1 in
-``/impact_controller/state``, and **warns** (it does not refuse) when h1 is beyond it: the limit
-depends on the configuration, which changes while the arm moves, and on the wall's stiffness,
-which the controller only assumes (parameter ``wall_stiffness``); refusing a gain on that basis
-would refuse valid gains for a softer wall, and a deliberate run beyond the limit is how the
-main job shows it.
+Stability of the sampled loop: the node computes the largest stable h1 at the last state's
+configuration every second and on every gain change, publishes it with the margin in
+``/impact_controller/state``, and warns (it does not refuse) when h1 is beyond it
+(:mod:`.controller_stability`).
 """
 
 from __future__ import annotations
@@ -54,34 +41,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from impact_common.guard import CallbackGuard, RateLimitedLog
-from impact_common.hot_loop import EXECUTOR_PARAMETER, take_newest
+from impact_common.hot_loop import take_newest
 from impact_common.joint_state import InvalidMessage, JointStateReader
-from impact_common.params import (
-    ParamSpec,
-    at_most,
-    declare_parameters,
-    finite,
-    length,
-    non_negative,
-    nonzero_vector,
-    one_of,
-    positive,
-)
-from impact_common.robot_params import declare_robot, for_arm
+from impact_common.params import declare_parameters
+from impact_common.robot_params import declare_robot
 from impact_common.spin import run_node
-from impact_dynamics import paper
-from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.sampled_stability import stable_h1_limit
 from impact_interfaces.msg import ImpactControllerState
 
-from .law import ACTIVATIONS, DEFAULT_NORMAL, ContactGate, ControlOutput, ImpactControlLaw
-
-N_JOINTS = 3
-COMMAND_FORMATS = ("joint_state", "float64_multi_array")
-#: Largest accepted K_D entry [N m s/rad] and h1, h2: far above any useful value, low enough
-#: that no torque of the law can overflow.
-MAX_KD = 1e6
-MAX_SCALE = 1e3
+from .controller_params import (
+    ARM_PARAMETERS,
+    RUNTIME_GAINS,
+    STABILITY_INPUTS,
+    controller_parameters,
+)
+from .controller_stability import SampledLoopCheck
+from .law import ContactGate, ControlOutput, ImpactControlLaw
 
 #: Depth-1 best-effort input: only the newest state matters, and a best-effort reader matches
 #: both reliable and best-effort publishers.
@@ -95,126 +69,8 @@ OUTPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE
 )
 
-#: Parameters changeable while running.
-RUNTIME_GAINS = ("kd", "h1", "h2", "torque_limit")
-
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "kd",
-        list(paper.KD),
-        "diagonal of K_D [N m s/rad] (eq. 16, Table 1)",
-        read_only=False,
-        checks=(length(N_JOINTS), positive, at_most(MAX_KD)),
-    ),
-    ParamSpec(
-        "h1",
-        paper.H1,
-        "net damping scale (eq. 18)",
-        read_only=False,
-        checks=(non_negative, at_most(MAX_SCALE)),
-    ),
-    ParamSpec(
-        "h2",
-        paper.H2,
-        "null damping scale (eq. 19)",
-        read_only=False,
-        checks=(non_negative, at_most(MAX_SCALE)),
-    ),
-    ParamSpec(
-        "torque_limit",
-        [1000.0, 1000.0, 1000.0],
-        "per-joint torque limit [N m]; null torque is given up before net torque",
-        read_only=False,
-        checks=(length(N_JOINTS), positive),
-    ),
-    ParamSpec(
-        "activation",
-        "on_contact",
-        "on_contact: zero torque until the wall force exceeds contact_force_threshold, free "
-        "again after release_time out of contact; always: control from the first state",
-        checks=(one_of(*ACTIVATIONS),),
-    ),
-    ParamSpec(
-        "contact_force_threshold",
-        1.0,
-        "wall force magnitude that means contact [N]",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "release_time",
-        0.05,
-        "time out of contact before control stops, in state-stamp time [s]",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "state_timeout",
-        0.5,
-        "no valid joint state for this long (steady clock) -> one zero-torque command [s]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "default_normal",
-        list(DEFAULT_NORMAL),
-        "wall normal (outward, task axes) used for a_x before any contact [unit vector]",
-        checks=(length(2), finite, nonzero_vector),
-    ),
-    ParamSpec(
-        "max_joint_speed",
-        0.0,
-        "joint states with a |speed| above this are dropped [rad/s]; 0: the URDF's velocity "
-        "limits (10 rad/s for the paper's arm), 50 rad/s where the URDF gives none",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "max_wall_force",
-        1e4,
-        "wrenches with a force magnitude above this are dropped [N]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "wall_stiffness",
-        paper.WALL_STIFFNESS,
-        "wall stiffness K_e [N/m] assumed by the stability check of the sampled loop",
-        read_only=False,
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "control_period",
-        1e-3,
-        "period at which joint states arrive (the torque is held that long) [s], for the "
-        "stability check of the sampled loop",
-        read_only=False,
-        checks=(positive,),
-    ),
-    EXECUTOR_PARAMETER,
-    ParamSpec(
-        "command_format",
-        "joint_state",
-        "joint_state: sensor_msgs/JointState on command_topic (stamp = answered state); "
-        "float64_multi_array: std_msgs/Float64MultiArray of the torques (a ros2_control "
-        "forward effort controller's commands)",
-        checks=(one_of(*COMMAND_FORMATS),),
-    ),
-    ParamSpec("command_topic", "/joint_commands", "topic of the torque command"),
-    ParamSpec("wrench_topic", "/wall/wrench", "WrenchStamped of the wall's force on the tip"),
-)
-
-#: Chosen with the arm, before the other parameters (impact_common.robot_params).
-ARM_PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "gravity",
-        [0.0, 0.0, 0.0],
-        "gravity in world [m/s^2]; non-zero adds gravity compensation G(q) to the command",
-        checks=(length(3), finite),
-    ),
-)
-
-#: Parameters that change the stability limit of the sampled loop.
-STABILITY_INPUTS = ("kd", "h1", "h2", "wall_stiffness", "control_period")
-#: Steady-clock seconds between two stability checks.
+#: Steady-clock seconds between two stability checks of the sampled loop.
 STABILITY_CHECK_PERIOD = 1.0
-#: The periodic check reuses the last limit while no joint moved more than this [rad].
-STABILITY_REUSE_ANGLE = 1e-3
 
 
 STATUS_OK = "ok"
@@ -238,57 +94,29 @@ class ImpactControllerNode(Node):
         super().__init__("impact_controller", **node_kwargs)
         loaded, arm_values = declare_robot(self, ARM_PARAMETERS, gravity_name="gravity")
         self.arm = loaded.arm
-        desc = loaded.description
-        values = declare_parameters(
-            self,
-            for_arm(
-                PARAMETERS,
-                loaded,
-                {
-                    "kd": (list(desc.kd), length, self.arm.n),
-                    "torque_limit": (self.arm.effort_limits.tolist(), length, self.arm.n),
-                    "default_normal": (list(desc.wall_normal), length, self.arm.m),
-                },
-            ),
-        )
+        values = declare_parameters(self, controller_parameters(loaded))
         values.update(arm_values)
-        self.law = ImpactControlLaw(
-            self.arm,
-            kd=values["kd"],
-            h1=values["h1"],
-            h2=values["h2"],
-            torque_limit=values["torque_limit"],
-        )
+        self.law = ImpactControlLaw(self.arm, **{name: values[name] for name in RUNTIME_GAINS})
         self.gate = ContactGate(
             values["activation"], values["contact_force_threshold"], values["release_time"]
         )
         speed = self.arm.speed_limits(values["max_joint_speed"])
+        lower, upper = self.arm.lower_limits, self.arm.upper_limits
         self.reader = JointStateReader(
-            self.arm.joint_names,
-            bounds={
-                "position": (self.arm.lower_limits, self.arm.upper_limits),
-                "velocity": (-speed, speed),
-            },
+            self.arm.joint_names, bounds={"position": (lower, upper), "velocity": (-speed, speed)}
         )
-        self._bounds = tuple(
-            zip(
-                self.arm.lower_limits.tolist(),
-                self.arm.upper_limits.tolist(),
-                speed.tolist(),
-                strict=True,
-            )
-        )
+        self._bounds = tuple(zip(lower.tolist(), upper.tolist(), speed.tolist(), strict=True))
         self.max_wall_force = float(values["max_wall_force"])
         self.guard = CallbackGuard(self.get_logger())
         self._log = RateLimitedLog(self.get_logger())
         self.state_timeout = float(values["state_timeout"])
         n = math.hypot(*values["default_normal"])
         self.normal: tuple[float, ...] = tuple(v / n for v in values["default_normal"])
-        self.wall_stiffness = float(values["wall_stiffness"])
-        self.control_period = float(values["control_period"])
+        self.stability = SampledLoopCheck(
+            self.arm, values["wall_stiffness"], values["control_period"]
+        )
         self.h1_stable_limit = math.nan
         self._last_q: np.ndarray | None = None
-        self._stability_q: np.ndarray | None = None
         self.in_contact = False
         self.commands_sent = 0
         self.dropped_states = 0
@@ -362,54 +190,22 @@ class ImpactControllerNode(Node):
             self.get_logger().info(f"gains changed: {gains}")
         for p in params:
             if p.name in ("wall_stiffness", "control_period"):
-                setattr(self, p.name, float(p.value))
+                setattr(self.stability, p.name, float(p.value))
         if any(p.name in STABILITY_INPUTS for p in params):
             self.check_stability(force=True)
 
     # --- stability of the sampled loop ---------------------------------------------------
     def check_stability(self, *, force: bool = False) -> None:
-        """The h1 limit of the sampled loop at the last state's configuration (module
-        docstring); a warning when h1 is beyond it. Nothing before the first state.
-
-        The limit costs a few ms (a bisection of matrix exponentials) on the thread that
-        serves the 1 kHz loop, so the periodic check skips it while the configuration stayed
-        within :data:`STABILITY_REUSE_ANGLE` of the last one and the inputs did not change
-        (``force``: a gain change)."""
+        """The h1 limit of the sampled loop at the last state's configuration, a warning when
+        h1 is beyond it (:meth:`.SampledLoopCheck.update`; ``force``: a gain change). Nothing
+        before the first state."""
         q = self._last_q
         if q is None:
             return
-        checked = self._stability_q
-        if (
-            not force
-            and checked is not None
-            and float(np.max(np.abs(q - checked))) < STABILITY_REUSE_ANGLE
-        ):
-            return
-        self._stability_q = q.copy()
-        law = self.law
-        try:
-            model = SampledImpactModel.from_arm(
-                self.arm,
-                q,
-                tuple(-v for v in self.normal),
-                law.kd,
-                h1=law.h1,
-                h2=law.h2,
-                wall_stiffness=self.wall_stiffness,
-                period=self.control_period,
-            )
-            self.h1_stable_limit = stable_h1_limit(model, tolerance=1e-4).h1_limit
-        except ValueError:  # singular configuration: no limit to state
-            self.h1_stable_limit = math.nan
-            return
-        if law.h1 > self.h1_stable_limit:
-            self._log.warn(
-                "stability",
-                f"h1 = {law.h1:g} is beyond the stable limit {self.h1_stable_limit:.4g} of the "
-                f"sampled loop here (control_period {self.control_period:g} s, wall_stiffness "
-                f"{self.wall_stiffness:g} N/m, h2 = {law.h2:g}): in contact the held torque "
-                "makes the loop oscillate and grow",
-            )
+        warning = self.stability.update(q, self.law, self.normal, force=force)
+        self.h1_stable_limit = self.stability.h1_limit
+        if warning is not None:
+            self._log.warn("stability", warning)
 
     # --- input ---------------------------------------------------------------------------
     def _on_wrench(self, msg: WrenchStamped) -> None:
