@@ -32,8 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.closed_form_2d import damping_cycle_2d
-from impact_dynamics.damping_nd import damping_cycle
+from impact_dynamics.closed_form_2d import DampingCycle2D, damping_cycle_2d
+from impact_dynamics.damping_nd import DampingCycle, damping_cycle
 from impact_dynamics.operational import SINGULAR_CONDITION
 from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
 
@@ -190,26 +190,29 @@ class ImpactControlLaw:
         """
         start = time.perf_counter()
         if self._spatial or self.gravity_compensation:
-            return self._compute_nd(q, dq, normal, start)
-        model, data = self._model, self._data
-        H_inv = pin.computeMinverse(model, data, q).tolist()
-        J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
-        r0, r1 = self._rows
-        cycle = damping_cycle_2d(
-            (J6[r0].tolist(), J6[r1].tolist()),
-            H_inv,
-            self.kd,
-            dq,
-            self.h1,
-            self.h2,
-            (-normal[0], -normal[1]),
-            max_condition=self.max_condition,
-        )
-        sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
+            cycle, sat, command = self._cycle_nd(q, dq, normal)
+            normal = tuple(normal)
+        else:
+            model, data = self._model, self._data
+            H_inv = pin.computeMinverse(model, data, q).tolist()
+            J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
+            r0, r1 = self._rows
+            cycle = damping_cycle_2d(
+                (J6[r0].tolist(), J6[r1].tolist()),
+                H_inv,
+                self.kd,
+                dq,
+                self.h1,
+                self.h2,
+                (-normal[0], -normal[1]),
+                max_condition=self.max_condition,
+            )
+            sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
+            command = sat.command
         return ControlOutput(
             sat.net,
             sat.null,
-            sat.command,
+            command,
             sat,
             normal,
             cycle.a_x,
@@ -220,10 +223,11 @@ class ImpactControlLaw:
             time.perf_counter() - start,
         )
 
-    def _compute_nd(
-        self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...], start: float
-    ) -> ControlOutput:
-        """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation."""
+    def _cycle_nd(
+        self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...]
+    ) -> tuple[DampingCycle | DampingCycle2D, SaturatedTorque, tuple[float, ...]]:
+        """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation: the damping
+        cycle, its saturation, and the command (gravity torque G(θ) included)."""
         model, data = self._model, self._data
         H_inv = pin.computeMinverse(model, data, q)  # upper triangle filled
         lower = self._lower
@@ -267,19 +271,7 @@ class ImpactControlLaw:
                 min(lim, max(-lim, c + g))
                 for c, g, lim in zip(command, gravity, self.torque_limit, strict=True)
             )
-        return ControlOutput(
-            sat.net,
-            sat.null,
-            command,
-            sat,
-            tuple(normal),
-            cycle.a_x,
-            cycle.effective_mass,
-            cycle.effective_mass_locked,
-            cycle.condition,
-            cycle.damped,
-            time.perf_counter() - start,
-        )
+        return cycle, sat, command
 
 
 class ContactGate:
