@@ -17,6 +17,7 @@ import contextlib
 import inspect
 import threading
 import time
+from collections.abc import Iterator
 
 import pytest
 import rclpy
@@ -37,7 +38,7 @@ from impact_common.testing import Spinner, wait_for
 TIMEOUT = 20.0
 FALLBACK = (
     "the installed rclpy changed private API that impact_common.hot_loop uses; run the nodes "
-    "with -p executor:=single_threaded and adapt hot_loop.py"
+    "with -p executor:=single_threaded and adapt hot_loop.py and kept_wait_set.py"
 )
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -267,11 +268,21 @@ def test_everything_is_served_while_hot_messages_flow(lockstep_rig) -> None:
             side.destroy_node()
 
 
-def test_spin_until_future_complete_and_shutdown_from_another_thread(ros_context) -> None:
-    node = Node("hot_loop_future", context=ros_context)
-    executor = HotLoop(context=ros_context)
+@contextlib.contextmanager
+def _loop_with_node(context: object, name: str) -> Iterator[tuple[Node, HotLoop]]:
+    """An empty node ``name`` and a HotLoop serving it; shut down and destroyed at the end."""
+    node = Node(name, context=context)
+    executor = HotLoop(context=context)
     executor.add_node(node)
     try:
+        yield node, executor
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+
+
+def test_spin_until_future_complete_and_shutdown_from_another_thread(ros_context) -> None:
+    with _loop_with_node(ros_context, "hot_loop_future") as (node, executor):
         future = executor.create_task(lambda: 42)
         executor.spin_until_future_complete(future, timeout_sec=TIMEOUT)
         assert future.done() and future.result() == 42
@@ -282,24 +293,17 @@ def test_spin_until_future_complete_and_shutdown_from_another_thread(ros_context
         executor.spin()  # returns once shut down (no handle is kept after it)
         assert time.monotonic() - started < TIMEOUT
         stopper.join()
-    finally:
-        executor.shutdown()
-        node.destroy_node()
 
 
 def test_external_shutdown_ends_spin(ros_context) -> None:
-    node = Node("hot_loop_external", context=ros_context)
-    executor = HotLoop(context=ros_context)
-    executor.add_node(node)
-    stopper = threading.Timer(0.3, lambda: rclpy.try_shutdown(context=ros_context))
-    stopper.start()
-    try:
-        # the context's shutdown wakes the wait and ends spin (as rclpy's executors do, with
-        # ExternalShutdownException, which run_node takes as a normal end)
-        with contextlib.suppress(ExternalShutdownException):
-            executor.spin()
-        assert not ros_context.ok()
-    finally:
-        stopper.join()
-        executor.shutdown()
-        node.destroy_node()
+    with _loop_with_node(ros_context, "hot_loop_external") as (_node, executor):
+        stopper = threading.Timer(0.3, lambda: rclpy.try_shutdown(context=ros_context))
+        stopper.start()
+        try:
+            # the context's shutdown wakes the wait and ends spin (as rclpy's executors do,
+            # with ExternalShutdownException, which run_node takes as a normal end)
+            with contextlib.suppress(ExternalShutdownException):
+                executor.spin()
+            assert not ros_context.ok()
+        finally:
+            stopper.join()

@@ -24,29 +24,29 @@ already waiting in the other node's subscription (the in-process lockstep hand-o
 A callback that raises is logged (rate-limited), counted in :attr:`HotLoop.callback_errors`,
 and the loop goes on: one bad callback never ends the process.
 
-The handles stay entered (in use) while the wait set is kept: a node or entity destroyed
-meanwhile is destroyed when the loop lets go of it, at its next wake-up or at
-:meth:`HotLoop.shutdown` — shut the loop down before destroying its nodes from another thread.
+The wait set and the entered handles are built by the base class
+(:mod:`.kept_wait_set`). The handles stay entered (in use) while the wait set is kept: a node
+or entity destroyed meanwhile is destroyed when the loop lets go of it, at its next wake-up or
+at :meth:`HotLoop.shutdown` — shut the loop down before destroying its nodes from another
+thread.
 
-This is the only module of the suite that uses private rclpy API (rclpy 7.1.x, Jazzy):
-``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._tasks_lock``, ``._is_shutdown``,
-``Subscription._callback_type``, ``GuardCondition._executor_triggered``, ``_rclpy.WaitSet``
-and the entity handles' ``take_message``, ``call_timer``, ``is_timer_ready``.
-``test/test_hot_loop.py`` checks each of them against the installed rclpy and fails naming
-the one that changed. :data:`EXECUTOR_PARAMETER` (``executor:=single_threaded``) selects
-rclpy's SingleThreadedExecutor instead, the fallback when the private API moves.
+This module and :mod:`.kept_wait_set` are the only ones of the suite that use private rclpy
+API (rclpy 7.1.x, Jazzy): ``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._tasks_lock``,
+``._is_shutdown``, ``Subscription._callback_type``, ``GuardCondition._executor_triggered``,
+``_rclpy.WaitSet`` and the entity handles' ``take_message``, ``call_timer``,
+``is_timer_ready``. ``test/test_hot_loop.py`` checks each of them against the installed rclpy
+and fails naming the one that changed. :data:`EXECUTOR_PARAMETER`
+(``executor:=single_threaded``) selects rclpy's SingleThreadedExecutor instead, the fallback
+when the private API moves.
 """
 
 from __future__ import annotations
 
-import contextlib
-import inspect
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-from rclpy.exceptions import InvalidHandle
 from rclpy.executors import (
     ConditionReachedException,
     Executor,
@@ -56,11 +56,11 @@ from rclpy.executors import (
     TimeoutException,
     TimeoutObject,
 )
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
+from .kept_wait_set import KeptWaitSetExecutor
 from .params import ParamSpec, one_of
 
 #: Longest wall time [s] between two passes of the ordinary machinery (QoS-event waitables).
@@ -100,13 +100,9 @@ def take_newest(subscription: Subscription) -> Any | None:
     return None if taken is None else taken[0]
 
 
-def _is_plain(callback: object) -> bool:
-    """True when ``callback`` can be called directly (not a coroutine function, not None)."""
-    return callback is not None and not inspect.iscoroutinefunction(callback)
-
-
-class HotLoop(Executor):
-    """A single-threaded executor that serves subscriptions and timers from one kept wait set.
+class HotLoop(KeptWaitSetExecutor):
+    """A single-threaded executor that serves subscriptions and timers from one kept wait set
+    (:class:`~impact_common.kept_wait_set.KeptWaitSetExecutor`).
 
     Use it like rclpy's SingleThreadedExecutor (``add_node``, ``spin``, ``spin_once``,
     ``spin_until_future_complete``, ``shutdown``); call it from one thread only.
@@ -134,113 +130,6 @@ class HotLoop(Executor):
         self._logger = get_logger("hot_loop")
         self._last_error_log = -float("inf")
         self.callback_errors = 0
-        self.rebuilds = 0
-        self._dirty = True
-        self._built_from: tuple[int, ...] = ()
-        self._held: contextlib.ExitStack | None = None
-        self._wait_set: Any = None
-        self._empty()
-
-    # --- the kept wait set -----------------------------------------------------------------
-    def _empty(self) -> None:
-        self._sub_handles: tuple = ()
-        self._timer_handles: tuple = ()
-        self._client_handles: tuple = ()
-        self._service_handles: tuple = ()
-        self._guard_handles: tuple = ()
-        # (index in the wait set, subscription, handle, msg_type, raw, message-only callback)
-        self._hot_subs: tuple = ()
-        # (index in the wait set, timer, handle)
-        self._hot_timers: tuple = ()
-        self._cold_sub_indices: tuple[int, ...] = ()
-        self._cold_timer_indices: tuple[int, ...] = ()
-        self._guard_pointer = -1
-        self._node_guards: dict[int, object] = {}
-
-    def _signature(self) -> tuple[int, ...]:
-        """Identity of every entity the wait set holds (changes when one is added or removed)."""
-        return tuple(
-            id(entity)
-            for node in self.get_nodes()
-            for entities in (
-                node.subscriptions,
-                node.timers,
-                node.clients,
-                node.services,
-                node.guards,
-            )
-            for entity in entities
-        )
-
-    def _release(self) -> None:
-        """Let go of the wait set and of the entered handles (their destruction may proceed)."""
-        held, self._held = self._held, None
-        wait_set, self._wait_set = self._wait_set, None
-        self._empty()
-        self._dirty = True
-        if wait_set is not None:
-            wait_set.destroy_when_not_in_use()
-        if held is not None:
-            held.close()
-
-    def _rebuild(self) -> None:
-        """Gather the entities of every node, enter their handles, build the wait set."""
-        self._release()
-        self._dirty = False
-        self.rebuilds += 1
-        self._built_from = self._signature()
-        held = contextlib.ExitStack()
-        self._held = held
-
-        def enter(entities) -> list:
-            entered = []
-            for entity in entities:
-                try:
-                    held.enter_context(entity.handle)
-                except InvalidHandle:  # destroyed meanwhile
-                    continue
-                entered.append(entity)
-            return entered
-
-        subs, timers, clients, services, guards = [], [], [], [], []
-        for node in self.get_nodes():
-            subs += enter(node.subscriptions)
-            timers += enter(node.timers)
-            clients += enter(node.clients)
-            services += enter(node.services)
-            guards += enter(node.guards)
-        own_guards = enter([g for g in (self._guard, self._sigint_gc) if g is not None])
-        held.enter_context(self._context.handle)
-        all_guards = guards + own_guards
-        self._wait_set = _rclpy.WaitSet(
-            len(subs),
-            len(all_guards),
-            len(timers),
-            len(clients),
-            len(services),
-            0,  # events: the QoS-event waitables are served by the ordinary machinery
-            self._context.handle,
-        )
-        self._sub_handles = tuple(s.handle for s in subs)
-        self._timer_handles = tuple(t.handle for t in timers)
-        self._client_handles = tuple(c.handle for c in clients)
-        self._service_handles = tuple(s.handle for s in services)
-        self._guard_handles = tuple(g.handle for g in all_guards)
-        message_only = Subscription.CallbackType.MessageOnly
-        self._hot_subs = tuple(
-            (i, s, s.handle, s.msg_type, s.raw, s._callback_type is message_only)
-            for i, s in enumerate(subs)
-            if _is_plain(s.callback)
-        )
-        self._cold_sub_indices = tuple(i for i, s in enumerate(subs) if not _is_plain(s.callback))
-        self._hot_timers = tuple(
-            (i, t, t.handle) for i, t in enumerate(timers) if _is_plain(t.callback)
-        )
-        self._cold_timer_indices = tuple(
-            i for i, t in enumerate(timers) if not _is_plain(t.callback)
-        )
-        self._guard_pointer = self._guard.handle.pointer if self._guard is not None else -1
-        self._node_guards = {g.handle.pointer: g for g in guards}
 
     # --- serving -------------------------------------------------------------------------
     def _failed(self, what: object, exc: BaseException) -> None:
