@@ -42,7 +42,8 @@ from .indices import IndicesBatch, configuration_indices, indices_batch
 from .operational import SingularConfigurationError
 from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
-from .sampled_impact import LinearImpact, SampledImpactModel, peak_penetration_sampled_batch
+from .sampled_impact import SampledImpactModel
+from .sampled_simulation import LinearImpact, peak_penetration_sampled_batch
 from .sampled_stability import StabilityLimit, stable_h1_limit
 
 if TYPE_CHECKING:

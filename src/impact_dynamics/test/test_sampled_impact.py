@@ -26,11 +26,8 @@ from impact_dynamics.hermite import (
     hermite_root,
     hermite_value,
 )
-from impact_dynamics.sampled_impact import (
-    SampledImpactModel,
-    damping_gain,
-    peak_penetration_sampled_batch,
-)
+from impact_dynamics.sampled_impact import SampledImpactModel, damping_gain
+from impact_dynamics.sampled_simulation import peak_penetration_sampled_batch
 from impact_dynamics.sampled_stability import stable_h1_limit
 
 PAPER_Q = np.radians([60.0, -60.0, -60.0])

@@ -1,0 +1,281 @@
+"""Time stepping of the sampled linear impact model (:mod:`.sampled_impact`): one impact
+simulated exactly, and the peak penetration of many configurations at once.
+
+:func:`simulate_impact` steps w = (x, θ̇, τ) by the exact solution w(t + σ) = expm(G σ) w(t)
+of ẇ = G w (G of :meth:`.SampledImpactModel.generator`, eqs. 16–20 held over the control
+period T, or continuous for T = 0), the held torque reset to τ = −D θ̇ at every t_k = k T; contact
+onset (x = 0), the peak (ẋ = 0) and separation are found inside each substep by a root search
+on that exact solution. :func:`peak_penetration_sampled_batch` is its batch form for the peak
+alone (net-only approach), the peak located by a cubic Hermite. Units: x [m], θ̇ [rad/s],
+τ [N m], times [s], forces [N].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, TypedDict
+
+import numpy as np
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from .hermite import hermite_peak_batch
+
+if TYPE_CHECKING:
+    from .sampled_impact import SampledImpactModel
+
+#: Substeps per control period at which the simulation looks for contact, peak and separation.
+DEFAULT_SUBSTEPS = 8
+#: Grid step of the continuous law (period 0) [s].
+CONTINUOUS_STEP = 1.25e-4
+#: Longest simulated time before giving up on a peak or a separation [s].
+DEFAULT_HORIZON = 0.5
+
+
+@dataclass(frozen=True)
+class LinearImpact:
+    """One impact as the linear model predicts it (times from the start of the simulation).
+
+    Attributes:
+        peak_penetration: largest x [m].
+        time_of_peak: when it is reached [s].
+        peak_force: K_e x at the peak [N] (ideal spring wall).
+        contact_start: first time x > 0 [s] (0 when the tip starts on the wall moving in).
+        contact_duration: contact start to separation [s]; ``math.inf`` when the tip has not
+            left the wall within the horizon.
+        separated: the tip left the wall within the horizon.
+        separation_velocity: outward speed −ẋ at separation [m/s] (0 when not separated).
+        restitution: separation_velocity / approach speed ẋ at contact onset.
+    """
+
+    peak_penetration: float
+    time_of_peak: float
+    peak_force: float
+    contact_start: float
+    contact_duration: float
+    separated: bool
+    separation_velocity: float
+    restitution: float
+
+    def as_dict(self) -> dict[str, float | bool | None]:
+        """JSON-friendly dict (inf → None)."""
+        out: dict[str, float | bool | None] = {}
+        for key, value in self.__dict__.items():
+            out[key] = None if isinstance(value, float) and not math.isfinite(value) else value
+        return out
+
+
+class SimulationOptions(TypedDict, total=False):
+    """The optional keyword arguments of :func:`simulate_impact` (its defaults when left out):
+    approach_speed [m/s], initial_penetration [m], horizon [s], substeps."""
+
+    approach_speed: float
+    initial_penetration: float
+    horizon: float
+    substeps: int
+
+
+def simulate_impact(
+    model: SampledImpactModel,
+    dq0: np.ndarray | None = None,
+    *,
+    approach_speed: float = 0.1,
+    initial_penetration: float = 0.0,
+    horizon: float = DEFAULT_HORIZON,
+    substeps: int = DEFAULT_SUBSTEPS,
+) -> LinearImpact:
+    """The impact of ``model`` from x = ``initial_penetration`` ≤ 0 with joint rates ``dq0``
+    (:meth:`SampledImpactModel.simulate <.sampled_impact.SampledImpactModel.simulate>`).
+
+    Args:
+        dq0: θ̇ at t = 0 [rad/s]; None for net motion only at ``approach_speed`` along u.
+        approach_speed: tip speed into the wall [m/s] when dq0 is None.
+        initial_penetration: x at t = 0 [m], ≤ 0 (0: the tip starts on the wall).
+        horizon: longest simulated time [s].
+        substeps: grid points per control period (or :data:`CONTINUOUS_STEP` for period 0)
+            at which contact, peak and separation are bracketed before the exact search.
+
+    Returns:
+        the :class:`LinearImpact`; the first contact only (the simulation stops at the
+        first separation).
+
+    Raises:
+        ValueError: bad arguments, or the tip never reaches the wall within the horizon.
+    """
+    n = model.n
+    if dq0 is None:
+        dq0 = model.net_approach(approach_speed)
+    dq0 = np.asarray(dq0, dtype=float)
+    if dq0.shape != (n,) or not np.all(np.isfinite(dq0)):
+        raise ValueError(f"dq0 must be {n} finite values")
+    if not (math.isfinite(initial_penetration) and initial_penetration <= 0.0):
+        raise ValueError(f"initial_penetration must be <= 0, got {initial_penetration!r}")
+    if substeps < 1 or not (math.isfinite(horizon) and horizon > 0.0):
+        raise ValueError("substeps must be >= 1 and horizon > 0")
+    h = model.period / substeps if model.held else CONTINUOUS_STEP
+    generators = {s: model.generator(s) for s in (False, True)}
+    steps = {s: expm(generators[s] * h) for s in (False, True)}
+    c = model.c
+
+    def observe(w: np.ndarray) -> tuple[float, float]:
+        return float(w[0]), float(c @ w[1 : n + 1])
+
+    def advance(w: np.ndarray, contact: bool, sigma: float) -> np.ndarray:
+        return expm(generators[contact] * sigma) @ w
+
+    def find(w: np.ndarray, contact: bool, which: int) -> float:
+        """σ ∈ (0, h] where observable ``which`` (0: x, 1: ẋ) crosses zero."""
+        return brentq(lambda s: observe(advance(w, contact, s))[which], 0.0, h, xtol=1e-16)
+
+    w = np.zeros(2 * n + 1)
+    w[0] = initial_penetration
+    w[1 : n + 1] = dq0
+    t = 0.0
+    x, v = observe(w)
+    contact = x >= 0.0 and v > 0.0
+    if x >= 0.0 and not v > 0.0:
+        raise ValueError("the tip is on the wall but not moving into it (x' <= 0)")
+    contact_start = 0.0 if contact else math.nan
+    speed_in = v if contact else math.nan
+    peak, t_peak = (x, 0.0) if contact else (-math.inf, math.nan)
+    peak_found = False
+    per_period = substeps if model.held else 0
+    count = math.ceil(horizon / h)
+    for i in range(count):
+        if per_period and i % per_period == 0:
+            w[n + 1 :] = -model.D @ w[1 : n + 1]  # the controller samples and holds
+        w_next = steps[contact] @ w
+        x0, v0 = observe(w)
+        x1, v1 = observe(w_next)
+        if not contact:
+            if x1 > 0.0:  # contact onset inside this substep
+                sigma = find(w, False, 0)
+                w_on = advance(w, False, sigma)
+                w_on[0] = 0.0
+                contact, contact_start = True, t + sigma
+                speed_in = observe(w_on)[1]
+                peak, t_peak = 0.0, contact_start
+                w_next = advance(w_on, True, h - sigma)
+                x1, v1 = observe(w_next)
+            w, t = w_next, t + h
+            continue
+        if not peak_found and v0 > 0.0 >= v1:
+            sigma = find(w, True, 1)
+            x_peak = observe(advance(w, True, sigma))[0]
+            if x_peak > peak:
+                peak, t_peak = x_peak, t + sigma
+            peak_found = True
+        elif x1 > peak:
+            peak, t_peak = x1, t + h
+        if x1 <= 0.0 < x0:  # separation inside this substep
+            sigma = find(w, True, 0)
+            v_out = -observe(advance(w, True, sigma))[1]
+            t_end = t + sigma
+            return LinearImpact(
+                peak_penetration=peak,
+                time_of_peak=t_peak,
+                peak_force=model.wall_stiffness * peak,
+                contact_start=contact_start,
+                contact_duration=t_end - contact_start,
+                separated=True,
+                separation_velocity=max(v_out, 0.0),
+                restitution=max(v_out, 0.0) / speed_in,
+            )
+        w, t = w_next, t + h
+    if not contact:
+        raise ValueError(f"the tip does not reach the wall within {horizon} s")
+    return LinearImpact(
+        peak_penetration=peak,
+        time_of_peak=t_peak,
+        peak_force=model.wall_stiffness * peak,
+        contact_start=contact_start,
+        contact_duration=math.inf,
+        separated=False,
+        separation_velocity=0.0,
+        restitution=0.0,
+    )
+
+
+def peak_penetration_sampled_batch(
+    H: np.ndarray,
+    J: np.ndarray,
+    u: np.ndarray,
+    kd: Sequence[float],
+    *,
+    h1: float,
+    h2: float,
+    wall_stiffness: float,
+    approach_speed: float,
+    period: float,
+    substeps: int = DEFAULT_SUBSTEPS,
+    horizon: float = DEFAULT_HORIZON,
+) -> np.ndarray:
+    """Peak penetration [m] of the linear model for N configurations at once (net-only approach).
+
+    The batch form of :meth:`SampledImpactModel.simulate` for the peak alone: the same
+    generator, stepped with one batched matrix exponential per substep, the peak located by
+    the cubic Hermite through the two substeps around it (error ≈ (ωh)⁴/384 of the peak,
+    ~1e-7 here) instead of the exact root search. Configurations whose peak is not reached
+    within ``horizon``, or that are singular, give NaN.
+
+    Args:
+        H: N×n×n joint inertia; J: N×2×n tip Jacobians; u: unit impact direction.
+    """
+    H = np.asarray(H, dtype=float)
+    J = np.asarray(J, dtype=float)
+    count, n = H.shape[0], H.shape[1]
+    kd_arr = np.asarray(kd, dtype=float)
+    u = np.asarray(u, dtype=float)
+    out = np.full(count, np.nan)
+    if count == 0:
+        return out
+    with np.errstate(all="ignore"):
+        H_inv = np.linalg.inv(H)
+        HiJt = H_inv @ np.swapaxes(J, 1, 2)
+        M_inv = J @ HiJt
+        M = np.linalg.inv(M_inv)
+        J_H_pinv = HiJt @ M
+        P = np.swapaxes(J, 1, 2) @ np.swapaxes(J_H_pinv, 1, 2)
+        eye = np.eye(n)[None]
+        D = (h1 * P + h2 * (eye - P)) * kd_arr[None, None, :]
+        c = np.einsum("i,kij->kj", u, J)
+    ok = np.all(np.isfinite(D.reshape(count, -1)), axis=1) & np.all(
+        np.isfinite(H_inv.reshape(count, -1)), axis=1
+    )
+    idx = np.flatnonzero(ok)
+    if idx.size == 0:
+        return out
+    H_inv, D, c, J_H_pinv = H_inv[idx], D[idx], c[idx], J_H_pinv[idx]
+    k = idx.size
+    held = period > 0.0
+    h = period / substeps if held else CONTINUOUS_STEP
+    size = 2 * n + 1
+    G = np.zeros((k, size, size))
+    G[:, 0, 1 : n + 1] = c
+    G[:, 1 : n + 1, 0] = -wall_stiffness * np.einsum("kij,kj->ki", H_inv, c)
+    if not held:
+        G[:, 1 : n + 1, 1 : n + 1] = -H_inv @ D
+    G[:, 1 : n + 1, n + 1 :] = H_inv
+    E = expm(G * h)
+    w = np.zeros((k, size))
+    w[:, 1 : n + 1] = J_H_pinv @ (approach_speed * u)
+    peaks = np.full(k, np.nan)
+    todo = np.ones(k, dtype=bool)
+    for i in range(math.ceil(horizon / h)):
+        if held and i % substeps == 0:
+            w[:, n + 1 :] = -np.einsum("kij,kj->ki", D, w[:, 1 : n + 1])
+        w_next = np.einsum("kij,kj->ki", E, w)
+        v0 = np.einsum("kj,kj->k", c, w[:, 1 : n + 1])
+        v1 = np.einsum("kj,kj->k", c, w_next[:, 1 : n + 1])
+        turn = todo & (v0 > 0.0) & (v1 <= 0.0)
+        if np.any(turn):
+            _, x_peak = hermite_peak_batch(w[turn, 0], v0[turn], w_next[turn, 0], v1[turn], h)
+            peaks[turn] = x_peak
+            todo &= ~turn
+            if not np.any(todo):
+                break
+        w = w_next
+    out[idx] = peaks
+    return out
