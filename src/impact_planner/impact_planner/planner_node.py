@@ -71,6 +71,16 @@ SERVICE_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+#: Largest accepted ``samples`` and ``starts``: a bound on one request's work.
+MAX_COUNT = 100000
+
+
+def _count_parameter(name: str, default: int, description: str, *, minimum: int) -> ParamSpec:
+    """A run-time count parameter accepted from ``minimum`` to :data:`MAX_COUNT`."""
+    return ParamSpec(
+        name, default, description, read_only=False, checks=(at_least(minimum), at_most(MAX_COUNT))
+    )
+
 
 PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -117,12 +127,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         read_only=False,
         checks=(at_least(0.0),),
     ),
-    ParamSpec(
+    _count_parameter(
         "samples",
         DEFAULT_SAMPLES,
         "grid samples per elbow branch over a full turn of the last link's angle",
-        read_only=False,
-        checks=(at_least(16), at_most(100000)),
+        minimum=16,
     ),
     ParamSpec(
         "tolerance",
@@ -138,12 +147,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         read_only=False,
         checks=(greater_than(1.0),),
     ),
-    ParamSpec(
+    _count_parameter(
         "starts",
         DEFAULT_STARTS,
         "n-joint planner (any arm but a planar 3R): starts of the many-start search",
-        read_only=False,
-        checks=(at_least(1), at_most(100000)),
+        minimum=1,
     ),
 )
 
