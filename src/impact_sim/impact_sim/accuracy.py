@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +45,68 @@ class ImpactTimes:
         return self.contact_end - self.contact_start
 
 
+class _Reference:
+    """The reference integration of eq. 21 with the wall force: DOP853 at tolerances ``rtol``
+    and ``atol`` through ArmModel's ``forward_dynamics``, ``jacobian`` and ``tip_position`` (no
+    code shared with the stepper), on the state y = (θ [rad], θ̇ [rad/s]).
+
+    Its events for ``solve_ivp``: :attr:`touch` (x rises through 0), :attr:`separate` (x falls
+    through 0), both terminal, and :attr:`peak` (ẋ falls through 0).
+    """
+
+    def __init__(self, arm: ArmModel, wall: Wall, rtol: float, atol: float) -> None:
+        self.arm, self.wall, self.n = arm, wall, arm.n
+        self.normal = np.asarray(wall.normal)
+        self.rtol, self.atol = rtol, atol
+        self.touch = self._event(self.penetration, 1.0, terminal=True)
+        self.separate = self._event(self.penetration, -1.0, terminal=True)
+        self.peak = self._event(self.rate, -1.0, terminal=False)
+
+    def penetration(self, y: np.ndarray) -> float:
+        """x [m] at y."""
+        return self.wall.penetration(self.arm.tip_position(y[: self.n]))
+
+    def rate(self, y: np.ndarray) -> float:
+        """ẋ [m/s] at y."""
+        return self.wall.penetration_rate(self.arm.jacobian(y[: self.n]) @ y[self.n :])
+
+    def solve(
+        self,
+        in_contact: bool,
+        tau: np.ndarray,
+        span: tuple[float, float],
+        y0: np.ndarray,
+        events: Callable | tuple[Callable, ...],
+    ) -> Any:
+        """``solve_ivp`` over ``span`` [s] from y0 with the torque τ [N m] held, the wall force
+        on or off."""
+        from scipy.integrate import solve_ivp
+
+        n, arm, wall, normal = self.n, self.arm, self.wall, self.normal
+
+        def f(_t: float, y: np.ndarray) -> np.ndarray:
+            q, dq = y[:n], y[n:]
+            force = None
+            if in_contact:
+                force = wall.force(max(self.penetration(y), 0.0), self.rate(y)) * normal
+            return np.concatenate([dq, arm.forward_dynamics(q, dq, tau, force)])
+
+        return solve_ivp(
+            f, span, y0, method="DOP853", rtol=self.rtol, atol=self.atol, events=events
+        )
+
+    @staticmethod
+    def _event(
+        value: Callable[[np.ndarray], float], direction: float, *, terminal: bool
+    ) -> Callable[[float, np.ndarray], float]:
+        def event(_t: float, y: np.ndarray) -> float:
+            return value(y)
+
+        event.terminal = terminal
+        event.direction = direction
+        return event
+
+
 def reference_impact(
     arm: ArmModel,
     wall: Wall,
@@ -59,63 +122,20 @@ def reference_impact(
     Raises:
         RuntimeError: the integration failed or no impact happened before ``t_end``.
     """
-    from scipy.integrate import solve_ivp
-
-    n = arm.n
-    zero = np.zeros(n)
-    normal = np.asarray(wall.normal)
-
-    def penetration(y: np.ndarray) -> float:
-        return wall.penetration(arm.tip_position(y[:n]))
-
-    def rate(y: np.ndarray) -> float:
-        return wall.penetration_rate(arm.jacobian(y[:n]) @ y[n:])
-
-    def rhs(in_contact: bool):
-        def f(_t: float, y: np.ndarray) -> np.ndarray:
-            q, dq = y[:n], y[n:]
-            force = None
-            if in_contact:
-                x = penetration(y)
-                force = wall.force(max(x, 0.0), rate(y)) * normal
-            return np.concatenate([dq, arm.forward_dynamics(q, dq, zero, force)])
-
-        return f
-
-    def touch(_t: float, y: np.ndarray) -> float:
-        return penetration(y)
-
-    touch.terminal = True
-    touch.direction = 1.0
-
-    def separate(_t: float, y: np.ndarray) -> float:
-        return penetration(y)
-
-    separate.terminal = True
-    separate.direction = -1.0
-
-    def peak(_t: float, y: np.ndarray) -> float:
-        return rate(y)
-
-    peak.terminal = False
-    peak.direction = -1.0
-
+    ref = _Reference(arm, wall, rtol, atol)
+    zero = np.zeros(arm.n)
     y0 = np.concatenate([q0, dq0]).astype(float)
     t0 = 0.0
-    if not (penetration(y0) >= 0.0 and rate(y0) > 0.0):
-        free = solve_ivp(
-            rhs(False), (0.0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=touch
-        )
+    if not (ref.penetration(y0) >= 0.0 and ref.rate(y0) > 0.0):
+        free = ref.solve(False, zero, (0.0, t_end), y0, ref.touch)
         if free.status != 1:
             raise RuntimeError(f"no contact before t = {t_end} s ({free.message})")
         t0, y0 = float(free.t_events[0][0]), free.y_events[0][0]
-    hit = solve_ivp(
-        rhs(True), (t0, t_end), y0, method="DOP853", rtol=rtol, atol=atol, events=(separate, peak)
-    )
+    hit = ref.solve(True, zero, (t0, t_end), y0, (ref.separate, ref.peak))
     if hit.status < 0 or len(hit.t_events[1]) == 0:
         raise RuntimeError(f"reference integration found no peak ({hit.message})")
     t_peak = float(hit.t_events[1][0])
-    x_peak = penetration(hit.y_events[1][0])
+    x_peak = ref.penetration(hit.y_events[1][0])
     t_sep = float(hit.t_events[0][0]) if len(hit.t_events[0]) else math.nan
     return ImpactTimes(x_peak, t_peak, t0, t_sep)
 
@@ -208,57 +228,19 @@ def reference_controlled_impact(
     Raises:
         RuntimeError: an integration failed, or no contact or no peak before ``t_end``.
     """
-    from scipy.integrate import solve_ivp
-
-    n = arm.n
-    normal = np.asarray(wall.normal)
-
-    def penetration(y: np.ndarray) -> float:
-        return wall.penetration(arm.tip_position(y[:n]))
-
-    def rate(y: np.ndarray) -> float:
-        return wall.penetration_rate(arm.jacobian(y[:n]) @ y[n:])
-
-    def rhs(in_contact: bool, tau: np.ndarray):
-        def f(_t: float, y: np.ndarray) -> np.ndarray:
-            q, dq = y[:n], y[n:]
-            force = None
-            if in_contact:
-                force = wall.force(max(penetration(y), 0.0), rate(y)) * normal
-            return np.concatenate([dq, arm.forward_dynamics(q, dq, tau, force)])
-
-        return f
-
-    def crossing(_t: float, y: np.ndarray) -> float:
-        return penetration(y)
-
-    crossing.terminal = True
-
-    def peak(_t: float, y: np.ndarray) -> float:
-        return rate(y)
-
-    peak.terminal = False
-    peak.direction = -1.0
-
+    ref = _Reference(arm, wall, rtol, atol)
+    n, penetration = arm.n, ref.penetration
     y = np.concatenate([q0, dq0]).astype(float)
     t = 0.0
-    contact = penetration(y) >= 0.0 and rate(y) > 0.0
+    contact = penetration(y) >= 0.0 and ref.rate(y) > 0.0
     start = 0.0 if contact else math.nan
     x_peak, t_peak = (penetration(y), 0.0) if contact else (-math.inf, math.nan)
     for k in range(round(t_end / period)):
         tau = np.asarray(torque(y[:n], y[n:]), dtype=float)
         t_next = (k + 1) * period
         while t < t_next:
-            crossing.direction = -1.0 if contact else 1.0
-            sol = solve_ivp(
-                rhs(contact, tau),
-                (t, t_next),
-                y,
-                method="DOP853",
-                rtol=rtol,
-                atol=atol,
-                events=(crossing, peak) if contact else crossing,
-            )
+            events = (ref.separate, ref.peak) if contact else ref.touch
+            sol = ref.solve(contact, tau, (t, t_next), y, events)
             if sol.status < 0:
                 raise RuntimeError(f"reference integration failed: {sol.message}")
             if contact:
