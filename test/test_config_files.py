@@ -17,8 +17,8 @@ from impact_control.controller_node import ARM_PARAMETERS as CONTROLLER_ARM
 from impact_control.controller_node import PARAMETERS as CONTROLLER_TABLE
 from impact_dynamics import paper
 from impact_planner.planner_node import PARAMETERS as PLANNER_TABLE
-from impact_sim.simulator_node import ARM_PARAMETERS as SIMULATOR_ARM
-from impact_sim.simulator_node import PARAMETERS as SIMULATOR_TABLE
+from impact_sim.simulator_params import ARM_PARAMETERS as SIMULATOR_ARM
+from impact_sim.simulator_params import PARAMETERS as SIMULATOR_TABLE
 
 # Every node declares the robot's parameters first, then its own arm-dependent ones.
 SIMULATOR = (*ROBOT_PARAMETERS, *SIMULATOR_ARM, *SIMULATOR_TABLE)

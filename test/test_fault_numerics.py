@@ -26,8 +26,9 @@ from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import ResetSimulation
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall, check_substep
+from impact_sim.reset import net_motion_velocity, validate_reset
 from impact_sim.simulator_node import SimulatorNode
-from impact_sim.stepper import Stepper, net_motion_velocity, validate_reset
+from impact_sim.stepper import Stepper
 
 NAMES = ["joint1", "joint2", "joint3"]
 PAPER_Q = np.radians([60.0, -60.0, -60.0])  # tip at (2, 0), on the default wall

@@ -19,7 +19,8 @@ from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.sampled_stability import stable_h1_limit
 from impact_sim.accuracy import reference_controlled_impact
 from impact_sim.contact import Wall
-from impact_sim.stepper import Stepper, net_motion_velocity
+from impact_sim.reset import net_motion_velocity
+from impact_sim.stepper import Stepper
 
 PAPER_Q = np.radians([60.0, -60.0, -60.0])
 KD = (200.0, 150.0, 100.0)

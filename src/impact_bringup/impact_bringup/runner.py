@@ -31,7 +31,7 @@ from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.sampled_stability import StabilityLimit, stable_h1_limit
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.contact import Wall
-from impact_sim.stepper import validate_reset
+from impact_sim.reset import validate_reset
 
 if TYPE_CHECKING:
     from impact_bringup.experiments import JobConfig

@@ -18,7 +18,8 @@ from impact_dynamics import ArmModel, paper
 
 from .accuracy import reference_impact, simulated_impact
 from .contact import Wall
-from .stepper import Stepper, validate_reset
+from .reset import validate_reset
+from .stepper import Stepper
 
 PAPER_Q = np.radians(paper.TEST_Q_DEG)
 

@@ -1,7 +1,8 @@
 """ROS 2 node `impact_sim`: the paper's ROBSIM, the 3-DOF arm hitting a spring wall at 1 kHz.
 
-Thin plumbing around :class:`impact_sim.stepper.Stepper`: parameters, topics, the reset service
-and the two stepping modes.
+Thin plumbing around :class:`impact_sim.stepper.Stepper`: topics, the reset service and the two
+stepping modes. The parameters and QoS are declared in :mod:`impact_sim.simulator_params`, the
+checks of a reset state in :mod:`impact_sim.reset`.
 
 Topics (published every step, QoS reliable, depth 1): ``/joint_states`` (position [rad],
 velocity [rad/s], effort = applied torque [N m]), ``/wall/wrench`` (the wall's force on the tip,
@@ -15,11 +16,8 @@ future. Resets outside the joint limits, above ``max_joint_speed``, with the tip
 or a wall point beyond ±1e6 m are refused with the reason and change nothing. An exception
 while handling a command, a reset or a timer is caught at the node's edge (the command is
 dropped and counted; the reset answers ``success = false``), logged, and the node keeps running.
-For viewers (RViz, Foxglove): ``/robot_description`` (std_msgs/String, the URDF, published once,
-transient local as robot_state_publisher does) and ``/impact_sim/markers``
-(visualization_msgs/MarkerArray, frame ``world``: :mod:`impact_sim.scene`), published from a
-wall-clock timer at ``marker_rate`` [Hz] (0: off), never from the step itself, and only built
-while someone subscribes.
+For viewers (RViz, Foxglove): ``/robot_description`` (the URDF, latched) and
+``/impact_sim/markers`` from a wall-clock timer, never from the step (:mod:`.viewer_topics`).
 
 Modes:
 
@@ -40,12 +38,10 @@ reset may move the wall to any 3-D plane.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
 from array import array
-from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -53,160 +49,23 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
 
 from impact_common.guard import CallbackGuard
-from impact_common.hot_loop import EXECUTOR_PARAMETER
 from impact_common.joint_state import InvalidMessage, JointStateReader
-from impact_common.params import (
-    ParameterConfigError,
-    ParamSpec,
-    between,
-    declare_parameters,
-    finite,
-    length,
-    non_negative,
-    nonzero_vector,
-    one_of,
-    positive,
-)
-from impact_common.robot_params import declare_robot, for_arm
+from impact_common.params import ParameterConfigError
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel, inverse_task_mass, paper
+from impact_dynamics import inverse_task_mass
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 
-from .contact import CONTACT_MODELS, Wall, check_substep
+from .contact import Wall, check_substep
 from .realtime_schedule import RealtimeSchedule
-from .scene import SceneStyle, impact_scene
-from .scene_msgs import MarkerArrayBuilder
-from .stepper import DivergenceError, Stepper, substeps_per_period, validate_reset
-
-MODES = ("realtime", "lockstep")
-COMMAND_RELIABILITY = {
-    "reliable": ReliabilityPolicy.RELIABLE,
-    "best_effort": ReliabilityPolicy.BEST_EFFORT,
-}
-
-#: Least tip motion [m] between two points of the drawn path.
-PATH_RESOLUTION = 1e-4
-
-
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "initial_position_deg",
-        list(paper.TEST_Q_DEG),
-        "joint angles at start and for resets without a position [deg]",
-        checks=(length(3), finite),
-    ),
-    ParamSpec(
-        "approach_speed",
-        paper.APPROACH_SPEED,
-        "tip speed along -n at start [m/s], net motion only (theta_dot = J_H+ v u)",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "wall_point", list(paper.WALL_POINT), "a point on the wall [m]", checks=(length(2), finite)
-    ),
-    ParamSpec(
-        "wall_normal",
-        list(paper.WALL_NORMAL),
-        "outward normal of the wall, toward the arm (normalised)",
-        checks=(length(2), finite, nonzero_vector),
-    ),
-    ParamSpec("wall_stiffness", paper.WALL_STIFFNESS, "K_e [N/m]", checks=(positive,)),
-    ParamSpec(
-        "contact_model",
-        "ideal_spring",
-        "ideal_spring | kelvin_voigt | hunt_crossley",
-        checks=(one_of(*CONTACT_MODELS),),
-    ),
-    ParamSpec("wall_damping", 0.0, "kelvin_voigt damper D [N s/m]", checks=(non_negative,)),
-    ParamSpec(
-        "hunt_crossley_damping",
-        0.0,
-        "hunt_crossley d [s/m]: f = K x (1 + d x_dot)",
-        checks=(non_negative,),
-    ),
-    ParamSpec("publish_period", 1e-3, "publish period [s] (sim time)", checks=(positive,)),
-    ParamSpec("substep", 1e-4, "RK4 step [s]; divides publish_period", checks=(positive,)),
-    ParamSpec("mode", "realtime", "realtime | lockstep", checks=(one_of(*MODES),)),
-    ParamSpec(
-        "command_reliability",
-        "best_effort",
-        "QoS reliability of the /joint_commands subscription: reliable | best_effort",
-        checks=(one_of("reliable", "best_effort"),),
-    ),
-    ParamSpec("real_time_factor", 1.0, "realtime: sim seconds per wall second", checks=(positive,)),
-    ParamSpec(
-        "command_timeout",
-        5e-3,
-        "realtime: zero torque when the command is older [s sim time]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "lockstep_timeout",
-        0.05,
-        "lockstep: step with zero torque when no command came within this wall time [s]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "max_penetration",
-        0.05,
-        "divergence guard: deepest accepted penetration [m]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "max_joint_speed",
-        0.0,
-        "resets with a joint |speed| above this are refused [rad/s]; 0: the URDF's velocity "
-        "limits (10 rad/s for the paper's arm), 50 rad/s where the URDF gives none",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "realtime_priority",
-        0,
-        "realtime: SCHED_FIFO priority 1..99 of the thread running the 1 kHz timer "
-        "(0: normal scheduling); needs CAP_SYS_NICE, else a warning and normal scheduling",
-        checks=(between(0, 99),),
-    ),
-    ParamSpec(
-        "rate_report_period",
-        5.0,
-        "realtime: log the achieved rate every this many wall s",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "marker_rate",
-        50.0,
-        "rate of /impact_sim/markers [Hz, wall clock]; 0: no markers",
-        checks=(between(0.0, 1000.0),),
-    ),
-    ParamSpec(
-        "marker_force_scale",
-        0.01,
-        "length of the force arrow per newton of wall force [m/N]",
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "marker_path_length",
-        100,
-        "tip positions kept for the drawn path (at most one per marker message, 0.1 mm apart; "
-        "cleared on reset)",
-        checks=(between(0, 100000),),
-    ),
-    EXECUTOR_PARAMETER,
-)
-
-
-#: Chosen with the arm, before the other parameters (impact_common.robot_params).
-ARM_PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("gravity", [0.0, 0.0, 0.0], "gravity in world [m/s^2]", checks=(length(3), finite)),
-)
+from .reset import moved_wall, validate_reset
+from .simulator_params import OUTPUT_QOS, command_qos, declare_simulator_parameters, stepper_of
+from .stepper import DivergenceError, Stepper
+from .viewer_topics import ViewerTopics
 
 
 def _stamp(total_ns: int, msg: Time) -> Time:
@@ -214,7 +73,7 @@ def _stamp(total_ns: int, msg: Time) -> Time:
     return msg
 
 
-class SimulatorNode(Node):
+class SimulatorNode(ViewerTopics, Node):
     """The `impact_sim` node (see the module docstring for its interface).
 
     Args:
@@ -226,40 +85,11 @@ class SimulatorNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("impact_sim", **node_kwargs)
-        loaded, arm_values = declare_robot(self, ARM_PARAMETERS, gravity_name="gravity")
-        desc = loaded.description
-        n, m = loaded.arm.n, loaded.arm.m
-        p = declare_parameters(
-            self,
-            for_arm(
-                PARAMETERS,
-                loaded,
-                {
-                    "initial_position_deg": ([math.degrees(v) for v in desc.nominal_q], length, n),
-                    "wall_point": (list(desc.wall_point), length, m),
-                    "wall_normal": (list(desc.wall_normal), length, m),
-                },
-            ),
-        )
-        p.update(arm_values)
+        loaded, p = declare_simulator_parameters(self)
         try:
-            substeps_per_period(p["publish_period"], p["substep"])
             self._arm = loaded.arm
-            wall = Wall(
-                point=tuple(p["wall_point"]),
-                normal=tuple(p["wall_normal"]),
-                stiffness=p["wall_stiffness"],
-                model=p["contact_model"],
-                damping=p["wall_damping"],
-                hunt_crossley_damping=p["hunt_crossley_damping"],
-            )
-            self._stepper = Stepper(
-                self._arm,
-                wall,
-                period=p["publish_period"],
-                substep=p["substep"],
-                max_penetration=p["max_penetration"],
-            )
+            self._stepper = stepper_of(self._arm, p)
+            wall = self._stepper.wall
             self._initial_q = np.radians(p["initial_position_deg"])
             self._speed_limits = self._arm.speed_limits(p["max_joint_speed"])
             q, dq = validate_reset(
@@ -292,25 +122,17 @@ class SimulatorNode(Node):
         self._command_stamp_ns = -1
         self._last_drop_reason = ""
 
-        # Depth-1 input: only the newest command matters. Best effort by default: it matches
-        # reliable and best-effort (sensor-data QoS) controllers alike. `reliable` is for
-        # deterministic lockstep runs (the main job), where a command lost under load would
-        # stall a step until lockstep_timeout and then apply zero torque.
-        qos = QoSProfile(depth=1, reliability=COMMAND_RELIABILITY[p["command_reliability"]])
-        # Publishers keep the last 100 samples so a reliable recorder that falls briefly behind
-        # a lockstep run loses nothing; what a subscriber sees is set by its own (depth-1) QoS.
-        out_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self._pub_joints = self.create_publisher(JointState, "/joint_states", out_qos)
-        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", out_qos)
-        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", out_qos)
-        self._pub_clock = self.create_publisher(Clock, "/clock", out_qos)
+        self._pub_joints = self.create_publisher(JointState, "/joint_states", OUTPUT_QOS)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", OUTPUT_QOS)
+        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", OUTPUT_QOS)
+        self._pub_clock = self.create_publisher(Clock, "/clock", OUTPUT_QOS)
         self.create_subscription(
             JointState,
             "/joint_commands",
             self.guard.message(
                 "joint_commands", self._on_command, lambda _msg, reason: self._drop(reason)
             ),
-            qos,
+            command_qos(p["command_reliability"]),
         )
         self.create_service(
             ResetSimulation, "/impact_sim/reset", self.guard.service("reset", self._on_reset)
@@ -357,58 +179,6 @@ class SimulatorNode(Node):
         kin = self._arm.kinematics(q)
         inverse_mass = float(np.linalg.eigvalsh(inverse_task_mass(kin.J, kin.H_inv))[-1])
         check_substep(wall, inverse_mass, self._stepper.substep, self._stepper.period)
-
-    # --- viewers -------------------------------------------------------------------------
-    def _init_viewer_topics(self, p: dict[str, Any]) -> None:
-        """/robot_description once (latched) and the marker timer (when marker_rate > 0)."""
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
-        self._pub_description = self.create_publisher(String, "/robot_description", latched)
-        self._pub_description.publish(String(data=self._arm.urdf_path.read_text()))
-        # own scratch data, not the stepper's
-        self._scene_arm = ArmModel(
-            self._arm.urdf_path,
-            tip_frame=self._arm.model.frames[self._arm.tip_frame_id].name,
-            task_axes=self._arm.task_axes,
-        )
-        self._marker_builder = MarkerArrayBuilder()
-        self._scene_style = SceneStyle(force_scale=float(p["marker_force_scale"]))
-        self._tip_path: deque[tuple[float, float]] = deque(maxlen=int(p["marker_path_length"]))
-        self.markers_published = 0
-        if p["marker_rate"] > 0 and self._arm.m != 2:
-            self.get_logger().info("markers are drawn for planar arms only: none for this arm")
-        elif p["marker_rate"] > 0:
-            self._pub_markers = self.create_publisher(MarkerArray, "/impact_sim/markers", 10)
-            self._marker_timer = self.create_timer(
-                1.0 / p["marker_rate"], self.guard.call("marker_timer", self._on_marker_timer)
-            )
-
-    def _on_marker_timer(self) -> None:
-        """Publish the scene of the current state (:func:`impact_sim.scene.impact_scene`)."""
-        s = self._stepper
-        r = s.reading()
-        path = self._tip_path
-        # A tip at rest adds nothing: the path keeps its history instead of copies of one point.
-        if path.maxlen and (not path or math.dist(path[-1], r.tip) > PATH_RESOLUTION):
-            path.append(r.tip)
-        if self._pub_markers.get_subscription_count() == 0:
-            return  # nobody draws them: only the path is kept, for a viewer that joins
-        wall = s.wall
-        specs = impact_scene(
-            self._scene_arm.link_points(s.q),
-            wall.point,
-            wall.normal,
-            r.force,
-            r.penetration,
-            self._tip_path,
-            time=self.stamp_ns * 1e-9,
-            style=self._scene_style,
-        )
-        self._pub_markers.publish(self._marker_builder.build(specs, _stamp(self.stamp_ns, Time())))
-        self.markers_published += 1
 
     # --- messages ------------------------------------------------------------------------
     def _init_messages(self) -> None:
@@ -579,25 +349,7 @@ class SimulatorNode(Node):
         try:
             wall = s.wall
             if request.move_wall:
-                normal = request.wall_normal
-                values = [
-                    request.wall_point.x,
-                    request.wall_point.y,
-                    request.wall_point.z,
-                    normal.x,
-                    normal.y,
-                    normal.z,
-                ]
-                if not all(math.isfinite(v) for v in values):
-                    raise ValueError(f"wall point and normal must be finite, got {values}")
-                if self._arm.m == 3:  # a spatial arm: any plane
-                    wall = wall.moved(tuple(values[:3]), tuple(values[3:]))
-                elif abs(normal.z) > 1e-9 * max(1.0, math.hypot(normal.x, normal.y)):
-                    raise ValueError(f"wall normal must lie in the arm's plane (z = {normal.z})")
-                else:
-                    wall = wall.moved(
-                        (request.wall_point.x, request.wall_point.y), (normal.x, normal.y)
-                    )
+                wall = moved_wall(wall, request.wall_point, request.wall_normal)
             state = request.state
             q = (
                 self._initial_q

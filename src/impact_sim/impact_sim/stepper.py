@@ -9,12 +9,8 @@ in fixed substeps (0.1 ms by default), the torque τ held constant over the peri
 hold). A divergence guard refuses a period that ends non-finite or deeper than
 ``max_penetration`` and keeps the last valid state. No ROS import here.
 
-Besides the state at the end of each period, a step records the largest penetration reached
-*within* it (:class:`StepPeak`): x and ẋ at every substep, and between the two substeps where ẋ
-turns from positive to non-positive the maximum of the cubic Hermite through their x and ẋ
-(:func:`impact_dynamics.hermite.hermite_peak`; error ≈ (ωh)⁴/384 of the peak for a contact
-oscillation ω at substep h, about 1e-7 here). A 1 ms sample misses the top of a pulse that
-lasts a few milliseconds; this does not.
+Besides the state at the end of each period, a step records x and ẋ at every substep, from
+which :mod:`impact_sim.step_peak` finds the largest penetration and force *within* the step.
 
 Two implementations of the same RK4 period: for a planar 3R chain (the paper's arm) the stage
 arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
@@ -32,16 +28,15 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from impact_dynamics import ArmModel, operational_inertia
-from impact_dynamics.hermite import hermite_peak, hermite_root
+from impact_dynamics import ArmModel
 from impact_dynamics.planar_tip import PlanarTip3R
 
 from .contact import Wall
+from .step_peak import StepPeak, peak_of_samples
 
 #: Relative tolerance when checking that the publish period is a whole number of substeps.
 _PERIOD_TOLERANCE = 1e-9
@@ -75,28 +70,6 @@ class ContactReading:
     def in_contact(self) -> bool:
         """True while the tip is inside the wall."""
         return self.penetration > 0.0
-
-
-class StepPeak(NamedTuple):
-    """The largest penetration and wall force within one step (a named tuple, built at 1 kHz).
-
-    Attributes:
-        penetration: largest x reached within the step [m] (may be < 0: no contact).
-        time: when [s] (simulated time, the clock of :attr:`Stepper.time`).
-        force: largest wall force f within the step [N]: f at the penetration peak for the
-            ideal spring (exact), else the largest of that and the substep samples.
-        force_time: when [s].
-        onset_time: when x turned > 0 within the step [s] (Hermite between substeps); NaN
-            when it did not.
-        separation_time: when x turned ≤ 0 within the step [s]; NaN when it did not.
-    """
-
-    penetration: float
-    time: float
-    force: float
-    force_time: float
-    onset_time: float = math.nan
-    separation_time: float = math.nan
 
 
 def substeps_per_period(period: float, substep: float) -> int:
@@ -332,42 +305,6 @@ class Stepper:
         rate = -float((n0 * J[self._ax0] + n1 * J[self._ax1]) @ dq)
         return float(x), rate
 
-    def _peak_of_samples(self, xs: list[float], vs: list[float], start: float) -> StepPeak:
-        """The :class:`StepPeak` of one step from x, ẋ at its substeps (start time [s])."""
-        h = self.substep
-        best, at = xs[0], 0.0
-        onset = separation = math.nan
-        # Fast path (free flight, most contact steps): the rate keeps its sign and x does too,
-        # so there is no turning point and no crossing: the peak is the largest sample.
-        monotone = min(vs) > 0.0 or max(vs) <= 0.0
-        one_side = min(xs) > 0.0 or max(xs) <= 0.0
-        steps = 0 if monotone and one_side else len(xs) - 1
-        if not steps:
-            best = max(xs)
-            at = float(xs.index(best))
-        for i in range(steps):
-            x0, v0, x1, v1 = xs[i], vs[i], xs[i + 1], vs[i + 1]
-            if v0 > 0.0 >= v1:
-                s, x_peak = hermite_peak(x0, v0, x1, v1, h)
-                if x_peak > best:
-                    best, at = x_peak, i + s
-            if x1 > best:
-                best, at = x1, float(i + 1)
-            if (x0 > 0.0) != (x1 > 0.0):
-                t_cross = start + (i + hermite_root(x0, v0, x1, v1, h)) * h
-                if x1 > 0.0 and math.isnan(onset):
-                    onset = t_cross
-                elif x1 <= 0.0 and math.isnan(separation):
-                    separation = t_cross
-        wall = self._wall
-        force, force_at = wall.force(best, 0.0), at
-        if self._uses_rate:  # the peak of f(x, ẋ) is not the peak of x: the samples
-            for i, (x, v) in enumerate(zip(xs, vs, strict=True)):
-                f = wall.force(x, v)
-                if f > force:
-                    force, force_at = f, float(i)
-        return StepPeak(best, start + at * h, force, start + force_at * h, onset, separation)
-
     def step_peak(self) -> StepPeak:
         """The largest penetration and force within the last step (at the current state and
         time when no step was integrated since :meth:`set_state`, or the last one diverged)."""
@@ -414,7 +351,9 @@ class Stepper:
             self.status = f"diverged at t = {self.time:.3f} s: {reason}; integration stopped"
             raise DivergenceError(self.status)
         self.q, self.dq, self.tau = q, dq, tau
-        self._peak = self._peak_of_samples(xs, vs, self.time - self.period)
+        self._peak = peak_of_samples(
+            xs, vs, self.time - self.period, self.substep, self._wall, self._uses_rate
+        )
 
     # --- measurements ---------------------------------------------------------------------
     def _tip(self, q: np.ndarray) -> tuple[float, ...]:
@@ -457,83 +396,3 @@ class Stepper:
         if self._gravity:
             energy += float(pin.computePotentialEnergy(self._model, self._data, self.q))
         return energy
-
-
-# --- reset ---------------------------------------------------------------------------------
-def net_motion_velocity(arm: ArmModel, q: np.ndarray, speed: float, wall: Wall) -> np.ndarray:
-    """θ̇ = J_H⁺ (v u) [rad/s]: tip speed v [m/s] along u = −n with net motion only (Sec. 5.2).
-
-    Raises:
-        SingularConfigurationError: J H⁻¹ Jᵀ is singular at q.
-    """
-    kin = arm.kinematics(q)
-    op = operational_inertia(kin.J, kin.H_inv)
-    u = -np.asarray(wall.normal)
-    return op.J_H_pinv @ (speed * u)
-
-
-#: Fastest accepted approach of the tip at a reset [m/s]: far beyond any impact, and small
-#: enough that the net-only joint rates J_H⁺ v u cannot overflow (they are then checked
-#: against the joint speed limits).
-MAX_APPROACH_SPEED = 100.0
-
-
-def validate_reset(
-    arm: ArmModel,
-    wall: Wall,
-    q: np.ndarray,
-    dq: np.ndarray | None,
-    approach_speed: float,
-    *,
-    contact_tolerance: float = 1e-9,
-    speed_limits: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Check a reset request and return (θ [rad], θ̇ [rad/s]).
-
-    Args:
-        q: joint angles [rad], inside the URDF limits.
-        dq: joint rates [rad/s], or None to start with net motion only at ``approach_speed``.
-        approach_speed: tip speed along −n [m/s], ≥ 0 (used when ``dq`` is None).
-        contact_tolerance: penetration [m] still accepted as "touching".
-        speed_limits: largest |θ̇| of each joint [rad/s] (given or from ``approach_speed``);
-            None: no limit.
-
-    Raises:
-        ValueError: non-finite or wrong-size values, joints outside limits, negative speed,
-            joint rates above ``speed_limits``, the tip already inside the wall, or a singular
-            configuration with an approach speed.
-    """
-    q = np.asarray(q, dtype=float)
-    if q.shape != (arm.n,):
-        raise ValueError(f"position needs {arm.n} values, got {q.size}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError(f"position must be finite, got {q.tolist()}")
-    if not arm.within_limits(q):
-        raise ValueError(
-            f"position {q.tolist()} rad is outside the joint limits "
-            f"[{arm.lower_limits.tolist()}, {arm.upper_limits.tolist()}]"
-        )
-    x = wall.penetration(arm.tip_position(q))
-    if x > contact_tolerance:
-        raise ValueError(f"the tip would start {x:.6g} m inside the wall")
-    if dq is None:
-        if not 0.0 <= approach_speed <= MAX_APPROACH_SPEED:  # also NaN
-            raise ValueError(
-                f"approach_speed must be in [0, {MAX_APPROACH_SPEED:g}] m/s, got {approach_speed!r}"
-            )
-        try:
-            dq = net_motion_velocity(arm, q, approach_speed, wall)
-        except ValueError as exc:  # SingularConfigurationError is a ValueError
-            raise ValueError(f"cannot give the tip an approach velocity here: {exc}") from exc
-    else:
-        dq = np.asarray(dq, dtype=float)
-        if dq.shape != (arm.n,):
-            raise ValueError(f"velocity needs {arm.n} values (or none), got {dq.size}")
-        if not np.all(np.isfinite(dq)):
-            raise ValueError(f"velocity must be finite, got {dq.tolist()}")
-    if speed_limits is not None and not np.all(np.abs(dq) <= speed_limits):
-        raise ValueError(
-            f"joint rates {np.asarray(dq).tolist()} rad/s exceed the speed limits "
-            f"{np.asarray(speed_limits).tolist()} rad/s (max_joint_speed)"
-        )
-    return q.copy(), np.array(dq, dtype=float)

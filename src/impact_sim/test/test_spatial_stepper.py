@@ -12,7 +12,8 @@ from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.robots import ROBOTS, load_robot
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall
-from impact_sim.stepper import Stepper, net_motion_velocity, validate_reset
+from impact_sim.reset import net_motion_velocity, validate_reset
+from impact_sim.stepper import Stepper
 
 PANDA = ROBOTS["panda"]
 

@@ -10,13 +10,8 @@ import pytest
 from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall
-from impact_sim.stepper import (
-    DivergenceError,
-    Stepper,
-    net_motion_velocity,
-    substeps_per_period,
-    validate_reset,
-)
+from impact_sim.reset import net_motion_velocity, validate_reset
+from impact_sim.stepper import DivergenceError, Stepper, substeps_per_period
 
 PAPER_Q = np.radians([60.0, -60.0, -60.0])
 
