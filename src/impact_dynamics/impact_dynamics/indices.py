@@ -12,6 +12,7 @@ indices for N configurations in one numpy pass (the planner's search; a test com
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -65,9 +66,13 @@ def damping_to_mass_ratio(K_T: np.ndarray, M: np.ndarray, u: np.ndarray) -> floa
     return float(u @ K_T @ u) / float(u @ M @ u)
 
 
+V = TypeVar("V", float, np.ndarray)
+
+
 @dataclass(frozen=True)
-class ConfigurationIndices:
-    """The configuration indices at one configuration along a unit impact direction u.
+class TaskIndices(Generic[V]):
+    """The five configuration indices along a unit impact direction u, of one configuration
+    (floats) or of many (arrays); the fields every index record starts with.
 
     Attributes:
         a_x: uᵀ A u [1/s] (eq. 35).
@@ -75,18 +80,16 @@ class ConfigurationIndices:
         effective_mass: 1/(uᵀ M⁻¹ u) [kg] (a frictionless wall).
         effective_mass_locked: uᵀ M u [kg] (eq. 15).
         k_x_over_m_x: (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37).
-        operational: M⁻¹, M and J_H⁺ there (eqs. 6, 8).
     """
 
-    a_x: float
-    c_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    k_x_over_m_x: float
-    operational: OperationalInertia
+    a_x: V
+    c_x: V
+    effective_mass: V
+    effective_mass_locked: V
+    k_x_over_m_x: V
 
-    def as_dict(self) -> dict[str, float]:
-        """The five indices by name (JSON-friendly)."""
+    def as_dict(self) -> dict[str, V]:
+        """The five indices by name (JSON-friendly for one configuration)."""
         return {
             "a_x": self.a_x,
             "c_x": self.c_x,
@@ -94,6 +97,17 @@ class ConfigurationIndices:
             "effective_mass_locked": self.effective_mass_locked,
             "k_x_over_m_x": self.k_x_over_m_x,
         }
+
+
+@dataclass(frozen=True)
+class ConfigurationIndices(TaskIndices[float]):
+    """The :class:`TaskIndices` at one configuration, with its operational inertia.
+
+    Attributes:
+        operational: M⁻¹, M and J_H⁺ there (eqs. 6, 8).
+    """
+
+    operational: OperationalInertia
 
 
 def configuration_indices(
@@ -124,42 +138,72 @@ def configuration_indices(
     ind = indices_batch(
         H[None], J[None], u, kd, h1=h1, wall_stiffness=wall_stiffness, approach_speed=0.0
     )
-    return ConfigurationIndices(
-        a_x=float(ind.a_x[0]),
-        c_x=float(ind.c_x[0]),
-        effective_mass=float(ind.effective_mass[0]),
-        effective_mass_locked=float(ind.effective_mass_locked[0]),
-        k_x_over_m_x=float(ind.k_x_over_m_x[0]),
-        operational=op,
-    )
+    first = {name: float(values[0]) for name, values in ind.as_dict().items()}
+    return ConfigurationIndices(**first, operational=op)
 
 
 @dataclass(frozen=True)
-class IndicesBatch:
-    """Configuration indices of N configurations (arrays of length N).
+class IndicesBatch(TaskIndices[np.ndarray]):
+    """The :class:`TaskIndices` of N configurations (arrays of length N), with:
 
     Attributes:
-        a_x: uᵀ A u [1/s] (eq. 35).
-        c_x: K_e uᵀ M⁻¹ u [1/s²] (eq. 35).
-        effective_mass: 1/(uᵀ M⁻¹ u) [kg].
-        effective_mass_locked: uᵀ M u [kg] (eq. 15).
-        k_x_over_m_x: (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37).
         peak_penetration: peak of eq. 35 for approach speed v₀ [m].
         condition: cond(J H⁻¹ Jᵀ).
     """
 
-    a_x: np.ndarray
-    c_x: np.ndarray
-    effective_mass: np.ndarray
-    effective_mass_locked: np.ndarray
-    k_x_over_m_x: np.ndarray
     peak_penetration: np.ndarray
     condition: np.ndarray
 
     def criterion(self, name: str) -> np.ndarray:
         """The array of index ``name`` (a field name, e.g. a key of
-        :data:`.self_motion.CRITERIA`)."""
+        :data:`.plan_request.CRITERIA`)."""
         return getattr(self, name)
+
+    def finite(self) -> np.ndarray:
+        """Configurations whose a_x, c_x, k_x/m_x and peak penetration are all finite."""
+        ok = np.ones(self.a_x.shape, dtype=bool)
+        for values in (self.a_x, self.c_x, self.k_x_over_m_x, self.peak_penetration):
+            ok &= np.isfinite(values)
+        return ok
+
+
+def indices_along(
+    u: np.ndarray,
+    M_inv: np.ndarray,
+    M: np.ndarray,
+    K_T: np.ndarray,
+    a_x: np.ndarray,
+    condition: np.ndarray,
+    *,
+    wall_stiffness: float,
+    approach_speed: float,
+    singular: np.ndarray | None = None,
+) -> IndicesBatch:
+    """The indices of N configurations from their task matrices, the shared end of
+    :func:`indices_batch` and :func:`.task_indices.indices_nd`.
+
+    Args:
+        u: unit impact direction (m).
+        M_inv, M, K_T: N×m×m inverse task mass [1/kg], task mass [kg] and K_T [N s/m] (eq. 36).
+        a_x: uᵀ A u of each configuration [1/s] (eq. 35); condition: cond(J H⁻¹ Jᵀ).
+        wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s] (for the peak of eq. 35).
+        singular: configurations whose indices are NaN (None: none).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
+        m_locked = np.einsum("i,nij,j->n", u, M, u)
+        c_x = wall_stiffness * minv_uu
+        values = {
+            "a_x": a_x,
+            "c_x": c_x,
+            "effective_mass": 1.0 / minv_uu,
+            "effective_mass_locked": m_locked,
+            "k_x_over_m_x": np.einsum("i,nij,j->n", u, K_T, u) / m_locked,
+            "peak_penetration": peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed),
+        }
+    if singular is not None:
+        values = {name: np.where(singular, np.nan, v) for name, v in values.items()}
+    return IndicesBatch(**values, condition=condition)
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:
@@ -213,19 +257,14 @@ def indices_batch(
     JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
     K_T = _inv2(JKJ)
     with np.errstate(divide="ignore", invalid="ignore"):
-        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
-        m_locked = np.einsum("i,nij,j->n", u, M, u)
         a_x = np.einsum("i,nij,j->n", u, A, u)
-        c_x = wall_stiffness * minv_uu
-        k_over_m = np.einsum("i,nij,j->n", u, K_T, u) / m_locked
-        penetration = peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed)
-        m_free = 1.0 / minv_uu
-    return IndicesBatch(
-        a_x=a_x,
-        c_x=c_x,
-        effective_mass=m_free,
-        effective_mass_locked=m_locked,
-        k_x_over_m_x=k_over_m,
-        peak_penetration=penetration,
-        condition=_condition_sym2(M_inv),
+    return indices_along(
+        u,
+        M_inv,
+        M,
+        K_T,
+        a_x,
+        _condition_sym2(M_inv),
+        wall_stiffness=wall_stiffness,
+        approach_speed=approach_speed,
     )

@@ -38,16 +38,24 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from .impact_plan import ImpactPlan, with_sweep
 from .indices import IndicesBatch
+from .null_space_search import (
+    DISTINCT_OPTIMUM,
+    TIP_TOLERANCE,
+    NullSpaceSearch,
+    diverse_best,
+    project,
+)
 from .operational import SingularConfigurationError
-from .self_motion import (
+from .plan_request import (
     CRITERIA,
     DEFAULT_CRITERION,
     PLANNING_MAX_CONDITION,
-    ImpactPlan,
     PlanningError,
-    SelfMotionSweep,
+    admissible,
     check_request,
+    criterion_score,
 )
 from .serial_chain import SerialChain
 from .task_indices import ImpactIndices, impact_indices, indices_nd
@@ -61,30 +69,13 @@ DEFAULT_STARTS = 1024
 DEFAULT_REFINE = 16
 #: Best distinct ascent results polished by sequential quadratic programming.
 DEFAULT_POLISH = 4
-#: Grid values of a joint that does not move the tip (:meth:`NullSpacePlanner._free_joint_grid`).
-FREE_JOINT_SAMPLES = 72
-#: Iteration limit of one polish.
-POLISH_ITERATIONS = 40
 #: Ascent iterations per call (an upper bound: converged starts stop earlier).
 DEFAULT_ITERATIONS = 10
-#: Tip error [m] accepted as "on the contact point".
-TIP_TOLERANCE = 1e-9
-#: Damping λ² [m²] of the least-squares inverse kinematics.
-IK_DAMPING = 1e-8
-#: Largest joint step of one inverse-kinematics iteration [rad].
-IK_MAX_STEP = 0.5
-#: Forward-difference step along the null space [rad].
-GRADIENT_STEP = 1e-6
-#: First and smallest ascent step [rad].
-INITIAL_STEP = 0.2
-MIN_STEP = 1e-7
 #: Seeds of the ascent are at least this far apart (Euclidean, joint space [rad]).
 SEED_SPACING = 0.5
 #: Distance kept from every joint limit [rad]: an impact moves the joints, and a configuration
 #: on a limit would leave it (the nodes refuse states outside the URDF limits).
 DEFAULT_LIMIT_MARGIN = 0.1
-#: End points closer than this (Euclidean, joint space [rad]) are one local optimum.
-DISTINCT_OPTIMUM = 0.1
 
 
 @dataclass(frozen=True)
@@ -233,67 +224,29 @@ class NullSpacePlanner:
         (Whether the tip is on the contact point is the caller's business.)
         """
         H, _, J = self.chain.dynamics(q)
-        ind = indices_nd(
-            H,
-            J,
-            u,
-            np.asarray(self.kd),
-            h1=h1,
-            wall_stiffness=wall_stiffness,
-            approach_speed=approach_speed,
-        )
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        valid = np.all((q >= lower) & (q <= upper), axis=1) & (ind.condition <= self.max_condition)
-        for values in (ind.a_x, ind.c_x, ind.k_x_over_m_x, ind.peak_penetration):
-            valid &= np.isfinite(values)
-        return ind, valid
+        conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        ind = indices_nd(H, J, u, np.asarray(self.kd), h1=h1, **conditions)
+        limits = (self.lower_limits, self.upper_limits)
+        valid = admissible(q, ind.condition, *limits, self.max_condition)
+        return ind, valid & ind.finite()
 
     def score(
         self, q: np.ndarray, u: np.ndarray, criterion: str, kw: dict[str, float]
     ) -> np.ndarray:
         """The criterion of each configuration, larger is better; −inf where invalid."""
-        ind, valid = self.evaluate(q, u, **kw)
-        return np.where(valid, CRITERIA[criterion] * ind.criterion(criterion), -np.inf)
+        return criterion_score(*self.evaluate(q, u, **kw), criterion)
 
     def project(
         self, q: np.ndarray, point: np.ndarray, iterations: int = 40
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``.
-
-        Joints that a step would take past a limit are frozen for that step (their Jacobian
-        column zeroed) and the step recomputed; the result is always inside the limits.
+        """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``
+        inside the search's limits (:func:`.null_space_search.project`).
 
         Returns:
             the configurations (N×n) [rad] and their tip errors |tip − p| (N) [m].
         """
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        q = np.clip(np.array(q, dtype=float), lower, upper)
-        eye = IK_DAMPING * np.eye(self.dims)
-        err = np.full(q.shape[0], np.inf)
-        rows = np.arange(q.shape[0])  # the rows still moving: converged ones stop
-        for _ in range(iterations):
-            qa = q[rows]
-            tip, J = self.chain.tip_and_jacobian(qa)
-            e = point - tip
-            err[rows] = np.linalg.norm(e, axis=1)
-            active = err[rows] > 0.1 * TIP_TOLERANCE
-            rows, qa, J, e = rows[active], qa[active], J[active], e[active]
-            if rows.size == 0:
-                break
-            step = _dls_step(J, e, eye)
-            out = ((qa + step) < lower) | ((qa + step) > upper)
-            if np.any(out):
-                step = np.where(
-                    np.any(out, axis=1)[:, None], _dls_step(J * ~out[:, None, :], e, eye), step
-                )
-            largest = np.max(np.abs(step), axis=1)
-            step *= np.minimum(1.0, IK_MAX_STEP / np.maximum(largest, 1e-300))[:, None]
-            q[rows] = np.clip(qa + step, lower, upper)
-        else:
-            if rows.size:
-                tip, _ = self.chain.tip_and_jacobian(q[rows])
-                err[rows] = np.linalg.norm(point - tip, axis=1)
-        return q, err
+        limits = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        return project(self.chain, q, point, *limits, iterations)
 
     # --- search --------------------------------------------------------------------------
     def plan(
@@ -344,12 +297,19 @@ class NullSpacePlanner:
                 "no valid configuration reaches contact_point: every one found is singular"
             )
         q, f = q[np.isfinite(f)], f[np.isfinite(f)]
-        seeds = _diverse_best(q, f, self.refine, SEED_SPACING)
-        q, f = self._free_joint_grid(q[seeds], f[seeds], u, criterion, kw)
-        q, f = self._ascend(q, f, point, u, criterion, kw)
-        for i in _diverse_best(q, f, self.polish):
-            q[i], f[i] = self._polish(q[i], f[i], point, u, criterion, kw)
-        q, f = self._free_joint_grid(q, f, u, criterion, kw)
+        seeds = diverse_best(q, f, self.refine, SEED_SPACING)
+        search = NullSpaceSearch(
+            self.chain,
+            point,
+            np.asarray(self.lower_limits),
+            np.asarray(self.upper_limits),
+            score=lambda x: self.score(x, u, criterion, kw),
+        )
+        q, f = search.free_joint_grid(q[seeds], f[seeds])
+        q, f = search.ascend(q, f, self.iterations)
+        for i in diverse_best(q, f, self.polish):
+            q[i], f[i] = search.polish(q[i], f[i])
+        q, f = search.free_joint_grid(q, f)
         order = np.argsort(-f)
         optima: list[LocalOptimum] = []
         for i in order:
@@ -369,169 +329,6 @@ class NullSpacePlanner:
         if self.nominal is not None:
             q = np.vstack((np.asarray(self.nominal), q))
         return q
-
-    def _tangent_gradient(
-        self,
-        q: np.ndarray,
-        f: np.ndarray,
-        J: np.ndarray,
-        u: np.ndarray,
-        criterion: str,
-        kw: dict[str, float],
-    ) -> np.ndarray:
-        """The criterion's gradient projected onto the feasible directions of the self-motion.
-
-        Forward differences along every joint (backwards at an upper limit) give the joint-space
-        gradient g; it is projected onto the null space of J and of the joints that sit on a
-        limit with g pushing them out of it (the active set), by the SVD of the stacked rows.
-
-        Returns:
-            K×n [criterion unit/rad]; zero where no feasible direction improves.
-        """
-        K, n = q.shape
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        h = np.where(q + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)  # K×n
-        probes = q[:, None, :] + np.eye(n)[None] * h[:, None, :]
-        fp = self.score(probes.reshape(-1, n), u, criterion, kw).reshape(K, n)
-        with np.errstate(invalid="ignore"):
-            g = (fp - f[:, None]) / h
-        g = np.where(np.isfinite(g), g, 0.0)
-        span = upper - lower
-        active = ((q >= upper - 1e-9 * span) & (g > 0)) | ((q <= lower + 1e-9 * span) & (g < 0))
-        A = np.concatenate((J, np.eye(n)[None] * active[:, :, None]), axis=1)  # K×(m+n)×n
-        _, sv, Vt = np.linalg.svd(A, full_matrices=True)
-        rank = np.sum(sv > 1e-9 * np.maximum(sv[:, :1], 1e-300), axis=1)  # K
-        null = np.arange(n)[None, :] >= rank[:, None]  # rows of Vt spanning the null space
-        coefficients = np.einsum("kin,kn->ki", Vt, g) * null
-        return np.einsum("ki,kin->kn", coefficients, Vt)
-
-    def _free_joint_grid(
-        self, q: np.ndarray, f: np.ndarray, u: np.ndarray, criterion: str, kw: dict[str, float]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Search each joint that does not move the tip over its whole range, on a grid.
-
-        A joint whose axis passes through the tip (its Jacobian column is zero: the Panda's
-        joint 7 carries the TCP on its axis) changes only the orientation of the bodies after
-        it; the criterion's profile along it is nearly flat and has several local optima, which
-        a local ascent does not leave. For each such joint of each configuration,
-        :data:`FREE_JOINT_SAMPLES` values across its limits are evaluated in one batch and the
-        best kept (the tip does not move).
-        """
-        _, J = self.chain.tip_and_jacobian(q)
-        column = np.linalg.norm(J, axis=1)  # K×n
-        free = column <= 1e-9 * np.maximum(column.max(axis=1, keepdims=True), 1e-300)
-        if not np.any(free):
-            return q, f
-        q, f = q.copy(), f.copy()
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        for j in np.flatnonzero(np.any(free, axis=0)):
-            rows = np.flatnonzero(free[:, j])
-            grid = np.linspace(lower[j], upper[j], FREE_JOINT_SAMPLES)
-            trial = np.repeat(q[rows], grid.size, axis=0)
-            trial[:, j] = np.tile(grid, rows.size)
-            scores = self.score(trial, u, criterion, kw).reshape(rows.size, grid.size)
-            best = np.argmax(scores, axis=1)
-            value = scores[np.arange(rows.size), best]
-            better = value > f[rows]
-            q[rows[better], j] = grid[best[better]]
-            f[rows[better]] = value[better]
-        return q, f
-
-    def _polish(
-        self,
-        q: np.ndarray,
-        f: float,
-        point: np.ndarray,
-        u: np.ndarray,
-        criterion: str,
-        kw: dict[str, float],
-    ) -> tuple[np.ndarray, float]:
-        """Sequential quadratic programming (scipy's SLSQP) from q: max f s.t. tip(θ) = p, the
-        joint limits as bounds; the gradient by forward differences in one batch, the
-        constraint's Jacobian analytic. The result is kept only when it is on the point and
-        better than q."""
-        from scipy.optimize import minimize
-
-        n = q.size
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        eye = np.eye(n)
-
-        def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
-            x = np.clip(x, lower, upper)
-            h = np.where(x + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)
-            values = self.score(np.vstack((x, x + eye * h)), u, criterion, kw)
-            if not np.all(np.isfinite(values)):
-                return 1e30, np.zeros(n)
-            return -float(values[0]), -(values[1:] - values[0]) / h
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            return self.chain.tip_and_jacobian(x[None])[0][0] - point
-
-        def residual_jacobian(x: np.ndarray) -> np.ndarray:
-            return self.chain.tip_and_jacobian(x[None])[1][0]
-
-        result = minimize(
-            objective,
-            q,
-            jac=True,
-            method="SLSQP",
-            bounds=list(zip(lower, upper, strict=True)),
-            constraints=[{"type": "eq", "fun": residual, "jac": residual_jacobian}],
-            options={"maxiter": POLISH_ITERATIONS, "ftol": 1e-12},
-        )
-        x, err = self.project(np.clip(result.x, lower, upper)[None], point)
-        fx = self.score(x, u, criterion, kw)[0]
-        if err[0] <= TIP_TOLERANCE and fx > f:
-            return x[0], float(fx)
-        return q, f
-
-    def _ascend(
-        self,
-        q: np.ndarray,
-        f: np.ndarray,
-        point: np.ndarray,
-        u: np.ndarray,
-        criterion: str,
-        kw: dict[str, float],
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Projected gradient ascent of every row of q inside the self-motion (see module).
-
-        Steps are Barzilai–Borwein lengths α = |sᵀs / sᵀy| on the tangent gradient G (s, y the
-        last changes of θ and G), at most ``INITIAL_STEP`` rad, halved while a trial does not
-        improve; a start whose step falls below ``MIN_STEP`` has converged.
-        """
-        K = q.shape[0]
-        alpha = np.full(K, INITIAL_STEP)
-        prev_q = np.full_like(q, np.nan)
-        prev_G = np.full_like(q, np.nan)
-        done = np.zeros(K, dtype=bool)
-        for _ in range(self.iterations):
-            idx = np.flatnonzero(~done)
-            if idx.size == 0:
-                break
-            ql = q[idx]
-            _, J = self.chain.tip_and_jacobian(ql)
-            G = self._tangent_gradient(ql, f[idx], J, u, criterion, kw)
-            norm = np.linalg.norm(G, axis=1)
-            s_vec, y_vec = ql - prev_q[idx], G - prev_G[idx]
-            sy = np.einsum("kn,kn->k", s_vec, y_vec)
-            ss = np.einsum("kn,kn->k", s_vec, s_vec)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                bb = np.abs(ss / sy)
-            a = np.where(np.isfinite(bb) & (bb > 0), bb, alpha[idx] / np.maximum(norm, 1e-300))
-            a = np.minimum(a, INITIAL_STEP / np.maximum(norm, 1e-300))  # |step| ≤ INITIAL_STEP
-            prev_q[idx], prev_G[idx] = ql, G
-            trial, err = self.project(ql + a[:, None] * G, point, iterations=10)
-            ft = self.score(trial, u, criterion, kw)
-            better = (err <= TIP_TOLERANCE) & (ft > f[idx])
-            q[idx[better]] = trial[better]
-            f[idx[better]] = ft[better]
-            length = a * norm
-            alpha[idx] = np.where(better, length, 0.5 * length)
-            done[idx] = (norm <= 1e-12) | (~better & (0.5 * length < MIN_STEP))
-            # a refused trial: the next iteration starts from the same θ with half the length
-            prev_q[idx[~better]] = np.nan
-        return q, f
 
     # --- the answer ----------------------------------------------------------------------
     def _indices(
@@ -580,11 +377,7 @@ class NullSpacePlanner:
             wall_angle=wall_angle,
             criterion=criterion,
             criterion_value=ind.value(criterion),
-            a_x=ind.a_x,
-            c_x=ind.c_x,
-            effective_mass=ind.effective_mass,
-            effective_mass_locked=ind.effective_mass_locked,
-            k_x_over_m_x=ind.k_x_over_m_x,
+            **ind.as_dict(),
             prediction=ind.prediction,
             peak_force=ind.peak_force,
             sweep=None,
@@ -605,37 +398,5 @@ class NullSpacePlanner:
         ind, _ = self.evaluate(q, u, **kw)
         rotations, _ = self.chain.tip_pose(q)
         angles = np.array([self._angles(qi, u, Ri) for qi, Ri in zip(q, rotations, strict=True)])
-        sweep = SelfMotionSweep(
-            link_angle=angles[:, 0],
-            branch=np.zeros(len(optima), dtype=np.int8),
-            wall_angle=angles[:, 1],
-            a_x=ind.a_x,
-            k_x_over_m_x=ind.k_x_over_m_x,
-            effective_mass=ind.effective_mass,
-            peak_penetration=ind.peak_penetration,
-        )
-        return NullSpacePlan(**{**plan.__dict__, "sweep": sweep})
-
-
-def _diverse_best(q: np.ndarray, f: np.ndarray, count: int, spacing: float = 0.0) -> np.ndarray:
-    """Indices of up to ``count`` best rows of q, each farther than ``spacing`` (default
-    DISTINCT_OPTIMUM) [rad] from the ones picked before it (best first)."""
-    spacing = spacing or DISTINCT_OPTIMUM
-    picked: list[int] = []
-    for i in np.argsort(-f):
-        if all(np.linalg.norm(q[i] - q[j]) > spacing for j in picked):
-            picked.append(int(i))
-            if len(picked) == count:
-                break
-    return np.asarray(picked)
-
-
-def _dls_step(J: np.ndarray, e: np.ndarray, damping: np.ndarray) -> np.ndarray:
-    """Jᵀ (J Jᵀ + λ² I)⁻¹ e for each row: N×n [rad]."""
-    JJt = J @ np.swapaxes(J, 1, 2) + damping
-    y = np.linalg.solve(JJt, e[..., None])[..., 0]
-    return np.einsum("nmi,nm->ni", J, y)
-
-
-def _inside(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    return (q >= lower) & (q <= upper)
+        branch = np.zeros(len(optima), dtype=np.int8)
+        return with_sweep(plan, angles[:, 0], branch, angles[:, 1], ind)

@@ -37,109 +37,35 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .impact_1d import ImpactPrediction, predict_impact
+from .impact_1d import predict_impact
+from .impact_plan import ImpactPlan, with_sweep
 from .indices import IndicesBatch, configuration_indices, indices_batch
 from .operational import SingularConfigurationError
+from .plan_request import (
+    DEFAULT_CRITERION,
+    PLANNING_MAX_CONDITION,
+    PlanningError,
+    admissible,
+    check_request,
+    criterion_score,
+)
 from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
-from .sampled_impact import LinearImpact, SampledImpactModel, peak_penetration_sampled_batch
-from .sampled_stability import StabilityLimit, stable_h1_limit
+from .sampled_impact import SampledImpactModel, peak_penetration_sampled_batch
+from .sampled_stability import stable_h1_limit
 
 if TYPE_CHECKING:
     from .arm import ArmModel
 
-#: criterion name → +1 when larger is better, −1 when smaller is better.
-CRITERIA: dict[str, int] = {
-    "a_x": 1,
-    "k_x_over_m_x": 1,
-    "effective_mass": -1,
-    "peak_penetration": -1,
-}
-DEFAULT_CRITERION = "a_x"
-
-#: Default condition number of J H⁻¹ Jᵀ above which a sample counts as singular.
-PLANNING_MAX_CONDITION = 1e4
 #: Default number of grid samples per branch over a full turn of φ.
 DEFAULT_SAMPLES = 720
 #: Default refinement tolerance on φ [rad].
 DEFAULT_TOLERANCE = 1e-6
 #: Grid local maxima refined per call.
 DEFAULT_CANDIDATES = 4
-#: Largest out-of-plane component accepted (relative for the normal, [m] for the point).
-PLANE_TOLERANCE = 1e-6
 
 #: Samples per bracket and stage of the refinement (odd, so the centre is a sample).
 REFINE_POINTS = 33
-#: Accepted ranges of a request's numbers (inclusive). Far beyond any real impact, and narrow
-#: enough that nothing in the search overflows: a request outside them is refused by name.
-REQUEST_RANGES: dict[str, tuple[float, float]] = {
-    "approach_speed": (0.0, 100.0),  # [m/s]
-    "h1": (1e-6, 1e3),
-    "wall_stiffness": (1.0, 1e10),  # [N/m]
-    "contact_point": (-1e6, 1e6),  # [m], each coordinate
-}
-
-
-class PlanningError(ValueError):
-    """The request cannot be planned; the message says which input is wrong and why."""
-
-
-# --- the planner ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SelfMotionSweep:
-    """The valid grid samples of the self-motion (for the paper's Figures 7 and 8).
-
-    Attributes (arrays of equal length): link_angle φ [rad], branch (±1), wall_angle [rad],
-    a_x [1/s], k_x_over_m_x [1/s], effective_mass [kg] (free), peak_penetration [m].
-    """
-
-    link_angle: np.ndarray
-    branch: np.ndarray
-    wall_angle: np.ndarray
-    a_x: np.ndarray
-    k_x_over_m_x: np.ndarray
-    effective_mass: np.ndarray
-    peak_penetration: np.ndarray
-
-
-@dataclass(frozen=True)
-class ImpactPlan:
-    """The planner's answer for one contact point and wall.
-
-    Attributes:
-        q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
-        branch: +1 (θ₂ > 0) or −1 (θ₂ < 0).
-        link_angle: absolute angle φ of the last link [rad].
-        wall_angle: angle from the impact direction u to the last link, in (−π, π] [rad].
-        criterion, criterion_value: the criterion optimised and its value at q.
-        a_x [1/s], c_x [1/s²], effective_mass [kg] (1/(uᵀM⁻¹u)), effective_mass_locked [kg]
-            (uᵀ M u), k_x_over_m_x [1/s]: the indices at q.
-        prediction: the 1-D model's peak penetration, time to peak and separation (eq. 35).
-        peak_force: K_e × peak penetration [N].
-        sweep: the grid samples when requested, else None.
-        linear: the sampled linear model's impact at q (h1, h2, control period of the plan).
-        stability: the h1 limit of the sampled loop at q (its h2, K_D, wall and period).
-    """
-
-    q: np.ndarray
-    dq: np.ndarray
-    branch: int
-    link_angle: float
-    wall_angle: float
-    criterion: str
-    criterion_value: float
-    a_x: float
-    c_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    k_x_over_m_x: float
-    prediction: ImpactPrediction
-    peak_force: float
-    sweep: SelfMotionSweep | None
-    linear: LinearImpact | None = None
-    stability: StabilityLimit | None = None
-    #: distinct local optima the search ended on (0: the grid search does not count them)
-    local_optima: int = 0
 
 
 @dataclass(frozen=True)
@@ -239,18 +165,10 @@ class SelfMotionPlanner:
         """
         q, reachable = self.geometry.inverse_batch(point, link_angle, branch)
         H, J, _ = self.dynamics.kinematics_batch(q)
-        ind = indices_batch(
-            H,
-            J,
-            u,
-            np.asarray(self.kd),
-            h1=h1,
-            wall_stiffness=wall_stiffness,
-            approach_speed=approach_speed,
-        )
-        lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
-        valid = reachable & np.all((q >= lower) & (q <= upper), axis=1)
-        valid &= ind.condition <= self.max_condition
+        conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        ind = indices_batch(H, J, u, np.asarray(self.kd), h1=h1, **conditions)
+        limits = (self.lower_limits, self.upper_limits)
+        valid = reachable & admissible(q, ind.condition, *limits, self.max_condition)
         if linear:
             penetration = np.full(valid.size, np.nan)
             penetration[valid] = peak_penetration_sampled_batch(
@@ -260,18 +178,11 @@ class SelfMotionPlanner:
                 self.kd,
                 h1=h1,
                 h2=h2,
-                wall_stiffness=wall_stiffness,
-                approach_speed=approach_speed,
                 period=control_period,
+                **conditions,
             )
             ind = replace(ind, peak_penetration=penetration)
-        for values in (ind.a_x, ind.c_x, ind.k_x_over_m_x, ind.peak_penetration):
-            valid &= np.isfinite(values)
-        return q, ind, valid
-
-    def _score(self, ind: IndicesBatch, valid: np.ndarray, criterion: str) -> np.ndarray:
-        score = CRITERIA[criterion] * ind.criterion(criterion)
-        return np.where(valid, score, -np.inf)
+        return q, ind, valid & ind.finite()
 
     # --- search --------------------------------------------------------------------------
     def plan(
@@ -293,7 +204,7 @@ class SelfMotionPlanner:
             contact_point: the wall point the tip touches, (x, y) or (x, y, z≈0) [m].
             wall_normal: the wall's outward normal n (toward the arm), any length > 0, in the
                 arm's x–y plane; the impact direction is u = −n/|n|.
-            criterion: a key of :data:`CRITERIA` ("" means ``a_x``).
+            criterion: a key of :data:`.plan_request.CRITERIA` ("" means ``a_x``).
             approach_speed: v₀ ≥ 0 along u [m/s].
             h1: net damping scale > 0 (eq. 18).
             wall_stiffness: K_e > 0 [N/m].
@@ -333,7 +244,7 @@ class SelfMotionPlanner:
         phis = np.concatenate([phi for phi, _ in segments])
         branches = np.concatenate([np.full(phi.size, b, dtype=np.int8) for phi, b in segments])
         _, ind, valid = self.evaluate(point, u, phis, branches, **kw)
-        score = self._score(ind, valid, criterion)
+        score = criterion_score(ind, valid, criterion)
         if not np.any(valid):
             raise PlanningError(
                 "no valid configuration reaches contact_point: every sample of its self-motion "
@@ -364,7 +275,7 @@ class SelfMotionPlanner:
         phi_all = np.concatenate((phi_best, [phis[best_grid]]))
         b_all = np.concatenate((cb, [branches[best_grid]]))
         _, ind_all, valid_all = self.evaluate(point, u, phi_all, b_all, **kw)
-        final = self._score(ind_all, valid_all, criterion)
+        final = criterion_score(ind_all, valid_all, criterion)
         k = int(np.argmax(final))
         plan = self._answer(
             point,
@@ -379,7 +290,9 @@ class SelfMotionPlanner:
             control_period=control_period,
         )
         if return_sweep:
-            plan = _with_sweep(plan, phis[valid], branches[valid], u, ind, valid)
+            phi = phis[valid]
+            wall = wrap_angle(phi - math.atan2(u[1], u[0]))
+            plan = with_sweep(plan, wrap_angle(phi), branches[valid], wall, ind, valid)
         return plan
 
     def _refine(
@@ -413,7 +326,7 @@ class SelfMotionPlanner:
                 centre[:, None] + half[:, None] * offsets[None, :], lo[:, None], hi[:, None]
             )
             _, ind, valid = self.evaluate(point, u, x.ravel(), branches, **kw)
-            score = self._score(ind, valid, criterion).reshape(x.shape)
+            score = criterion_score(ind, valid, criterion).reshape(x.shape)
             centre = x[rows, np.argmax(score, axis=1)]
             half = half * (2.0 / (REFINE_POINTS - 1))
             if float(np.max(half)) <= self.tolerance:
@@ -472,11 +385,7 @@ class SelfMotionPlanner:
             wall_angle=wrap_angle(phi - math.atan2(u[1], u[0])),
             criterion=criterion,
             criterion_value=float(values[criterion]),
-            a_x=ind.a_x,
-            c_x=ind.c_x,
-            effective_mass=ind.effective_mass,
-            effective_mass_locked=ind.effective_mass_locked,
-            k_x_over_m_x=ind.k_x_over_m_x,
+            **ind.as_dict(),
             prediction=prediction,
             peak_force=prediction.peak_force(wall_stiffness),
             sweep=None,
@@ -484,85 +393,3 @@ class SelfMotionPlanner:
             stability=stable_h1_limit(model, tolerance=1e-5),
         )
 
-
-def _with_sweep(
-    plan: ImpactPlan,
-    phis: np.ndarray,
-    branches: np.ndarray,
-    u: np.ndarray,
-    ind: IndicesBatch,
-    valid: np.ndarray,
-) -> ImpactPlan:
-    sweep = SelfMotionSweep(
-        link_angle=wrap_angle(phis),
-        branch=branches,
-        wall_angle=wrap_angle(phis - math.atan2(u[1], u[0])),
-        a_x=ind.a_x[valid],
-        k_x_over_m_x=ind.k_x_over_m_x[valid],
-        effective_mass=ind.effective_mass[valid],
-        peak_penetration=ind.peak_penetration[valid],
-    )
-    return ImpactPlan(**{**plan.__dict__, "sweep": sweep})
-
-
-def check_request(
-    contact_point: np.ndarray,
-    wall_normal: np.ndarray,
-    criterion: str,
-    approach_speed: float,
-    h1: float,
-    wall_stiffness: float,
-    dims: int = 2,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Validate a planning request for a ``dims``-D task (2: a planar arm, 3: a spatial one);
-    return the contact point and the unit impact direction u = −n/|n|, both ``dims`` long.
-
-    The numbers must lie in :data:`REQUEST_RANGES`; a planar task takes (x, y) or (x, y, 0) and
-    needs z = 0 in the point and the normal.
-
-    Raises:
-        PlanningError: the first problem found, naming the field.
-    """
-    if criterion and criterion not in CRITERIA:
-        raise PlanningError(
-            f"criterion: unknown {criterion!r}; expected one of {', '.join(CRITERIA)} "
-            "(empty means a_x)"
-        )
-    for name, value in (
-        ("approach_speed", approach_speed),
-        ("h1", h1),
-        ("wall_stiffness", wall_stiffness),
-    ):
-        if not math.isfinite(value):
-            raise PlanningError(f"{name} must be finite, got {value!r}")
-        low, high = REQUEST_RANGES[name]
-        if not low <= value <= high:
-            raise PlanningError(f"{name} must be in [{low:g}, {high:g}], got {value!r}")
-    sizes = "2 or 3" if dims == 2 else "3 (a spatial arm: 3-D)"
-    n = np.asarray(wall_normal, dtype=float).ravel()
-    if n.size not in (dims, 3) or not np.all(np.isfinite(n)):
-        raise PlanningError(f"wall_normal must be finite, {sizes} numbers, got {n.tolist()}")
-    # |n| of huge components overflows, of tiny ones underflows: scale by the largest first
-    scale = float(np.max(np.abs(n)))
-    n = n / scale if scale > 0.0 else n
-    if float(np.linalg.norm(n)) * scale < 1e-9:
-        raise PlanningError(f"wall_normal must be non-zero, got {(n * scale).tolist()}")
-    p = np.asarray(contact_point, dtype=float).ravel()
-    if p.size not in (dims, 3) or not np.all(np.isfinite(p)):
-        raise PlanningError(f"contact_point must be finite, {sizes} numbers, got {p.tolist()}")
-    low, high = REQUEST_RANGES["contact_point"]
-    if not np.all((p >= low) & (p <= high)):
-        raise PlanningError(
-            f"contact_point coordinates must be in [{low:g}, {high:g}] m, got {p.tolist()}"
-        )
-    if dims == 2:
-        if n.size == 3 and abs(n[2]) > PLANE_TOLERANCE * float(np.linalg.norm(n)):
-            raise PlanningError(
-                f"wall_normal must lie in the arm's x-y plane (z = 0), got {(n * scale).tolist()}"
-            )
-        if p.size == 3 and abs(p[2]) > PLANE_TOLERANCE:
-            raise PlanningError(
-                f"contact_point must lie in the arm's x-y plane (z = 0), got z = {p[2]:.6g} m"
-            )
-        n, p = n[:2], p[:2]
-    return p.copy(), -n / float(np.linalg.norm(n))

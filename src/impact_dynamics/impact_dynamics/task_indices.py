@@ -12,7 +12,7 @@ Along the impact direction u (unit, u = −n for the wall's outward normal n), w
 :func:`impact_indices` evaluates one configuration with the single-configuration functions of
 :mod:`.operational`, :mod:`.indices` and :mod:`.impact_1d` (the reference); :func:`indices_nd`
 evaluates N configurations at once in numpy for the planner. For the paper's planar arm both
-agree with :func:`.self_motion.indices_batch` (its 2×2 closed forms); the tests check that.
+agree with :func:`.indices.indices_batch` (its 2×2 closed forms); the tests check that.
 """
 
 from __future__ import annotations
@@ -21,14 +21,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .impact_1d import ImpactPrediction, peak_penetration_batch, predict_impact
+from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
     IndicesBatch,
+    TaskIndices,
     cartesian_damping,
     damping_map,
     damping_to_mass_ratio,
     effective_damping,
     effective_stiffness_ratio,
+    indices_along,
 )
 from .operational import (
     SINGULAR_CONDITION,
@@ -38,25 +40,22 @@ from .operational import (
     unit_direction,
 )
 
+#: cond(J H⁻¹ Jᵀ) from which :func:`indices_nd` leaves M⁻¹ uninverted (its indices NaN): the
+#: planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below it.
+BATCH_SINGULAR_CONDITION = 1e15
+
 
 @dataclass(frozen=True)
-class ImpactIndices:
-    """The indices of one configuration along u.
+class ImpactIndices(TaskIndices[float]):
+    """The :class:`.indices.TaskIndices` of one configuration along u (eqs. 15, 35–37), with:
 
     Attributes:
-        a_x [1/s], c_x [1/s²], effective_mass [kg] (1/(uᵀM⁻¹u)), effective_mass_locked [kg]
-            (uᵀ M u), k_x_over_m_x [1/s]: eqs. 15, 35–37.
         prediction: the 1-D model's peak, time to peak and separation (eq. 35).
         peak_force: K_e × the predicted peak penetration [N].
         J_H_pinv: the inertia-weighted pseudoinverse, n×m [rad/m] (for net-only approach rates).
         condition: cond(J H⁻¹ Jᵀ).
     """
 
-    a_x: float
-    c_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    k_x_over_m_x: float
     prediction: ImpactPrediction
     peak_force: float
     J_H_pinv: np.ndarray
@@ -129,26 +128,22 @@ def indices_nd(
         M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
         eig = np.linalg.eigvalsh(M_inv)  # ascending
         condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
-        ok = condition < 1e15
+        ok = condition < BATCH_SINGULAR_CONDITION
         safe = np.where(ok[:, None, None], M_inv, np.eye(m))
         M = np.linalg.inv(safe)
         Bu = B @ u  # H⁻¹ Jᵀ u, N×n
         Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
         a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
-        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
-        m_locked = np.einsum("i,nij,j->n", u, M, u)
         JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
-        JKJ_safe = np.where(ok[:, None, None], JKJ, np.eye(m))
-        kt_uu = np.einsum("i,nij,j->n", u, np.linalg.inv(JKJ_safe), u)
-        c_x = wall_stiffness * minv_uu
-        penetration = peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed)
-        bad = ~ok
-        return IndicesBatch(
-            a_x=np.where(bad, np.nan, a_x),
-            c_x=np.where(bad, np.nan, c_x),
-            effective_mass=np.where(bad, np.nan, 1.0 / minv_uu),
-            effective_mass_locked=np.where(bad, np.nan, m_locked),
-            k_x_over_m_x=np.where(bad, np.nan, kt_uu / m_locked),
-            peak_penetration=np.where(bad, np.nan, penetration),
-            condition=condition,
+        K_T = np.linalg.inv(np.where(ok[:, None, None], JKJ, np.eye(m)))
+        return indices_along(
+            u,
+            M_inv,
+            M,
+            K_T,
+            a_x,
+            condition,
+            wall_stiffness=wall_stiffness,
+            approach_speed=approach_speed,
+            singular=~ok,
         )

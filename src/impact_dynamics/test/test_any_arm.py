@@ -32,9 +32,10 @@ from impact_dynamics.closed_form_2d import damping_cycle_2d
 from impact_dynamics.damping_nd import damping_cycle
 from impact_dynamics.indices import indices_batch
 from impact_dynamics.null_space import NullSpacePlanner
+from impact_dynamics.plan_request import CRITERIA, PlanningError, check_request
 from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
-from impact_dynamics.self_motion import CRITERIA, PlanningError, SelfMotionPlanner, check_request
+from impact_dynamics.self_motion import SelfMotionPlanner
 from impact_dynamics.serial_chain import SerialChain
 from impact_dynamics.task_indices import impact_indices, indices_nd
 

@@ -27,12 +27,9 @@ from impact_dynamics import (
     operational_inertia,
     predict_impact,
 )
+from impact_dynamics.plan_request import CRITERIA, PlanningError
 from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.self_motion import (
-    CRITERIA,
-    PlanningError,
-    SelfMotionPlanner,
-)
+from impact_dynamics.self_motion import SelfMotionPlanner
 
 KD = np.array([200.0, 150.0, 100.0])
 KE = 1e5

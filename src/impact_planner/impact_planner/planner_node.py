@@ -45,16 +45,15 @@ from impact_common.params import (
 from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
+from impact_dynamics.impact_plan import ImpactPlan
 from impact_dynamics.null_space import DEFAULT_STARTS, NullSpacePlanner
+from impact_dynamics.plan_request import PLANNING_MAX_CONDITION, PlanningError
 from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import LoadedRobot
 from impact_dynamics.self_motion import (
     DEFAULT_CANDIDATES,
     DEFAULT_SAMPLES,
     DEFAULT_TOLERANCE,
-    PLANNING_MAX_CONDITION,
-    ImpactPlan,
-    PlanningError,
     SelfMotionPlanner,
 )
 from impact_interfaces.srv import PlanImpact

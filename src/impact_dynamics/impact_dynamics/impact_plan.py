@@ -1,0 +1,110 @@
+"""A planner's answer: the chosen configuration, its impact indices and the optional sweep.
+
+Both impact planners (:mod:`.self_motion`, :mod:`.null_space`) answer with an
+:class:`ImpactPlan` (the n-joint planner with its subclass :class:`.null_space.NullSpacePlan`):
+the joint angles q [rad] and net-only approach rates dq = J_H⁺ (v₀ u) [rad/s] (eq. 30), the
+indices of eqs. 15 and 33–37 there, and the 1-D model's prediction (eq. 35). With a sweep they
+add the samples they searched (:class:`SelfMotionSweep`, for the paper's Figures 7 and 8), built
+by :func:`with_sweep`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import TypeVar
+
+import numpy as np
+
+from .impact_1d import ImpactPrediction
+from .indices import IndicesBatch
+from .sampled_impact import LinearImpact
+from .sampled_stability import StabilityLimit
+
+
+@dataclass(frozen=True)
+class SelfMotionSweep:
+    """The valid grid samples of the self-motion (for the paper's Figures 7 and 8).
+
+    Attributes (arrays of equal length): link_angle φ [rad], branch (±1), wall_angle [rad],
+    a_x [1/s], k_x_over_m_x [1/s], effective_mass [kg] (free), peak_penetration [m].
+    """
+
+    link_angle: np.ndarray
+    branch: np.ndarray
+    wall_angle: np.ndarray
+    a_x: np.ndarray
+    k_x_over_m_x: np.ndarray
+    effective_mass: np.ndarray
+    peak_penetration: np.ndarray
+
+
+@dataclass(frozen=True)
+class ImpactPlan:
+    """The planner's answer for one contact point and wall.
+
+    Attributes:
+        q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
+        branch: +1 (θ₂ > 0) or −1 (θ₂ < 0).
+        link_angle: absolute angle φ of the last link [rad].
+        wall_angle: angle from the impact direction u to the last link, in (−π, π] [rad].
+        criterion, criterion_value: the criterion optimised and its value at q.
+        a_x [1/s], c_x [1/s²], effective_mass [kg] (1/(uᵀM⁻¹u)), effective_mass_locked [kg]
+            (uᵀ M u), k_x_over_m_x [1/s]: the indices at q.
+        prediction: the 1-D model's peak penetration, time to peak and separation (eq. 35).
+        peak_force: K_e × peak penetration [N].
+        sweep: the grid samples when requested, else None.
+        linear: the sampled linear model's impact at q (h1, h2, control period of the plan).
+        stability: the h1 limit of the sampled loop at q (its h2, K_D, wall and period).
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    branch: int
+    link_angle: float
+    wall_angle: float
+    criterion: str
+    criterion_value: float
+    a_x: float
+    c_x: float
+    effective_mass: float
+    effective_mass_locked: float
+    k_x_over_m_x: float
+    prediction: ImpactPrediction
+    peak_force: float
+    sweep: SelfMotionSweep | None
+    linear: LinearImpact | None = None
+    stability: StabilityLimit | None = None
+    #: distinct local optima the search ended on (0: the grid search does not count them)
+    local_optima: int = 0
+
+
+PlanT = TypeVar("PlanT", bound=ImpactPlan)
+
+
+def with_sweep(
+    plan: PlanT,
+    link_angle: np.ndarray,
+    branch: np.ndarray,
+    wall_angle: np.ndarray,
+    ind: IndicesBatch,
+    valid: np.ndarray | None = None,
+) -> PlanT:
+    """``plan`` with the sweep of the samples (angles [rad], branches) whose indices are ``ind``.
+
+    With ``valid`` only those entries of ``ind`` are kept (the angles are already the valid
+    samples' ones).
+    """
+
+    def pick(values: np.ndarray) -> np.ndarray:
+        return values if valid is None else values[valid]
+
+    sweep = SelfMotionSweep(
+        link_angle=link_angle,
+        branch=branch,
+        wall_angle=wall_angle,
+        a_x=pick(ind.a_x),
+        k_x_over_m_x=pick(ind.k_x_over_m_x),
+        effective_mass=pick(ind.effective_mass),
+        peak_penetration=pick(ind.peak_penetration),
+    )
+    return replace(plan, sweep=sweep)
