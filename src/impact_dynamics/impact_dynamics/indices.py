@@ -5,8 +5,12 @@ Under net-only motion θ̇ = J_H⁺ ẋ (eq. 30) and the scaled damping torque, 
 torque adds no tip acceleration, so only h1 enters). Along the impact direction u this is the
 scalar model ẍ + a_x ẋ + c_x x = 0 (eq. 35).
 
-The functions below take one configuration's matrices; :func:`indices_batch` computes the same
-indices for N configurations in one numpy pass (the planner's search; a test compares the two).
+The functions below take one configuration's matrices (the reference); :class:`TaskIndices`
+holds the five indices of one configuration or of many. :func:`indices_batch` computes them for
+N configurations in one numpy pass, by the 2×2 closed forms (the paper arm's search) or for any
+task dimension (the n-joint planner's); :func:`configuration_indices` is its answer for one
+configuration, so a planner's search and its answer agree to the last bit. The tests compare
+them all with the reference.
 """
 
 from __future__ import annotations
@@ -23,6 +27,10 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
+
+#: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) leaves M⁻¹ uninverted, its indices
+#: NaN: the planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
+BATCH_SINGULAR_CONDITION = 1e15
 
 
 def _kd_matrix(kd: np.ndarray) -> np.ndarray:
@@ -167,45 +175,6 @@ class IndicesBatch(TaskIndices[np.ndarray]):
         return ok
 
 
-def indices_along(
-    u: np.ndarray,
-    M_inv: np.ndarray,
-    M: np.ndarray,
-    K_T: np.ndarray,
-    a_x: np.ndarray,
-    condition: np.ndarray,
-    *,
-    wall_stiffness: float,
-    approach_speed: float,
-    singular: np.ndarray | None = None,
-) -> IndicesBatch:
-    """The indices of N configurations from their task matrices, the shared end of
-    :func:`indices_batch` and :func:`.task_indices.indices_nd`.
-
-    Args:
-        u: unit impact direction (m).
-        M_inv, M, K_T: N×m×m inverse task mass [1/kg], task mass [kg] and K_T [N s/m] (eq. 36).
-        a_x: uᵀ A u of each configuration [1/s] (eq. 35); condition: cond(J H⁻¹ Jᵀ).
-        wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s] (for the peak of eq. 35).
-        singular: configurations whose indices are NaN (None: none).
-    """
-    with np.errstate(divide="ignore", invalid="ignore"):
-        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
-        m_locked = np.einsum("i,nij,j->n", u, M, u)
-        c_x = wall_stiffness * minv_uu
-        values = {
-            "a_x": a_x,
-            "c_x": c_x,
-            "effective_mass": 1.0 / minv_uu,
-            "effective_mass_locked": m_locked,
-            "k_x_over_m_x": np.einsum("i,nij,j->n", u, K_T, u) / m_locked,
-            "peak_penetration": peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed),
-        }
-    if singular is not None:
-        values = {name: np.where(singular, np.nan, v) for name, v in values.items()}
-    return IndicesBatch(**values, condition=condition)
-
-
 def _inv2(m: np.ndarray) -> np.ndarray:
     """Inverse of a batch of 2×2 matrices (N×2×2), closed form."""
     det = m[:, 0, 0] * m[:, 1, 1] - m[:, 0, 1] * m[:, 1, 0]
@@ -227,26 +196,11 @@ def _condition_sym2(m: np.ndarray) -> np.ndarray:
     return np.where(mean - radius > 0.0, cond, np.inf)
 
 
-def indices_batch(
-    H: np.ndarray,
-    J: np.ndarray,
-    u: np.ndarray,
-    kd: np.ndarray,
-    *,
-    h1: float,
-    wall_stiffness: float,
-    approach_speed: float,
-) -> IndicesBatch:
-    """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×2×n) along unit u.
-
-    Uses M⁻¹ = J H⁻¹ Jᵀ (eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33),
-    K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eq. 36). Singular samples give inf/NaN entries and a large condition.
-
-    Args:
-        kd: diagonal of K_D [N m s/rad].
-        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
-    """
-    kd = np.asarray(kd, dtype=float)
+def _planar_task_matrices(
+    H: np.ndarray, J: np.ndarray, u: np.ndarray, kd: np.ndarray, h1: float
+) -> tuple[np.ndarray, ...]:
+    """M⁻¹, M, K_T (N×2×2), a_x and cond(M⁻¹) (N) by the 2×2 closed forms; singular samples
+    give inf/NaN entries and a large condition."""
     H_inv = np.linalg.inv(H)
     HiJt = H_inv @ np.swapaxes(J, 1, 2)  # N×n×2
     M_inv = J @ HiJt
@@ -258,13 +212,96 @@ def indices_batch(
     K_T = _inv2(JKJ)
     with np.errstate(divide="ignore", invalid="ignore"):
         a_x = np.einsum("i,nij,j->n", u, A, u)
-    return indices_along(
-        u,
-        M_inv,
-        M,
-        K_T,
-        a_x,
-        _condition_sym2(M_inv),
-        wall_stiffness=wall_stiffness,
-        approach_speed=approach_speed,
-    )
+    return M_inv, M, K_T, a_x, _condition_sym2(M_inv)
+
+
+def _general_task_matrices(
+    H: np.ndarray, J: np.ndarray, u: np.ndarray, kd: np.ndarray, h1: float
+) -> tuple[np.ndarray, ...]:
+    """M⁻¹, M, K_T (N×m×m), a_x and cond(M⁻¹) (N) for any m, with a_x = h1 (H⁻¹Jᵀu)ᵀ K_D (J_H⁺u);
+    M and K_T of the samples with cond(M⁻¹) ≥ :data:`BATCH_SINGULAR_CONDITION` are left at I
+    (the caller masks them). Call under ``np.errstate(all="ignore")``."""
+    m = J.shape[1]
+    B = np.linalg.solve(H, np.swapaxes(J, 1, 2))  # H⁻¹ Jᵀ, N×n×m
+    M_inv = J @ B
+    M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
+    eig = np.linalg.eigvalsh(M_inv)  # ascending
+    condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
+    ok = condition < BATCH_SINGULAR_CONDITION
+    safe = np.where(ok[:, None, None], M_inv, np.eye(m))
+    M = np.linalg.inv(safe)
+    Bu = B @ u  # H⁻¹ Jᵀ u, N×n
+    Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
+    a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
+    JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
+    K_T = np.linalg.inv(np.where(ok[:, None, None], JKJ, np.eye(m)))
+    return M_inv, M, K_T, a_x, condition
+
+
+def indices_batch(
+    H: np.ndarray,
+    J: np.ndarray,
+    u: np.ndarray,
+    kd: np.ndarray,
+    *,
+    h1: float,
+    wall_stiffness: float,
+    approach_speed: float,
+    closed_form: bool = True,
+) -> IndicesBatch:
+    """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×m×n) along unit u (m).
+
+    Uses M⁻¹ = J H⁻¹ Jᵀ (eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33),
+    K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eq. 36).
+
+    Args:
+        kd: diagonal of K_D [N m s/rad].
+        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
+        closed_form: the 2×2 closed forms (m = 2; the paper arm's search): singular samples
+            give inf/NaN entries and a large condition. False: any m (the n-joint planner's):
+            samples with cond(J H⁻¹ Jᵀ) ≥ :data:`BATCH_SINGULAR_CONDITION` get NaN indices, and
+            no warning is raised for singular ones.
+
+    Raises:
+        ValueError: ``closed_form`` for a task that is not 2-D.
+    """
+    kd = np.asarray(kd, dtype=float)
+    if closed_form:
+        if J.shape[1] != 2:
+            raise ValueError(f"the closed forms need a 2-D task, got J of shape {J.shape}")
+        matrices = _planar_task_matrices(H, J, u, kd, h1)
+        return _along_u(u, *matrices, wall_stiffness, approach_speed)
+    with np.errstate(all="ignore"):
+        matrices = _general_task_matrices(H, J, u, kd, h1)
+        singular = ~(matrices[-1] < BATCH_SINGULAR_CONDITION)
+        return _along_u(u, *matrices, wall_stiffness, approach_speed, singular)
+
+
+def _along_u(
+    u: np.ndarray,
+    M_inv: np.ndarray,
+    M: np.ndarray,
+    K_T: np.ndarray,
+    a_x: np.ndarray,
+    condition: np.ndarray,
+    wall_stiffness: float,
+    approach_speed: float,
+    singular: np.ndarray | None = None,
+) -> IndicesBatch:
+    """The indices of N configurations from their task matrices (see :func:`indices_batch`);
+    NaN for the ``singular`` ones."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
+        m_locked = np.einsum("i,nij,j->n", u, M, u)
+        c_x = wall_stiffness * minv_uu
+        values = {
+            "a_x": a_x,
+            "c_x": c_x,
+            "effective_mass": 1.0 / minv_uu,
+            "effective_mass_locked": m_locked,
+            "k_x_over_m_x": np.einsum("i,nij,j->n", u, K_T, u) / m_locked,
+            "peak_penetration": peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed),
+        }
+    if singular is not None:
+        values = {name: np.where(singular, np.nan, v) for name, v in values.items()}
+    return IndicesBatch(**values, condition=condition)

@@ -25,7 +25,7 @@ names of :data:`.self_motion.CRITERIA`, smaller-is-better ones negated):
    (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
 
 All configurations of the search are evaluated in batches by :class:`.serial_chain.SerialChain`
-(H and J in numpy) and :func:`.task_indices.indices_nd`. The search is deterministic (fixed
+(H and J in numpy) and :func:`.indices.indices_batch` (any m). The search is deterministic (fixed
 seed), pure and thread-safe (no Pinocchio ``data`` is shared).
 """
 
@@ -39,7 +39,7 @@ import numpy as np
 import pinocchio as pin
 
 from .impact_plan import ImpactPlan, with_sweep
-from .indices import IndicesBatch
+from .indices import IndicesBatch, indices_batch
 from .null_space_search import (
     DISTINCT_OPTIMUM,
     TIP_TOLERANCE,
@@ -48,17 +48,10 @@ from .null_space_search import (
     project,
 )
 from .operational import SingularConfigurationError
-from .plan_request import (
-    CRITERIA,
-    DEFAULT_CRITERION,
-    PLANNING_MAX_CONDITION,
-    PlanningError,
-    admissible,
-    check_request,
-    criterion_score,
-)
+from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, criterion_score
+from .planner_base import ContactPlanner, PlanRequest
 from .serial_chain import SerialChain
-from .task_indices import ImpactIndices, impact_indices, indices_nd
+from .task_indices import ImpactIndices, impact_indices
 
 if TYPE_CHECKING:
     from .arm import ArmModel
@@ -112,8 +105,8 @@ class NullSpacePlan(ImpactPlan):
     tip_error: float = 0.0
 
 
-@dataclass(frozen=True)
-class NullSpacePlanner:
+@dataclass(frozen=True, kw_only=True)
+class NullSpacePlanner(ContactPlanner):
     """Many-start search of the self-motion of a contact point for any serial arm.
 
     Immutable and thread-safe for :meth:`plan`; build it with :meth:`from_arm`.
@@ -133,16 +126,12 @@ class NullSpacePlanner:
     chain: SerialChain
     model: pin.Model
     tip_frame_id: int
-    kd: tuple[float, ...]
-    lower_limits: tuple[float, ...]
-    upper_limits: tuple[float, ...]
     nominal: tuple[float, ...] | None = None
     starts: int = DEFAULT_STARTS
     refine: int = DEFAULT_REFINE
     polish: int = DEFAULT_POLISH
     iterations: int = DEFAULT_ITERATIONS
     seed: int = 0
-    max_condition: float = PLANNING_MAX_CONDITION
 
     @classmethod
     def from_arm(
@@ -171,13 +160,10 @@ class NullSpacePlanner:
         chain = SerialChain.from_arm(arm)
         if arm.n <= arm.m:
             raise ValueError(f"the arm has {arm.n} joints for {arm.m} task axes: not redundant")
-        kd_arr = np.asarray(kd, dtype=float)
-        if kd_arr.shape != (arm.n,) or not np.all(np.isfinite(kd_arr)) or np.any(kd_arr <= 0):
-            raise ValueError(f"kd must be {arm.n} finite values > 0, got {kd!r}")
+        kd_checked = cls._checked_kd(kd, arm.n)
         if min(starts, refine, polish, iterations) < 1:
             raise ValueError("starts, refine, polish and iterations must be >= 1")
-        if not max_condition > 1.0:
-            raise ValueError(f"max_condition must be > 1, got {max_condition}")
+        cls._check_max_condition(max_condition)
         if not (math.isfinite(limit_margin) and limit_margin >= 0.0):
             raise ValueError(f"limit_margin must be >= 0, got {limit_margin}")
         lower = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -math.pi)
@@ -191,7 +177,7 @@ class NullSpacePlanner:
             chain=chain,
             model=arm.model,
             tip_frame_id=arm.tip_frame_id,
-            kd=tuple(float(v) for v in kd_arr),
+            kd=kd_checked,
             lower_limits=tuple(float(v) for v in lower),
             upper_limits=tuple(float(v) for v in upper),
             nominal=nom,
@@ -225,9 +211,10 @@ class NullSpacePlanner:
         """
         H, _, J = self.chain.dynamics(q)
         conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
-        ind = indices_nd(H, J, u, np.asarray(self.kd), h1=h1, **conditions)
-        limits = (self.lower_limits, self.upper_limits)
-        valid = admissible(q, ind.condition, *limits, self.max_condition)
+        ind = indices_batch(
+            H, J, u, np.asarray(self.kd), h1=h1, **conditions, closed_form=False
+        )
+        valid = self.admissible(q, ind.condition)
         return ind, valid & ind.finite()
 
     def score(
@@ -249,39 +236,20 @@ class NullSpacePlanner:
         return project(self.chain, q, point, *limits, iterations)
 
     # --- search --------------------------------------------------------------------------
-    def plan(
-        self,
-        contact_point: np.ndarray,
-        wall_normal: np.ndarray,
-        *,
-        criterion: str = DEFAULT_CRITERION,
-        approach_speed: float = 0.1,
-        h1: float = 1.0,
-        wall_stiffness: float = 1e5,
-        return_sweep: bool = False,
-        starts: int | None = None,
+    def _search(
+        self, request: PlanRequest, return_sweep: bool, *, starts: int | None = None
     ) -> NullSpacePlan:
-        """The configuration on the self-motion of ``contact_point`` best for ``criterion``.
+        """The many-start search (see the module) for a request of :meth:`plan`; with
+        ``return_sweep`` the sweep holds the local optima.
 
         Args:
-            contact_point: the point the tip touches [m]: 3 values (z = 0 for a planar arm) or
-                2 for a planar arm.
-            wall_normal: the wall's outward normal n (toward the arm), any length > 0 (in the
-                x–y plane for a planar arm); the impact direction is u = −n/|n|.
-            criterion: a key of :data:`.self_motion.CRITERIA` ("" means ``a_x``).
-            approach_speed: v₀ ≥ 0 along u [m/s]; h1: net damping scale > 0 (eq. 18);
-            wall_stiffness: K_e > 0 [N/m].
-            return_sweep: include the local optima as the sweep.
             starts: random starts of this call (default: the planner's).
 
         Raises:
-            PlanningError: bad input, or no start reaches the point inside the limits.
+            PlanningError: no start reaches the point inside the limits, or all are singular.
         """
-        point, u = check_request(
-            contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness, self.dims
-        )
-        criterion = criterion or DEFAULT_CRITERION
-        kw = {"h1": h1, "wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        point, u, criterion = request.point, request.u, request.criterion
+        kw = request.conditions
         q0 = self._starts(self.starts if starts is None else int(starts))
         q, err = self.project(q0, point)
         on_point = err <= TIP_TOLERANCE

@@ -5,8 +5,7 @@ any serial arm) take the same request (paper Section 4.3, eqs. 33–37): a conta
 wall's outward normal n (the impact direction is u = −n/|n|), a criterion, the approach speed
 v₀ [m/s], the net damping scale h1 (eq. 18) and the wall stiffness K_e [N/m]. This module checks
 such a request (:func:`check_request`), names what is wrong with it (:class:`PlanningError`), and
-judges a batch of candidate configurations the way both planners search: admissible
-(:func:`admissible`: inside the joint limits, not singular) and scored for the criterion
+scores a batch of candidate configurations for the criterion the way both planners search
 (:func:`criterion_score`).
 """
 
@@ -48,21 +47,6 @@ class PlanningError(ValueError):
 def criterion_score(ind: IndicesBatch, valid: np.ndarray, criterion: str) -> np.ndarray:
     """The criterion of each configuration signed so that larger is better; −inf where invalid."""
     return np.where(valid, CRITERIA[criterion] * ind.criterion(criterion), -np.inf)
-
-
-def admissible(
-    q: np.ndarray,
-    condition: np.ndarray,
-    lower: tuple[float, ...],
-    upper: tuple[float, ...],
-    max_condition: float,
-) -> np.ndarray:
-    """Rows of q (N×n) [rad] inside the joint limits [rad] with cond(J H⁻¹ Jᵀ) ≤ ``max_condition``.
-
-    The planners' candidate rule, before the indices' finiteness (:meth:`.IndicesBatch.finite`).
-    """
-    inside = np.all((q >= np.asarray(lower)) & (q <= np.asarray(upper)), axis=1)
-    return inside & (condition <= max_condition)
 
 
 def check_request(

@@ -41,16 +41,10 @@ from .impact_1d import predict_impact
 from .impact_plan import ImpactPlan, with_sweep
 from .indices import IndicesBatch, configuration_indices, indices_batch
 from .operational import SingularConfigurationError
-from .plan_request import (
-    DEFAULT_CRITERION,
-    PLANNING_MAX_CONDITION,
-    PlanningError,
-    admissible,
-    check_request,
-    criterion_score,
-)
+from .plan_request import PLANNING_MAX_CONDITION, PlanningError, criterion_score
 from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
+from .planner_base import ContactPlanner, PlanRequest
 from .sampled_impact import SampledImpactModel, peak_penetration_sampled_batch
 from .sampled_stability import stable_h1_limit
 
@@ -68,8 +62,8 @@ DEFAULT_CANDIDATES = 4
 REFINE_POINTS = 33
 
 
-@dataclass(frozen=True)
-class SelfMotionPlanner:
+@dataclass(frozen=True, kw_only=True)
+class SelfMotionPlanner(ContactPlanner):
     """Global search of the self-motion of a contact point for the best impact configuration.
 
     Immutable and thread-safe; build it once with :meth:`from_arm`.
@@ -87,13 +81,9 @@ class SelfMotionPlanner:
 
     geometry: Planar3R
     dynamics: PlanarChainDynamics
-    kd: tuple[float, ...]
-    lower_limits: tuple[float, ...]
-    upper_limits: tuple[float, ...]
     samples: int = DEFAULT_SAMPLES
     tolerance: float = DEFAULT_TOLERANCE
     candidates: int = DEFAULT_CANDIDATES
-    max_condition: float = PLANNING_MAX_CONDITION
 
     @classmethod
     def from_arm(
@@ -114,24 +104,21 @@ class SelfMotionPlanner:
         dynamics = PlanarChainDynamics.from_arm(arm)
         if dynamics.n != 3:
             raise ValueError(f"the self-motion planner needs a planar 3R arm, got {dynamics.n}")
-        kd_arr = np.asarray(kd, dtype=float)
-        if kd_arr.shape != (3,) or not np.all(np.isfinite(kd_arr)) or np.any(kd_arr <= 0):
-            raise ValueError(f"kd must be 3 finite values > 0, got {kd!r}")
+        kd_checked = cls._checked_kd(kd, 3)
         if samples < 16:
             raise ValueError(f"samples must be >= 16, got {samples}")
         if not (math.isfinite(tolerance) and tolerance > 0):
             raise ValueError(f"tolerance must be > 0, got {tolerance}")
         if candidates < 1:
             raise ValueError(f"candidates must be >= 1, got {candidates}")
-        if not (max_condition > 1.0):
-            raise ValueError(f"max_condition must be > 1, got {max_condition}")
+        cls._check_max_condition(max_condition)
         geometry = Planar3R(
             (dynamics.link_lengths[0], dynamics.link_lengths[1], dynamics.tip_length)
         )
         return cls(
             geometry=geometry,
             dynamics=dynamics,
-            kd=tuple(float(k) for k in kd_arr),
+            kd=kd_checked,
             lower_limits=tuple(float(v) for v in arm.lower_limits),
             upper_limits=tuple(float(v) for v in arm.upper_limits),
             samples=int(samples),
@@ -167,8 +154,7 @@ class SelfMotionPlanner:
         H, J, _ = self.dynamics.kinematics_batch(q)
         conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
         ind = indices_batch(H, J, u, np.asarray(self.kd), h1=h1, **conditions)
-        limits = (self.lower_limits, self.upper_limits)
-        valid = reachable & admissible(q, ind.condition, *limits, self.max_condition)
+        valid = reachable & self.admissible(q, ind.condition)
         if linear:
             penetration = np.full(valid.size, np.nan)
             penetration[valid] = peak_penetration_sampled_batch(
@@ -185,51 +171,33 @@ class SelfMotionPlanner:
         return q, ind, valid & ind.finite()
 
     # --- search --------------------------------------------------------------------------
-    def plan(
+    def _search(
         self,
-        contact_point: np.ndarray,
-        wall_normal: np.ndarray,
+        request: PlanRequest,
+        return_sweep: bool,
         *,
-        criterion: str = DEFAULT_CRITERION,
-        approach_speed: float = 0.1,
-        h1: float = 1.0,
-        wall_stiffness: float = 1e5,
-        return_sweep: bool = False,
         h2: float = 1.0,
         control_period: float = 1e-3,
     ) -> ImpactPlan:
-        """The configuration on the self-motion of ``contact_point`` best for ``criterion``.
+        """The grid and its refinement (see the module) for a request of :meth:`plan`.
 
         Args:
-            contact_point: the wall point the tip touches, (x, y) or (x, y, z≈0) [m].
-            wall_normal: the wall's outward normal n (toward the arm), any length > 0, in the
-                arm's x–y plane; the impact direction is u = −n/|n|.
-            criterion: a key of :data:`.plan_request.CRITERIA` ("" means ``a_x``).
-            approach_speed: v₀ ≥ 0 along u [m/s].
-            h1: net damping scale > 0 (eq. 18).
-            wall_stiffness: K_e > 0 [N/m].
-            return_sweep: include the grid samples in the answer.
             h2: null damping scale ≥ 0 (eq. 19), for the linear model and the stability limit.
             control_period: the controller's period T ≥ 0 [s] (0: the continuous law), ditto.
 
         Raises:
-            PlanningError: bad input, unreachable point, or no valid configuration.
+            PlanningError: bad h2 / control_period, unreachable point, or no valid configuration.
         """
-        point, u = check_request(
-            contact_point, wall_normal, criterion, approach_speed, h1, wall_stiffness
-        )
         for name, value in (("h2", h2), ("control_period", control_period)):
             if not (math.isfinite(value) and value >= 0.0):
                 raise PlanningError(f"{name} must be finite and >= 0, got {value!r}")
-        criterion = criterion or DEFAULT_CRITERION
+        point, u, criterion = request.point, request.u, request.criterion
         try:
             intervals = self.geometry.link_angle_range(point)
         except UnreachableError as exc:
             raise PlanningError(f"contact_point unreachable: {exc}") from exc
         kw = {
-            "h1": h1,
-            "wall_stiffness": wall_stiffness,
-            "approach_speed": approach_speed,
+            **request.conditions,
             "h2": h2,
             "control_period": control_period,
             "linear": criterion == "peak_penetration",
@@ -278,16 +246,7 @@ class SelfMotionPlanner:
         final = criterion_score(ind_all, valid_all, criterion)
         k = int(np.argmax(final))
         plan = self._answer(
-            point,
-            u,
-            float(phi_all[k]),
-            int(b_all[k]),
-            criterion,
-            h1,
-            wall_stiffness,
-            approach_speed,
-            h2=h2,
-            control_period=control_period,
+            request, float(phi_all[k]), int(b_all[k]), h2=h2, control_period=control_period
         )
         if return_sweep:
             phi = phis[valid]
@@ -334,14 +293,9 @@ class SelfMotionPlanner:
 
     def _answer(
         self,
-        point: np.ndarray,
-        u: np.ndarray,
+        request: PlanRequest,
         phi: float,
         branch: int,
-        criterion: str,
-        h1: float,
-        wall_stiffness: float,
-        approach_speed: float,
         *,
         h2: float = 1.0,
         control_period: float = 1e-3,
@@ -349,6 +303,9 @@ class SelfMotionPlanner:
         """Recompute the indices at one configuration with the single-configuration functions;
         the linear model's impact (exact, :meth:`.SampledImpactModel.simulate`) and the
         stability limit of the sampled loop there."""
+        point, u, criterion = request.point, request.u, request.criterion
+        h1, wall_stiffness = request.h1, request.wall_stiffness
+        approach_speed = request.approach_speed
         try:
             q = self.geometry.inverse(point, phi, branch)
         except UnreachableError as exc:  # pragma: no cover - the search only keeps reachable φ

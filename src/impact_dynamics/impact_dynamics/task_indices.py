@@ -10,9 +10,10 @@ Along the impact direction u (unit, u = −n for the wall's outward normal n), w
 - the 1-D model's peak penetration (eq. 35) for approach speed v₀.
 
 :func:`impact_indices` evaluates one configuration with the single-configuration functions of
-:mod:`.operational`, :mod:`.indices` and :mod:`.impact_1d` (the reference); :func:`indices_nd`
-evaluates N configurations at once in numpy for the planner. For the paper's planar arm both
-agree with :func:`.indices.indices_batch` (its 2×2 closed forms); the tests check that.
+:mod:`.operational`, :mod:`.indices` and :mod:`.impact_1d` (the reference, and the n-joint
+planner's answer); :func:`.indices.indices_batch` with ``closed_form=False`` evaluates N
+configurations at once for its search. For the paper's planar arm both agree with the 2×2
+closed forms of :func:`.indices.indices_batch`; the tests check that.
 """
 
 from __future__ import annotations
@@ -23,14 +24,12 @@ import numpy as np
 
 from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
-    IndicesBatch,
     TaskIndices,
     cartesian_damping,
     damping_map,
     damping_to_mass_ratio,
     effective_damping,
     effective_stiffness_ratio,
-    indices_along,
 )
 from .operational import (
     SINGULAR_CONDITION,
@@ -39,10 +38,6 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
-
-#: cond(J H⁻¹ Jᵀ) from which :func:`indices_nd` leaves M⁻¹ uninverted (its indices NaN): the
-#: planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below it.
-BATCH_SINGULAR_CONDITION = 1e15
 
 
 @dataclass(frozen=True)
@@ -104,46 +99,3 @@ def impact_indices(
         condition=op.condition,
     )
 
-
-def indices_nd(
-    H: np.ndarray,
-    J: np.ndarray,
-    u: np.ndarray,
-    kd: np.ndarray,
-    *,
-    h1: float,
-    wall_stiffness: float,
-    approach_speed: float,
-) -> IndicesBatch:
-    """The indices of N configurations, H (N×n×n) and J (N×m×n), along the unit u (m).
-
-    Singular samples give inf/NaN entries and an infinite condition number (the caller masks
-    them); no warning is raised for them.
-    """
-    kd = np.asarray(kd, dtype=float)
-    m = J.shape[1]
-    with np.errstate(all="ignore"):
-        B = np.linalg.solve(H, np.swapaxes(J, 1, 2))  # H⁻¹ Jᵀ, N×n×m
-        M_inv = J @ B
-        M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
-        eig = np.linalg.eigvalsh(M_inv)  # ascending
-        condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
-        ok = condition < BATCH_SINGULAR_CONDITION
-        safe = np.where(ok[:, None, None], M_inv, np.eye(m))
-        M = np.linalg.inv(safe)
-        Bu = B @ u  # H⁻¹ Jᵀ u, N×n
-        Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
-        a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
-        JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
-        K_T = np.linalg.inv(np.where(ok[:, None, None], JKJ, np.eye(m)))
-        return indices_along(
-            u,
-            M_inv,
-            M,
-            K_T,
-            a_x,
-            condition,
-            wall_stiffness=wall_stiffness,
-            approach_speed=approach_speed,
-            singular=~ok,
-        )

@@ -37,7 +37,7 @@ from impact_dynamics.planar_chain import PlanarChainDynamics
 from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
 from impact_dynamics.self_motion import SelfMotionPlanner
 from impact_dynamics.serial_chain import SerialChain
-from impact_dynamics.task_indices import impact_indices, indices_nd
+from impact_dynamics.task_indices import impact_indices
 
 KE = 1e5
 V0 = 0.1
@@ -136,7 +136,9 @@ def test_nd_indices_agree_with_planar_closed_forms(robots: dict) -> None:
     u = np.array([math.cos(2.1), math.sin(2.1)])
     H, J, _ = PlanarChainDynamics.from_arm(arm).kinematics_batch(q)
     planar = indices_batch(H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0)
-    nd = indices_nd(H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0)
+    nd = indices_batch(
+        H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0, closed_form=False
+    )
     for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
         np.testing.assert_allclose(getattr(nd, name), getattr(planar, name), rtol=1e-9)
     np.testing.assert_allclose(nd.peak_penetration, planar.peak_penetration, rtol=1e-8)
@@ -159,7 +161,9 @@ def test_nd_indices_on_the_panda_match_reference_functions(robots: dict) -> None
     q = np.random.default_rng(8).uniform(arm.lower_limits, arm.upper_limits, (12, 7))
     u = np.array([0.2, -0.3, -0.9]) / np.linalg.norm([0.2, -0.3, -0.9])
     H, _, J = SerialChain.from_arm(arm).dynamics(q)
-    nd = indices_nd(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
+    nd = indices_batch(
+        H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0, closed_form=False
+    )
     for i in range(q.shape[0]):
         kin = arm.kinematics(q[i])
         op = operational_inertia(kin.J, kin.H_inv)
