@@ -26,8 +26,9 @@ from typing import NamedTuple
 from .operational import SINGULAR_CONDITION, damping_lambda2
 
 
-class DampingCycle2D(NamedTuple):
-    """One evaluation of the law (torques [N m]); a named tuple, cheap to build at 1 kHz.
+class DampingCycle(NamedTuple):
+    """One evaluation of the law (torques [N m]); a named tuple, cheap to build at 1 kHz. The
+    answer of :func:`damping_cycle_2d` and of :func:`.damping_nd.damping_cycle`.
 
     Attributes:
         net: h1 τ_Dp (eq. 18).
@@ -48,6 +49,14 @@ class DampingCycle2D(NamedTuple):
     damped: bool
 
 
+def damped_free_mass(u_minv_u: float, lam_max: float, max_condition: float) -> float:
+    """1/(uᵀ M⁻¹ u) [kg], with uᵀ M⁻¹ u [1/kg] floored at λ_max(M⁻¹)/max_condition, the floor
+    of the damped pseudoinverse (:func:`.operational.damping_lambda2`), so a direction the arm
+    cannot move in gives a large finite mass; inf when M⁻¹ vanishes."""
+    floor = max(lam_max, 0.0) / max_condition
+    return 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
+
+
 def damping_cycle_2d(
     J: Sequence[Sequence[float]],
     H_inv: Sequence[Sequence[float]],
@@ -58,7 +67,7 @@ def damping_cycle_2d(
     u: tuple[float, float],
     *,
     max_condition: float = SINGULAR_CONDITION,
-) -> DampingCycle2D:
+) -> DampingCycle:
     """Scaled net/null damping torque and the impact indices along u, in closed form.
 
     Args:
@@ -124,7 +133,6 @@ def damping_cycle_2d(
     for i in range(n):
         a_x += (b0[i] * u0 + b1[i] * u1) * kd[i] * (p0[i] * u0 + p1[i] * u1)
     u_minv_u = a * u0 * u0 + 2.0 * b * u0 * u1 + d * u1 * u1
-    floor = max(lam_max, 0.0) / max_condition
-    m_free = 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
+    m_free = damped_free_mass(u_minv_u, lam_max, max_condition)
     m_locked = m00 * u0 * u0 + 2.0 * m01 * u0 * u1 + m11 * u1 * u1
-    return DampingCycle2D(net, null, h1 * a_x, m_free, m_locked, condition, damped)
+    return DampingCycle(net, null, h1 * a_x, m_free, m_locked, condition, damped)

@@ -5,43 +5,25 @@ path), in a few numpy calls sized for the Panda (m = 3, n = 7), where a loop on 
 costs more than numpy's per-call overhead. With B = H⁻¹ Jᵀ (n×m):
 
 - M⁻¹ = J B (eq. 8); M = (M⁻¹)⁻¹, or (M⁻¹ + λ² I)⁻¹ with λ² = λ_max(M⁻¹)/max_condition when
-  cond(M⁻¹) > max_condition (the damped pseudoinverse near a singularity);
+  cond(M⁻¹) > max_condition (the damped pseudoinverse near a singularity: the suite's one rule,
+  :func:`.operational.damping_lambda2`, and the same floor on 1/(uᵀ M⁻¹ u) as the 2-D cycle,
+  :func:`.closed_form_2d.damped_free_mass`);
 - J_H⁺ = B M (eq. 6); τ_D = −K_D θ̇ (eq. 16), τ_Dp = Jᵀ (J_H⁺ᵀ τ_D), τ_Dh = τ_D − τ_Dp (eq. 17),
   scaled by h1, h2 (eqs. 18–19);
 - a_x = h1 (B u)ᵀ K_D (J_H⁺ u) (eqs. 33–35), 1/(uᵀ M⁻¹ u) and uᵀ M u (eq. 15).
 
-The reference functions of :mod:`.operational`, :mod:`.damping` and :mod:`.indices` are what
-the tests compare it with.
+It answers with the 2-D cycle's :class:`.closed_form_2d.DampingCycle`. The reference functions
+of :mod:`.operational`, :mod:`.damping` and :mod:`.indices` are what the tests compare it with.
 """
 
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
-from .operational import SINGULAR_CONDITION
-
-
-class DampingCycle(NamedTuple):
-    """One evaluation of the law (torques [N m]); the fields of
-    :class:`.closed_form_2d.DampingCycle2D`.
-
-    Attributes:
-        net: h1 τ_Dp (eq. 18); null: h2 τ_Dh (eq. 19).
-        a_x: effective damping along u, h1 included [1/s] (eq. 35).
-        effective_mass: 1/(uᵀ M⁻¹ u) [kg]; effective_mass_locked: uᵀ M u [kg] (eq. 15).
-        condition: cond(J H⁻¹ Jᵀ); damped: M was computed as (M⁻¹ + λ² I)⁻¹.
-    """
-
-    net: tuple[float, ...]
-    null: tuple[float, ...]
-    a_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    condition: float
-    damped: bool
+from .closed_form_2d import DampingCycle, damped_free_mass
+from .operational import SINGULAR_CONDITION, damping_lambda2
 
 
 def damping_cycle(
@@ -71,14 +53,13 @@ def damping_cycle(
     B = H_inv @ J.T
     M_inv = J @ B
     if M_inv.shape == (3, 3):
-        M, condition, floor, lam_max = _inverse_sym3(M_inv.tolist(), max_condition)
+        M, condition, lam_max = _inverse_sym3(M_inv.tolist(), max_condition)
     else:
         eig = np.linalg.eigvalsh(M_inv)
         lam_min, lam_max = float(eig[0]), float(eig[-1])
         condition = lam_max / lam_min if lam_min > 0.0 else math.inf
-        floor = max(lam_max, 0.0) / max_condition
         if not condition <= max_condition:
-            lam2 = floor if floor > 0.0 else 1.0 / max_condition
+            lam2 = damping_lambda2(lam_max, max_condition)
             M = np.linalg.inv(M_inv + lam2 * np.eye(M_inv.shape[0]))
         else:
             M = np.linalg.inv(M_inv)
@@ -90,7 +71,7 @@ def damping_cycle(
     Pu = P @ u
     a_x = h1 * float(Bu @ (kd * Pu))
     u_minv_u = float(u @ (J @ Bu))
-    m_free = 1.0 / max(u_minv_u, floor) if floor > 0.0 or u_minv_u > 0.0 else math.inf
+    m_free = damped_free_mass(u_minv_u, lam_max, max_condition)
     m_locked = float(u @ (M @ u))
     return DampingCycle(
         tuple((h1 * net_raw).tolist()),
@@ -103,14 +84,12 @@ def damping_cycle(
     )
 
 
-def _inverse_sym3(
-    m: list[list[float]], max_condition: float
-) -> tuple[np.ndarray, float, float, float]:
+def _inverse_sym3(m: list[list[float]], max_condition: float) -> tuple[np.ndarray, float, float]:
     """(M⁻¹ or its damped version)⁻¹ of a symmetric 3×3 M⁻¹, in closed form on floats.
 
     Eigenvalues by the trigonometric solution of the characteristic cubic (O. K. Smith,
     "Eigenvalues of a symmetric 3 × 3 matrix", Comm. ACM 4(4), 1961); the inverse by the
-    adjugate. Returns (M, cond(M⁻¹), λ_max/max_condition, λ_max).
+    adjugate; the damping of :func:`.operational.damping_lambda2`. Returns (M, cond(M⁻¹), λ_max).
     """
     a, b, c = m[0]
     d, e = m[1][1], m[1][2]
@@ -129,12 +108,11 @@ def _inverse_sym3(
         lam_max = q + 2.0 * p * math.cos(phi)
         lam_min = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
     condition = lam_max / lam_min if lam_min > 0.0 else math.inf
-    floor = max(lam_max, 0.0) / max_condition
     if not condition <= max_condition:
-        lam2 = floor if floor > 0.0 else 1.0 / max_condition
+        lam2 = damping_lambda2(lam_max, max_condition)
         a, d, f = a + lam2, d + lam2, f + lam2
     c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
     c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
     det = a * c00 + b * c01 + c * c02
     M = np.array(((c00, c01, c02), (c01, c11, c12), (c02, c12, c22))) / det
-    return M, condition, floor, lam_max
+    return M, condition, lam_max

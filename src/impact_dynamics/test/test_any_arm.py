@@ -376,7 +376,7 @@ def test_closed_form_3x3_inverse_and_condition_match_numpy() -> None:
             R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
             eig = np.array([1.0, rng.uniform(0.1, 1.0), scale])
             A = (R * eig) @ R.T
-            M, condition, _, lam_max = _inverse_sym3(A.tolist(), 1e8)
+            M, condition, lam_max = _inverse_sym3(A.tolist(), 1e8)
             assert condition == pytest.approx(np.linalg.cond(A), rel=1e-5)
             assert lam_max == pytest.approx(1.0, rel=1e-7)
             damped = np.linalg.inv(A + (1e-8 * np.eye(3) if condition > 1e8 else 0.0))
