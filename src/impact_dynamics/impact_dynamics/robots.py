@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from . import paper
 from .arm import DEFAULT_TIP_FRAME, ArmModel, config_path
 
 SPATIAL_AXES: tuple[int, int, int] = (0, 1, 2)
@@ -67,45 +68,67 @@ class RobotDescription:
         return config_path(self.urdf_file)
 
 
+def _planar_arm(
+    name: str,
+    urdf_file: str,
+    *,
+    nominal_q: tuple[float, ...],
+    kd: tuple[float, ...],
+    wall_point: tuple[float, float],
+    description: str,
+) -> RobotDescription:
+    """A planar arm of ``config/``: tip frame ``tip``, task axes x, y, and the default wall
+    facing it along −x (outward normal (−1, 0), the paper's)."""
+    return RobotDescription(
+        name=name,
+        urdf_file=urdf_file,
+        tip_frame="tip",
+        task_axes=PLANAR_AXES,
+        nominal_q=nominal_q,
+        kd=kd,
+        wall_point=wall_point,
+        wall_normal=paper.WALL_NORMAL,
+        description=description,
+    )
+
+
 ROBOTS: dict[str, RobotDescription] = {
-    "paper_3r": RobotDescription(
-        name="paper_3r",
-        urdf_file="arm.urdf",
-        tip_frame="tip",
-        task_axes=PLANAR_AXES,
-        nominal_q=tuple(math.radians(v) for v in (60.0, -60.0, -60.0)),
-        kd=(200.0, 150.0, 100.0),
-        wall_point=(2.0, 0.0),
-        wall_normal=(-1.0, 0.0),
-        description="the paper's planar 3R arm (Table 1)",
-    ),
-    "planar_4r": RobotDescription(
-        name="planar_4r",
-        urdf_file="planar_4r.urdf",
-        tip_frame="tip",
-        task_axes=PLANAR_AXES,
-        # (60°, −45°, −75.5°, −10.3°): the tip at (1.6, 0) m to 1e-15 m
-        nominal_q=(math.pi / 3, -math.pi / 4, -1.3177388456804475, -0.17904803816259265),
-        kd=(200.0, 150.0, 100.0, 60.0),
-        wall_point=(1.6, 0.0),
-        wall_normal=(-1.0, 0.0),
-        description="a planar 4R arm (two-parameter self-motion)",
-    ),
-    "panda": RobotDescription(
-        name="panda",
-        urdf_file="panda.urdf",
-        tip_frame="panda_hand_tcp",
-        task_axes=SPATIAL_AXES,
-        # Franka's "ready" pose; its TCP is at (0.307, 0, 0.487) m, pointing down
-        nominal_q=(0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4),
-        # K_D [N m s/rad]: low on the light wrist (joint 7's inertia is 0.0067 kg m²), so the
-        # 1 kHz zero-order-hold loop stays far inside its stability limit: the largest
-        # eigenvalue of H⁻¹ K_D over 2000 random configurations is 732 1/s (× 1 ms < 2)
-        kd=(10.0, 10.0, 10.0, 10.0, 2.0, 2.0, 0.5),
-        wall_point=(0.5, 0.0, 0.2),
-        wall_normal=(0.0, 0.0, 1.0),
-        description="Franka Emika Panda (7 joints, spatial; tip panda_hand_tcp)",
-    ),
+    robot.name: robot
+    for robot in (
+        # the paper's numbers have one home: the test configuration, Table 1's K_D, the wall
+        _planar_arm(
+            "paper_3r",
+            "arm.urdf",
+            nominal_q=tuple(math.radians(v) for v in paper.TEST_Q_DEG),
+            kd=paper.KD,
+            wall_point=paper.WALL_POINT,
+            description="the paper's planar 3R arm (Table 1)",
+        ),
+        _planar_arm(
+            "planar_4r",
+            "planar_4r.urdf",
+            # (60°, −45°, −75.5°, −10.3°): the tip at (1.6, 0) m to 1e-15 m
+            nominal_q=(math.pi / 3, -math.pi / 4, -1.3177388456804475, -0.17904803816259265),
+            kd=(200.0, 150.0, 100.0, 60.0),
+            wall_point=(1.6, 0.0),
+            description="a planar 4R arm (two-parameter self-motion)",
+        ),
+        RobotDescription(
+            name="panda",
+            urdf_file="panda.urdf",
+            tip_frame="panda_hand_tcp",
+            task_axes=SPATIAL_AXES,
+            # Franka's "ready" pose; its TCP is at (0.307, 0, 0.487) m, pointing down
+            nominal_q=(0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4),
+            # K_D [N m s/rad]: low on the light wrist (joint 7's inertia is 0.0067 kg m²), so
+            # the 1 kHz zero-order-hold loop stays far inside its stability limit: the largest
+            # eigenvalue of H⁻¹ K_D over 2000 random configurations is 732 1/s (× 1 ms < 2)
+            kd=(10.0, 10.0, 10.0, 10.0, 2.0, 2.0, 0.5),
+            wall_point=(0.5, 0.0, 0.2),
+            wall_normal=(0.0, 0.0, 1.0),
+            description="Franka Emika Panda (7 joints, spatial; tip panda_hand_tcp)",
+        ),
+    )
 }
 
 
