@@ -12,31 +12,14 @@ import math
 import numpy as np
 import pytest
 
-from impact_dynamics import (
-    ArmModel,
-    Planar3R,
-    cartesian_damping,
-    damping_map,
-    damping_to_mass_ratio,
-    effective_damping,
-    effective_mass_free,
-    effective_mass_locked,
-    effective_stiffness_ratio,
-    operational_inertia,
-    predict_impact,
-)
+from impact_dynamics import ArmModel, Planar3R, paper, predict_impact
 from impact_dynamics.impact_1d import peak_penetration_batch
 from impact_dynamics.indices import configuration_indices, indices_batch
 from impact_dynamics.planar_chain import PlanarChainDynamics
 
-KD = np.array([200.0, 150.0, 100.0])
-KE = 1e5
-V0 = 0.1
-
-
-@pytest.fixture(scope="module")
-def arm() -> ArmModel:
-    return ArmModel()
+KD = np.asarray(paper.KD)
+KE = paper.WALL_STIFFNESS
+V0 = paper.APPROACH_SPEED
 
 
 def test_closed_form_chain_matches_pinocchio(arm: ArmModel) -> None:
@@ -73,7 +56,7 @@ def test_batch_peak_penetration_matches_predict_impact(a: float, c: float) -> No
     assert batch == pytest.approx(predict_impact(a, c, 0.3).peak_penetration, rel=1e-10)
 
 
-def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> None:
+def test_batch_indices_match_single_configuration_functions(arm: ArmModel, reference) -> None:
     rng = np.random.default_rng(11)
     q = rng.uniform(-2.5, 2.5, (30, 3))
     q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
@@ -83,25 +66,14 @@ def test_batch_indices_match_single_configuration_functions(arm: ArmModel) -> No
     ind = indices_batch(H, J, u, KD, h1=1.7, wall_stiffness=KE, approach_speed=V0)
     for i, x in enumerate(q):
         kin = arm.kinematics(x)
-        op = operational_inertia(kin.J, kin.H_inv)
-        a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 1.7), u)
-        c_x = effective_stiffness_ratio(op.M_inv, KE, u)
-        km = damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
+        ref = reference(kin, u, KD, h1=1.7, wall_stiffness=KE)
+        op = ref.op
         one = configuration_indices(kin.H, kin.J, u, KD, h1=1.7, wall_stiffness=KE)
-        for batch, single, reference in (
-            (ind.a_x[i], one.a_x, a_x),
-            (ind.c_x[i], one.c_x, c_x),
-            (ind.effective_mass[i], one.effective_mass, effective_mass_free(op.M_inv, u)),
-            (
-                ind.effective_mass_locked[i],
-                one.effective_mass_locked,
-                effective_mass_locked(op.M, u),
-            ),
-            (ind.k_x_over_m_x[i], one.k_x_over_m_x, km),
-        ):
-            assert batch == pytest.approx(reference, rel=1e-9)
-            assert single == pytest.approx(reference, rel=1e-9)
+        for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
+            expected = getattr(ref, name)
+            assert getattr(ind, name)[i] == pytest.approx(expected, rel=1e-9), name
+            assert getattr(one, name) == pytest.approx(expected, rel=1e-9), name
         np.testing.assert_allclose(one.operational.J_H_pinv, op.J_H_pinv, rtol=1e-9, atol=1e-12)
-        pen = predict_impact(max(a_x, 0.0), c_x, V0).peak_penetration
+        pen = predict_impact(max(ref.a_x, 0.0), ref.c_x, V0).peak_penetration
         assert ind.peak_penetration[i] == pytest.approx(pen, rel=1e-8)
         assert ind.condition[i] == pytest.approx(op.condition, rel=1e-6)

@@ -18,22 +18,17 @@ from impact_dynamics import (
     Planar3R,
     SingularConfigurationError,
     UnreachableError,
-    cartesian_damping,
-    damping_map,
-    damping_to_mass_ratio,
-    effective_damping,
-    effective_mass_free,
-    effective_stiffness_ratio,
     operational_inertia,
+    paper,
     predict_impact,
 )
 from impact_dynamics.plan_request import CRITERIA, PlanningError
 from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.self_motion import SelfMotionPlanner
 
-KD = np.array([200.0, 150.0, 100.0])
-KE = 1e5
-V0 = 0.1
+KD = np.asarray(paper.KD)
+KE = paper.WALL_STIFFNESS
+V0 = paper.APPROACH_SPEED
 #: (contact point [m], outward wall normal) pairs on different parts of the workspace.
 CASES = [
     ((1.5, 0.5), (-1.0, 0.0)),
@@ -44,18 +39,13 @@ CASES = [
 
 
 @pytest.fixture(scope="module")
-def arm() -> ArmModel:
-    return ArmModel()
-
-
-@pytest.fixture(scope="module")
 def planner(arm: ArmModel) -> SelfMotionPlanner:
     return SelfMotionPlanner.from_arm(arm, KD)
 
 
 # --- the search against brute force ----------------------------------------------------------
 def _brute_force(
-    arm: ArmModel, point, normal, per_turn: int, *, linear: bool = False
+    arm: ArmModel, reference, point, normal, per_turn: int, *, linear: bool = False
 ) -> dict[str, list]:
     """Every criterion on a uniform φ grid, from Planar3R.inverse + Pinocchio + indices.py;
     ``peak_penetration`` from the exact single-configuration linear model when ``linear``
@@ -74,18 +64,14 @@ def _brute_force(
                     continue
                 kin = arm.kinematics(q)
                 try:
-                    op = operational_inertia(kin.J, kin.H_inv, max_condition=1e4)
+                    ref = reference(kin, u, KD, wall_stiffness=KE, max_condition=1e4)
                 except SingularConfigurationError:
                     continue
-                a_x = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv), u)
-                c_x = effective_stiffness_ratio(op.M_inv, KE, u)
+                a_x, c_x = ref.a_x, ref.c_x
                 rows["phi"].append(phi)
                 rows["branch"].append(branch)
-                rows["a_x"].append(a_x)
-                rows["k_x_over_m_x"].append(
-                    damping_to_mass_ratio(cartesian_damping(kin.J, KD), op.M, u)
-                )
-                rows["effective_mass"].append(effective_mass_free(op.M_inv, u))
+                for criterion in ("a_x", "k_x_over_m_x", "effective_mass"):
+                    rows[criterion].append(getattr(ref, criterion))
                 rows["peak_penetration"].append(
                     SampledImpactModel.from_arm(
                         arm, q, u, KD, h1=1.0, h2=1.0, wall_stiffness=KE, period=1e-3
@@ -100,11 +86,11 @@ def _brute_force(
 
 @pytest.mark.parametrize(("point", "normal"), CASES)
 def test_search_finds_the_brute_force_global_optimum(
-    arm: ArmModel, planner: SelfMotionPlanner, point, normal
+    arm: ArmModel, reference, planner: SelfMotionPlanner, point, normal
 ) -> None:
-    fine = _brute_force(arm, point, normal, per_turn=3000)
+    fine = _brute_force(arm, reference, point, normal, per_turn=3000)
     # the linear model costs ~1 ms per configuration: a coarser grid of its own
-    coarse = _brute_force(arm, point, normal, per_turn=360, linear=True)
+    coarse = _brute_force(arm, reference, point, normal, per_turn=360, linear=True)
     for criterion, sense in CRITERIA.items():
         linear = criterion == "peak_penetration"
         grid, per_turn = (coarse, 360) if linear else (fine, 3000)
@@ -141,7 +127,7 @@ def test_refinement_reaches_the_tolerance(planner: SelfMotionPlanner) -> None:
 
 
 def test_answer_is_on_the_contact_point_with_net_only_approach(
-    arm: ArmModel, planner: SelfMotionPlanner
+    arm: ArmModel, reference, planner: SelfMotionPlanner
 ) -> None:
     point, normal = CASES[1]
     plan = planner.plan(point, normal, approach_speed=0.25, h1=2.0)
@@ -157,7 +143,7 @@ def test_answer_is_on_the_contact_point_with_net_only_approach(
         math.remainder(plan.link_angle - math.atan2(u[1], u[0]), 2 * math.pi), abs=1e-12
     )
     assert plan.criterion == "a_x" and plan.criterion_value == plan.a_x
-    a_x_h1 = effective_damping(damping_map(kin.J, kin.H_inv, KD, op.J_H_pinv, 2.0), u)
+    a_x_h1 = reference(kin, u, KD, h1=2.0).a_x
     assert plan.a_x == pytest.approx(a_x_h1, rel=1e-9)
     assert plan.peak_force == pytest.approx(KE * plan.prediction.peak_penetration)
     assert plan.effective_mass <= plan.effective_mass_locked + 1e-12
