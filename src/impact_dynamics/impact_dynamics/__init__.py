@@ -9,12 +9,16 @@ and radians. Modules:
 - :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
 - :mod:`.closed_form_2d`: the same damping law for a 2-D task written out on floats (1 kHz loop);
 - :mod:`.saturation`: actuator saturation that gives up null torque before net torque;
-- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37), at one configuration and batched;
+- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37), at one configuration and batched
+  (2×2 closed forms or any task dimension);
 - :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35), also batched;
 - :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle, batched;
 - :mod:`.planar_chain`: H, J and the tip of a planar revolute chain in closed form, batched;
 - :mod:`.planar_tip`: the planar 3R tip and wall-normal Jacobian on floats (the simulator's);
-- :mod:`.self_motion`: the impact planner's search over the self-motion of a contact point;
+- :mod:`.plan_request`: a planning request's criteria, accepted ranges and check;
+- :mod:`.impact_plan`: a planner's answer (:class:`ImpactPlan`) and its sweep;
+- :mod:`.planner_base`: the one ``plan`` entry both planners share, and their settings;
+- :mod:`.self_motion`: the paper arm's planner: a grid search over the self-motion of a point;
 - :mod:`.sampled_impact`: the sampled linear impact model (joint space, the controller's torque
   held over each control period, exact by the matrix exponential), also batched;
 - :mod:`.sampled_stability`: the stability limit on h1 of the sampled loop;
@@ -22,10 +26,12 @@ and radians. Modules:
 - :mod:`.hermite`: cubic Hermite peaks and zero crossings between samples of a value and rate.
 - :mod:`.robots`: the arms known by name (``paper_3r``, ``planar_4r``, ``panda``) and loading;
 - :mod:`.serial_chain`: H and J of any revolute chain, batched over configurations;
-- :mod:`.task_indices`: the indices of eqs. 15, 33–37 for a 2-D or 3-D task, n joints;
+- :mod:`.task_indices`: the indices of eqs. 15, 33–37 at one configuration, 2-D or 3-D task;
 - :mod:`.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
 - :mod:`.null_space`: the impact planner for any serial arm (many-start search of the
-  self-motion along the null space).
+  self-motion along the null space);
+- :mod:`.null_space_search`: its local search numerics (inverse kinematics, projected ascent,
+  SQP polish).
 """
 
 from . import paper

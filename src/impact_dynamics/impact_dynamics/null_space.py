@@ -3,7 +3,7 @@
 For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
 has n − m dimensions (m = 3 for a spatial arm, 2 for a planar one; 4 for the Panda, 2 for the
 planar 4R). On it the planner maximises one criterion (paper Section 4.3, eqs. 33–37; the
-names of :data:`.self_motion.CRITERIA`, smaller-is-better ones negated):
+names of :data:`.plan_request.CRITERIA`, smaller-is-better ones negated):
 
 1. **many starts**: ``starts`` scrambled-Sobol configurations inside the limits, plus the
    arm's nominal configuration when given, are brought onto S(p) by damped least-squares
@@ -11,7 +11,7 @@ names of :data:`.self_motion.CRITERIA`, smaller-is-better ones negated):
    are frozen for that step), and scored;
 2. **seeds**: the ``refine`` best of them at least :data:`SEED_SPACING` rad apart; a joint that
    does not move the tip (its axis passes through it, as the Panda's joint 7) is searched over
-   its whole range on a grid first (:meth:`NullSpacePlanner._free_joint_grid`);
+   its whole range on a grid first (:meth:`.NullSpaceSearch.free_joint_grid`);
 3. **ascent along the null space**: ``iterations`` projected-gradient steps (forward
    differences, projected onto the null space of J and of the joints held at a limit;
    Barzilai–Borwein step lengths; each step brought back onto S(p) by the inverse
@@ -24,9 +24,11 @@ names of :data:`.self_motion.CRITERIA`, smaller-is-better ones negated):
    indices recomputed with the single-configuration functions
    (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
 
-All configurations of the search are evaluated in batches by :class:`.serial_chain.SerialChain`
-(H and J in numpy) and :func:`.indices.indices_batch` (any m). The search is deterministic (fixed
-seed), pure and thread-safe (no Pinocchio ``data`` is shared).
+This module is the orchestration (the settings, the steps above, the answer); the numerics of
+steps 1 and 3–4 are :mod:`.null_space_search`'s, the request check and the ``plan`` entry
+:mod:`.planner_base`'s. All configurations of the search are evaluated in batches by
+:class:`.serial_chain.SerialChain` (H and J in numpy) and :func:`.indices.indices_batch` (any m).
+The search is deterministic (fixed seed), pure and thread-safe (no Pinocchio ``data`` is shared).
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ class LocalOptimum:
 
 @dataclass(frozen=True)
 class NullSpacePlan(ImpactPlan):
-    """The n-joint planner's answer: a :class:`.self_motion.ImpactPlan` (no linear model:
+    """The n-joint planner's answer: a :class:`.impact_plan.ImpactPlan` (no linear model:
     ``linear`` and ``stability`` are None) with what the many-start search found.
 
     Attributes:
@@ -210,10 +212,8 @@ class NullSpacePlanner(ContactPlanner):
         (Whether the tip is on the contact point is the caller's business.)
         """
         H, _, J = self.chain.dynamics(q)
-        conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
-        ind = indices_batch(
-            H, J, u, np.asarray(self.kd), h1=h1, **conditions, closed_form=False
-        )
+        kw = {"h1": h1, "wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
+        ind = indices_batch(H, J, u, np.asarray(self.kd), **kw, closed_form=False)
         valid = self.admissible(q, ind.condition)
         return ind, valid & ind.finite()
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import paper
 from .impact_plan import ImpactPlan
 from .plan_request import DEFAULT_CRITERION, PLANNING_MAX_CONDITION, check_request
 
@@ -77,9 +78,9 @@ class ContactPlanner(ABC):
         wall_normal: np.ndarray,
         *,
         criterion: str = DEFAULT_CRITERION,
-        approach_speed: float = 0.1,
-        h1: float = 1.0,
-        wall_stiffness: float = 1e5,
+        approach_speed: float = paper.APPROACH_SPEED,
+        h1: float = paper.H1,
+        wall_stiffness: float = paper.WALL_STIFFNESS,
         return_sweep: bool = False,
         **options: float | None,
     ) -> ImpactPlan:
@@ -93,7 +94,7 @@ class ContactPlanner(ABC):
             criterion: a key of :data:`.plan_request.CRITERIA` ("" means ``a_x``).
             approach_speed: v₀ ≥ 0 along u [m/s].
             h1: net damping scale > 0 (eq. 18).
-            wall_stiffness: K_e > 0 [N/m].
+            wall_stiffness: K_e > 0 [N/m]. (The defaults are the paper's, :mod:`.paper`.)
             return_sweep: include the searched samples in the answer (:attr:`ImpactPlan.sweep`).
             options: the planner's own (see its :meth:`_search`).
 

@@ -26,7 +26,9 @@ H and J (:class:`.planar_chain.PlanarChainDynamics`) and the indices
 the chosen configuration are recomputed at that one configuration
 (:func:`.indices.configuration_indices`, :func:`.impact_1d.predict_impact`).
 
-Everything here is pure and thread-safe: no Pinocchio ``data`` is shared, only immutable arrays.
+The request is checked, and ``plan`` entered, in :mod:`.planner_base` (the criteria and ranges
+are :mod:`.plan_request`'s); the answer is an :class:`.impact_plan.ImpactPlan`. Everything here
+is pure and thread-safe: no Pinocchio ``data`` is shared, only immutable arrays.
 """
 
 from __future__ import annotations

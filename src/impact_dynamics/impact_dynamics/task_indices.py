@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import paper
 from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
     TaskIndices,
@@ -70,9 +71,9 @@ def impact_indices(
     u: np.ndarray,
     kd: np.ndarray,
     *,
-    h1: float = 1.0,
-    wall_stiffness: float = 1e5,
-    approach_speed: float = 0.1,
+    h1: float = paper.H1,
+    wall_stiffness: float = paper.WALL_STIFFNESS,
+    approach_speed: float = paper.APPROACH_SPEED,
     max_condition: float = SINGULAR_CONDITION,
 ) -> ImpactIndices:
     """Eqs. 15, 33–37 at one configuration (J: m×n [m/rad], H⁻¹: n×n, u: m, kd: n [N m s/rad]).
