@@ -32,8 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.closed_form_2d import DampingCycle2D, damping_cycle_2d
-from impact_dynamics.damping_nd import DampingCycle, damping_cycle
+from impact_dynamics.closed_form_2d import DampingCycle, damping_cycle_2d
+from impact_dynamics.damping_nd import damping_cycle
 from impact_dynamics.operational import SINGULAR_CONDITION
 from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
 
@@ -225,7 +225,7 @@ class ImpactControlLaw:
 
     def _cycle_nd(
         self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...]
-    ) -> tuple[DampingCycle | DampingCycle2D, SaturatedTorque, tuple[float, ...]]:
+    ) -> tuple[DampingCycle, SaturatedTorque, tuple[float, ...]]:
         """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation: the damping
         cycle, its saturation, and the command (gravity torque G(θ) included)."""
         model, data = self._model, self._data

@@ -5,13 +5,18 @@ Under net-only motion θ̇ = J_H⁺ ẋ (eq. 30) and the scaled damping torque, 
 torque adds no tip acceleration, so only h1 enters). Along the impact direction u this is the
 scalar model ẍ + a_x ẋ + c_x x = 0 (eq. 35).
 
-The functions below take one configuration's matrices; :func:`indices_batch` computes the same
-indices for N configurations in one numpy pass (the planner's search; a test compares the two).
+The functions below take one configuration's matrices (the reference); :class:`TaskIndices`
+holds the five indices of one configuration or of many. :func:`indices_batch` computes them for
+N configurations in one numpy pass, by the 2×2 closed forms (the paper arm's search) or for any
+task dimension (the n-joint planner's); :func:`configuration_indices` is its answer for one
+configuration, so a planner's search and its answer agree to the last bit. The tests compare
+them all with the reference.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -22,6 +27,10 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
+
+#: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) leaves M⁻¹ uninverted, its indices
+#: NaN: the planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
+BATCH_SINGULAR_CONDITION = 1e15
 
 
 def _kd_matrix(kd: np.ndarray) -> np.ndarray:
@@ -65,9 +74,13 @@ def damping_to_mass_ratio(K_T: np.ndarray, M: np.ndarray, u: np.ndarray) -> floa
     return float(u @ K_T @ u) / float(u @ M @ u)
 
 
+V = TypeVar("V", float, np.ndarray)
+
+
 @dataclass(frozen=True)
-class ConfigurationIndices:
-    """The configuration indices at one configuration along a unit impact direction u.
+class TaskIndices(Generic[V]):
+    """The five configuration indices along a unit impact direction u, of one configuration
+    (floats) or of many (arrays); the fields every index record starts with.
 
     Attributes:
         a_x: uᵀ A u [1/s] (eq. 35).
@@ -75,18 +88,16 @@ class ConfigurationIndices:
         effective_mass: 1/(uᵀ M⁻¹ u) [kg] (a frictionless wall).
         effective_mass_locked: uᵀ M u [kg] (eq. 15).
         k_x_over_m_x: (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37).
-        operational: M⁻¹, M and J_H⁺ there (eqs. 6, 8).
     """
 
-    a_x: float
-    c_x: float
-    effective_mass: float
-    effective_mass_locked: float
-    k_x_over_m_x: float
-    operational: OperationalInertia
+    a_x: V
+    c_x: V
+    effective_mass: V
+    effective_mass_locked: V
+    k_x_over_m_x: V
 
-    def as_dict(self) -> dict[str, float]:
-        """The five indices by name (JSON-friendly)."""
+    def as_dict(self) -> dict[str, V]:
+        """The five indices by name (JSON-friendly for one configuration)."""
         return {
             "a_x": self.a_x,
             "c_x": self.c_x,
@@ -94,6 +105,17 @@ class ConfigurationIndices:
             "effective_mass_locked": self.effective_mass_locked,
             "k_x_over_m_x": self.k_x_over_m_x,
         }
+
+
+@dataclass(frozen=True)
+class ConfigurationIndices(TaskIndices[float]):
+    """The :class:`TaskIndices` at one configuration, with its operational inertia.
+
+    Attributes:
+        operational: M⁻¹, M and J_H⁺ there (eqs. 6, 8).
+    """
+
+    operational: OperationalInertia
 
 
 def configuration_indices(
@@ -124,42 +146,33 @@ def configuration_indices(
     ind = indices_batch(
         H[None], J[None], u, kd, h1=h1, wall_stiffness=wall_stiffness, approach_speed=0.0
     )
-    return ConfigurationIndices(
-        a_x=float(ind.a_x[0]),
-        c_x=float(ind.c_x[0]),
-        effective_mass=float(ind.effective_mass[0]),
-        effective_mass_locked=float(ind.effective_mass_locked[0]),
-        k_x_over_m_x=float(ind.k_x_over_m_x[0]),
-        operational=op,
-    )
+    first = {name: float(values[0]) for name, values in ind.as_dict().items()}
+    return ConfigurationIndices(**first, operational=op)
 
 
 @dataclass(frozen=True)
-class IndicesBatch:
-    """Configuration indices of N configurations (arrays of length N).
+class IndicesBatch(TaskIndices[np.ndarray]):
+    """The :class:`TaskIndices` of N configurations (arrays of length N), with:
 
     Attributes:
-        a_x: uᵀ A u [1/s] (eq. 35).
-        c_x: K_e uᵀ M⁻¹ u [1/s²] (eq. 35).
-        effective_mass: 1/(uᵀ M⁻¹ u) [kg].
-        effective_mass_locked: uᵀ M u [kg] (eq. 15).
-        k_x_over_m_x: (uᵀ K_T u)/(uᵀ M u) [1/s] (eq. 37).
         peak_penetration: peak of eq. 35 for approach speed v₀ [m].
         condition: cond(J H⁻¹ Jᵀ).
     """
 
-    a_x: np.ndarray
-    c_x: np.ndarray
-    effective_mass: np.ndarray
-    effective_mass_locked: np.ndarray
-    k_x_over_m_x: np.ndarray
     peak_penetration: np.ndarray
     condition: np.ndarray
 
     def criterion(self, name: str) -> np.ndarray:
         """The array of index ``name`` (a field name, e.g. a key of
-        :data:`.self_motion.CRITERIA`)."""
+        :data:`.plan_request.CRITERIA`)."""
         return getattr(self, name)
+
+    def finite(self) -> np.ndarray:
+        """Configurations whose a_x, c_x, k_x/m_x and peak penetration are all finite."""
+        ok = np.ones(self.a_x.shape, dtype=bool)
+        for values in (self.a_x, self.c_x, self.k_x_over_m_x, self.peak_penetration):
+            ok &= np.isfinite(values)
+        return ok
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:
@@ -183,26 +196,11 @@ def _condition_sym2(m: np.ndarray) -> np.ndarray:
     return np.where(mean - radius > 0.0, cond, np.inf)
 
 
-def indices_batch(
-    H: np.ndarray,
-    J: np.ndarray,
-    u: np.ndarray,
-    kd: np.ndarray,
-    *,
-    h1: float,
-    wall_stiffness: float,
-    approach_speed: float,
-) -> IndicesBatch:
-    """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×2×n) along unit u.
-
-    Uses M⁻¹ = J H⁻¹ Jᵀ (eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33),
-    K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eq. 36). Singular samples give inf/NaN entries and a large condition.
-
-    Args:
-        kd: diagonal of K_D [N m s/rad].
-        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
-    """
-    kd = np.asarray(kd, dtype=float)
+def _planar_task_matrices(
+    H: np.ndarray, J: np.ndarray, u: np.ndarray, kd: np.ndarray, h1: float
+) -> tuple[np.ndarray, ...]:
+    """M⁻¹, M, K_T (N×2×2), a_x and cond(M⁻¹) (N) by the 2×2 closed forms; singular samples
+    give inf/NaN entries and a large condition."""
     H_inv = np.linalg.inv(H)
     HiJt = H_inv @ np.swapaxes(J, 1, 2)  # N×n×2
     M_inv = J @ HiJt
@@ -213,19 +211,97 @@ def indices_batch(
     JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
     K_T = _inv2(JKJ)
     with np.errstate(divide="ignore", invalid="ignore"):
+        a_x = np.einsum("i,nij,j->n", u, A, u)
+    return M_inv, M, K_T, a_x, _condition_sym2(M_inv)
+
+
+def _general_task_matrices(
+    H: np.ndarray, J: np.ndarray, u: np.ndarray, kd: np.ndarray, h1: float
+) -> tuple[np.ndarray, ...]:
+    """M⁻¹, M, K_T (N×m×m), a_x and cond(M⁻¹) (N) for any m, with a_x = h1 (H⁻¹Jᵀu)ᵀ K_D (J_H⁺u);
+    M and K_T of the samples with cond(M⁻¹) ≥ :data:`BATCH_SINGULAR_CONDITION` are left at I
+    (the caller masks them). Call under ``np.errstate(all="ignore")``."""
+    m = J.shape[1]
+    B = np.linalg.solve(H, np.swapaxes(J, 1, 2))  # H⁻¹ Jᵀ, N×n×m
+    M_inv = J @ B
+    M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
+    eig = np.linalg.eigvalsh(M_inv)  # ascending
+    condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
+    ok = condition < BATCH_SINGULAR_CONDITION
+    safe = np.where(ok[:, None, None], M_inv, np.eye(m))
+    M = np.linalg.inv(safe)
+    Bu = B @ u  # H⁻¹ Jᵀ u, N×n
+    Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
+    a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
+    JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
+    K_T = np.linalg.inv(np.where(ok[:, None, None], JKJ, np.eye(m)))
+    return M_inv, M, K_T, a_x, condition
+
+
+def indices_batch(
+    H: np.ndarray,
+    J: np.ndarray,
+    u: np.ndarray,
+    kd: np.ndarray,
+    *,
+    h1: float,
+    wall_stiffness: float,
+    approach_speed: float,
+    closed_form: bool = True,
+) -> IndicesBatch:
+    """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×m×n) along unit u (m).
+
+    Uses M⁻¹ = J H⁻¹ Jᵀ (eq. 8), J_H⁺ = H⁻¹ Jᵀ M (eq. 6), A = h1 J H⁻¹ K_D J_H⁺ (eq. 33),
+    K_T = (J K_D⁻¹ Jᵀ)⁻¹ (eq. 36).
+
+    Args:
+        kd: diagonal of K_D [N m s/rad].
+        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
+        closed_form: the 2×2 closed forms (m = 2; the paper arm's search): singular samples
+            give inf/NaN entries and a large condition. False: any m (the n-joint planner's):
+            samples with cond(J H⁻¹ Jᵀ) ≥ :data:`BATCH_SINGULAR_CONDITION` get NaN indices, and
+            no warning is raised for singular ones.
+
+    Raises:
+        ValueError: ``closed_form`` for a task that is not 2-D.
+    """
+    kd = np.asarray(kd, dtype=float)
+    if closed_form:
+        if J.shape[1] != 2:
+            raise ValueError(f"the closed forms need a 2-D task, got J of shape {J.shape}")
+        matrices = _planar_task_matrices(H, J, u, kd, h1)
+        return _along_u(u, *matrices, wall_stiffness, approach_speed)
+    with np.errstate(all="ignore"):
+        matrices = _general_task_matrices(H, J, u, kd, h1)
+        singular = ~(matrices[-1] < BATCH_SINGULAR_CONDITION)
+        return _along_u(u, *matrices, wall_stiffness, approach_speed, singular)
+
+
+def _along_u(
+    u: np.ndarray,
+    M_inv: np.ndarray,
+    M: np.ndarray,
+    K_T: np.ndarray,
+    a_x: np.ndarray,
+    condition: np.ndarray,
+    wall_stiffness: float,
+    approach_speed: float,
+    singular: np.ndarray | None = None,
+) -> IndicesBatch:
+    """The indices of N configurations from their task matrices (see :func:`indices_batch`);
+    NaN for the ``singular`` ones."""
+    with np.errstate(divide="ignore", invalid="ignore"):
         minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
         m_locked = np.einsum("i,nij,j->n", u, M, u)
-        a_x = np.einsum("i,nij,j->n", u, A, u)
         c_x = wall_stiffness * minv_uu
-        k_over_m = np.einsum("i,nij,j->n", u, K_T, u) / m_locked
-        penetration = peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed)
-        m_free = 1.0 / minv_uu
-    return IndicesBatch(
-        a_x=a_x,
-        c_x=c_x,
-        effective_mass=m_free,
-        effective_mass_locked=m_locked,
-        k_x_over_m_x=k_over_m,
-        peak_penetration=penetration,
-        condition=_condition_sym2(M_inv),
-    )
+        values = {
+            "a_x": a_x,
+            "c_x": c_x,
+            "effective_mass": 1.0 / minv_uu,
+            "effective_mass_locked": m_locked,
+            "k_x_over_m_x": np.einsum("i,nij,j->n", u, K_T, u) / m_locked,
+            "peak_penetration": peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed),
+        }
+    if singular is not None:
+        values = {name: np.where(singular, np.nan, v) for name, v in values.items()}
+    return IndicesBatch(**values, condition=condition)
