@@ -150,7 +150,7 @@ class SelfMotionPlanner(ContactPlanner):
         A sample is valid when its wrist is reachable, it is inside the joint limits, it is not
         singular (cond(J H⁻¹ Jᵀ) ≤ ``max_condition``) and every index is finite. With
         ``linear`` the indices' ``peak_penetration`` is the sampled linear model's (h1, h2,
-        ``control_period``; :func:`.sampled_impact.peak_penetration_sampled_batch`) instead
+        ``control_period``; :func:`.sampled_simulation.peak_penetration_sampled_batch`) instead
         of eq. 35's.
         """
         q, reachable = self.geometry.inverse_batch(point, link_angle, branch)
