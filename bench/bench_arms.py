@@ -17,18 +17,7 @@ import sys
 import time
 
 import numpy as np
-from bench_common import cli, row
-
-
-def _time_per_call(fn, n: int) -> float:
-    """Median over 5 batches of the time per call [s]."""
-    batches = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(n):
-            fn()
-        batches.append((time.perf_counter() - start) / n)
-    return float(np.median(batches))
+from bench_common import cli, row, time_per_call
 
 
 def bench_panda_law(quick: bool) -> list[dict]:
@@ -49,8 +38,8 @@ def bench_panda_law(quick: bool) -> list[dict]:
         pin.computeMinverse(model, data, q)
         pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
 
-    t_law = _time_per_call(lambda: law.compute(q, dq, normal), n)
-    t_raw = _time_per_call(raw, n)
+    t_law = time_per_call(lambda: law.compute(q, dq, normal), n)
+    t_raw = time_per_call(raw, n)
     return [
         row(
             "Panda control-law compute per cycle (7 joints, 3-D task)",

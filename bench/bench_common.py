@@ -1,8 +1,12 @@
-"""What every benchmark file shares: the row format and the table printer."""
+"""What every benchmark file shares: the row format, the table printer and a call timer."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 COLUMNS = ("figure", "value", "unit", "floor", "floor_value", "target", "met")
 
@@ -18,6 +22,17 @@ def row(figure: str, value: Any, unit: str, floor: str, floor_value: Any, target
         "target": target,
         "met": bool(met),
     }
+
+
+def time_per_call(fn: Callable[[], object], n: int) -> float:
+    """Median over 5 batches of ``n`` calls of the time per call [s] (wall clock)."""
+    batches = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(n):
+            fn()
+        batches.append((time.perf_counter() - start) / n)
+    return float(np.median(batches))
 
 
 def _fmt(value: Any) -> str:

@@ -15,10 +15,9 @@ resident memory) are in ``bench/bench_system.py``.
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
-from bench_common import cli
+from bench_common import cli, time_per_call
 
 
 # --- control law -----------------------------------------------------------------------------
@@ -55,17 +54,6 @@ def _straightforward_law(arm, q, dq, kd, h1, h2, limits, u):
     )
 
 
-def _time_per_call(fn, n: int) -> float:
-    """Median over 5 batches of the time per call [s]."""
-    batches = []
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(n):
-            fn()
-        batches.append((time.perf_counter() - start) / n)
-    return float(np.median(batches))
-
-
 def bench_law(quick: bool) -> list[dict]:
     import pinocchio as pin
 
@@ -87,9 +75,9 @@ def bench_law(quick: bool) -> list[dict]:
         pin.computeMinverse(model, data, q)
         pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
 
-    t_law = _time_per_call(lambda: law.compute(q, dq), n)
-    t_raw = _time_per_call(raw, n)
-    t_np = _time_per_call(
+    t_law = time_per_call(lambda: law.compute(q, dq), n)
+    t_raw = time_per_call(raw, n)
+    t_np = time_per_call(
         lambda: _straightforward_law(arm, q, dq_np, kd, 1.0, 1.0, limits, u), n // 4
     )
     # the two versions agree (otherwise the comparison is meaningless)

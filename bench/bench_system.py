@@ -30,6 +30,7 @@ import random
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -47,22 +48,36 @@ def _isolate() -> None:
 
 
 # --- child processes: bare node and echo node ----------------------------------------------
-def bare_main() -> int:
-    """A bare rclpy node that only spins (the RSS floor)."""
+def _serve(node, spin: Callable[[], object]) -> int:
+    """A child process's main loop: ``spin()`` until Ctrl-C or shutdown, then destroy ``node``
+    and shut rclpy down. Returns the exit status (0)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.node import Node
 
-    rclpy.init()
-    node = Node("bench_bare")
     try:
-        rclpy.spin(node)
+        spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     return 0
+
+
+def _serve_with(node, executor) -> int:
+    """:func:`_serve` with ``node`` alone in ``executor``."""
+    executor.add_node(node)
+    return _serve(node, executor.spin)
+
+
+def bare_main() -> int:
+    """A bare rclpy node that only spins (the RSS floor)."""
+    import rclpy
+    from rclpy.node import Node
+
+    rclpy.init()
+    node = Node("bench_bare")
+    return _serve(node, lambda: rclpy.spin(node))
 
 
 def _waitset_echo(node, on_state) -> None:
@@ -100,7 +115,7 @@ def echo_main(executor_name: str) -> int:
     SingleThreadedExecutor) or ``events`` (rclpy.experimental.EventsExecutor).
     """
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
@@ -120,24 +135,10 @@ def echo_main(executor_name: str) -> int:
 
     node.create_subscription(JointState, "/joint_states", on_state, INPUT_QOS)
     if executor_name == "waitset":
-        try:
-            _waitset_echo(node, on_state)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown()
-        return 0
-    executor = EventsExecutor() if executor_name == "events" else SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return _serve(node, lambda: _waitset_echo(node, on_state))
+    return _serve_with(
+        node, EventsExecutor() if executor_name == "events" else SingleThreadedExecutor()
+    )
 
 
 def _remap(prefix: str) -> list[str]:
@@ -324,7 +325,7 @@ def observer_main() -> int:
     import importlib
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -335,16 +336,7 @@ def observer_main() -> int:
         msg_type = getattr(importlib.import_module(module), name)
 
         node.create_subscription(msg_type, topic, lambda _msg: None, qos)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return _serve_with(node, SingleThreadedExecutor())
 
 
 def _node_loop(mode: str, duration: float, observed: bool = False) -> dict:
