@@ -13,6 +13,7 @@ configuration" read as the nominal one.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +26,8 @@ from sensor_msgs.msg import JointState
 
 from impact_bringup.client import ImpactWindow
 from impact_bringup.experiments import JobConfig
-from impact_bringup.impact_run import ImpactRun, window_rows
+from impact_bringup.impact_run import ImpactRun, csv_header, window_rows
 from impact_bringup.runner import ExperimentRunner
-from impact_dynamics import predict_impact
 from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.robots import ROBOTS, load_robot
 from impact_dynamics.task_indices import impact_indices
@@ -35,6 +35,13 @@ from impact_interfaces.srv import PlanImpact, ResetSimulation
 
 #: Words of the paper arm's claims and what they mean in another arm's scenario.
 BASELINE_WORDS = ("the paper's test configuration", "the nominal configuration")
+#: The per-joint columns of another arm's CSV, each filled with the joint's name.
+ARM_JOINT_COLUMNS = ("{}", "d_{}", "tau_{}", "cmd_{}")
+
+
+def set_xyz(vector: Any, values: Sequence[float]) -> None:
+    """Write a 2-D or 3-D vector into a geometry_msgs Point or Vector3 (z = 0 for a 2-D one)."""
+    vector.x, vector.y, vector.z = [*map(float, values), 0.0][:3]
 
 
 def arm_job_config(
@@ -124,25 +131,8 @@ class ArmExperimentRunner(ExperimentRunner):
         super().__init__(client, recorder, csv_dir, config, progress)
         self.search = NullSpacePlanner.from_arm(self.arm, config.kd)
         self.nominal = nominal_contact_configuration(config)
-        names = self.arm.joint_names
-        self.csv_header = (
-            "t",
-            *names,
-            *(f"d_{n}" for n in names),
-            *(f"tau_{n}" for n in names),
-            "penetration",
-            "normal_velocity",
-            "normal_force",
-            "tip_x",
-            "tip_y",
-            *(("tip_z",) if self.arm.m == 3 else ()),
-            "in_contact",
-            *(f"cmd_{n}" for n in names),
-            "ctrl_active",
-            "ctrl_saturated",
-            "ctrl_a_x",
-            "peak_penetration",
-            "peak_penetration_t",
+        self.csv_header = csv_header(
+            self.arm.joint_names, ARM_JOINT_COLUMNS, spatial=self.arm.m == 3
         )
 
     def load_arm(self, config: JobConfig) -> Any:
@@ -174,17 +164,7 @@ class ArmExperimentRunner(ExperimentRunner):
             "effective_mass_locked": ind.effective_mass_locked,
             "k_x_over_m_x": ind.k_x_over_m_x,
         }
-        pred = predict_impact(max(ind.a_x, 0.0), ind.c_x, cfg.approach_speed)
-        predicted = {
-            "peak_penetration": pred.peak_penetration,
-            "time_to_peak": pred.time_to_peak,
-            "separation_time": pred.separation_time
-            if math.isfinite(pred.separation_time)
-            else None,
-            "peak_force": pred.peak_force(cfg.wall_stiffness),
-            "regime": pred.regime,
-        }
-        return indices, predicted
+        return indices, self.one_d_prediction(max(ind.a_x, 0.0), ind.c_x)
 
     def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
         """Reset at q with the net-only approach, the wall (a 3-D plane) moved there."""
@@ -192,10 +172,8 @@ class ArmExperimentRunner(ExperimentRunner):
         request.state = JointState(name=list(self.arm.joint_names), position=[float(v) for v in q])
         request.approach_speed = float(self.config.approach_speed)
         request.move_wall = True
-        point = [*map(float, self.config.wall_point), 0.0][:3]
-        normal = [*map(float, self.normal), 0.0][:3]
-        request.wall_point.x, request.wall_point.y, request.wall_point.z = point
-        request.wall_normal.x, request.wall_normal.y, request.wall_normal.z = normal
+        set_xyz(request.wall_point, self.config.wall_point)
+        set_xyz(request.wall_normal, self.normal)
         return request
 
     def plan_request(self, criterion: str = "a_x", sweep: bool = False) -> PlanImpact.Request:
@@ -207,10 +185,8 @@ class ArmExperimentRunner(ExperimentRunner):
         request.h1 = 1.0
         request.wall_stiffness = float(cfg.wall_stiffness)
         request.return_sweep = sweep
-        point = [*map(float, self.config.wall_point), 0.0][:3]
-        normal = [*map(float, self.normal), 0.0][:3]
-        request.contact_point.x, request.contact_point.y, request.contact_point.z = point
-        request.wall_normal.x, request.wall_normal.y, request.wall_normal.z = normal
+        set_xyz(request.contact_point, self.config.wall_point)
+        set_xyz(request.wall_normal, self.normal)
         return request
 
     def window_rows(self, window: ImpactWindow) -> list[list[Any]]:

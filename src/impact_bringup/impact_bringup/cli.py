@@ -102,46 +102,49 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         help="the arm: the paper's (Figs. 4-8) or another arm's scenario (panda: impacts on a "
         "table at the planner's configurations and the nominal one)",
     )
-    p.add_argument(
-        "--wall-point",
-        type=_point,
-        default=d.wall_point,
-        help="contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default for another "
-        "robot: its own, the Panda's table at 0.5,0,0.2)",
+    # (option, type, default, help) of the options that take one value
+    valued: tuple[tuple[str, object, object, str], ...] = (
+        (
+            "--wall-point",
+            _point,
+            d.wall_point,
+            "contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default for another "
+            "robot: its own, the Panda's table at 0.5,0,0.2)",
+        ),
+        (
+            "--wall-normal",
+            _point,
+            d.wall_normal,
+            "outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; the "
+            "Panda's default: 0,0,1)",
+        ),
+        (
+            "--test-q-deg",
+            _triple,
+            d.paper_q_deg,
+            "test configuration of Figs. 4-6 and the planner's baseline [deg]",
+        ),
+        (
+            "--approach-speed",
+            float,
+            d.approach_speed,
+            "tip speed into the wall at the reset, net motion only [m/s]",
+        ),
+        ("--h1", _floats, d.h1_values, "h1 values of Fig. 6"),
+        ("--h2", _floats, d.h2_values, "h2 values of Fig. 5"),
+        ("--fig4-h1", _floats, d.fig4_h1, "h1 values of Fig. 4"),
+        ("--fig5-h1", float, d.fig5_h1, "h1 used in Fig. 5"),
+        ("--fig6-h2", float, d.fig6_h2, "h2 used in Fig. 6"),
+        (
+            "--sweep-points",
+            int,
+            d.sweep_points,
+            "impacts per elbow branch along the self-motion (Figs. 7, 8)",
+        ),
+        ("--duration", float, d.duration, "sim time recorded per impact [s]"),
     )
-    p.add_argument(
-        "--wall-normal",
-        type=_point,
-        default=d.wall_normal,
-        help="outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; the "
-        "Panda's default: 0,0,1)",
-    )
-    p.add_argument(
-        "--test-q-deg",
-        type=_triple,
-        default=d.paper_q_deg,
-        help="test configuration of Figs. 4-6 and the planner's baseline [deg]",
-    )
-    p.add_argument(
-        "--approach-speed",
-        type=float,
-        default=d.approach_speed,
-        help="tip speed into the wall at the reset, net motion only [m/s]",
-    )
-    p.add_argument("--h1", type=_floats, default=d.h1_values, help="h1 values of Fig. 6")
-    p.add_argument("--h2", type=_floats, default=d.h2_values, help="h2 values of Fig. 5")
-    p.add_argument("--fig4-h1", type=_floats, default=d.fig4_h1, help="h1 values of Fig. 4")
-    p.add_argument("--fig5-h1", type=float, default=d.fig5_h1, help="h1 used in Fig. 5")
-    p.add_argument("--fig6-h2", type=float, default=d.fig6_h2, help="h2 used in Fig. 6")
-    p.add_argument(
-        "--sweep-points",
-        type=int,
-        default=d.sweep_points,
-        help="impacts per elbow branch along the self-motion (Figs. 7, 8)",
-    )
-    p.add_argument(
-        "--duration", type=float, default=d.duration, help="sim time recorded per impact [s]"
-    )
+    for option, kind, default, text in valued:
+        p.add_argument(option, type=kind, default=default, help=text)
     p.add_argument("--output", type=Path, default=Path("results"), help="parent folder of runs")
     p.add_argument(
         "--docs",

@@ -4,11 +4,17 @@ skipped; and its CSV rows (one per joint state, joined by stamp with contact and
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from impact_bringup.client import ImpactWindow
 from impact_bringup.metrics import ImpactMetrics
+
+
+def _identity(name: str, experiment: str, q: Sequence[float]) -> dict[str, Any]:
+    """The keys every impact's summary starts with: its name, experiment and q [deg]."""
+    return {"name": name, "experiment": experiment, "q_deg": [math.degrees(v) for v in q]}
 
 
 @dataclass(frozen=True)
@@ -22,12 +28,7 @@ class SkippedImpact:
 
     def summary(self) -> dict[str, Any]:
         """JSON-friendly summary."""
-        return {
-            "name": self.name,
-            "experiment": self.experiment,
-            "q_deg": [math.degrees(v) for v in self.q],
-            "reason": self.reason,
-        }
+        return {**_identity(self.name, self.experiment, self.q), "reason": self.reason}
 
 
 @dataclass
@@ -54,9 +55,7 @@ class ImpactRun:
     def summary(self) -> dict[str, Any]:
         """JSON-friendly summary (no traces)."""
         return {
-            "name": self.name,
-            "experiment": self.experiment,
-            "q_deg": [math.degrees(v) for v in self.q],
+            **_identity(self.name, self.experiment, self.q),
             "h1": self.h1,
             "h2": self.h2,
             "sim_start_time": self.start_time,
@@ -71,32 +70,47 @@ class ImpactRun:
         }
 
 
-CSV_HEADER = (
-    "t",
-    "q1",
-    "q2",
-    "q3",
-    "dq1",
-    "dq2",
-    "dq3",
-    "tau1",
-    "tau2",
-    "tau3",
-    "penetration",
-    "normal_velocity",
-    "normal_force",
-    "tip_x",
-    "tip_y",
-    "in_contact",
-    "cmd1",
-    "cmd2",
-    "cmd3",
-    "ctrl_active",
-    "ctrl_saturated",
-    "ctrl_a_x",
-    "peak_penetration",
-    "peak_penetration_t",
-)
+#: The per-joint columns of the paper arm's CSV: position, rate, torque, command of joint i.
+PAPER_JOINT_COLUMNS = ("q{}", "dq{}", "tau{}", "cmd{}")
+
+
+def csv_header(
+    joints: Sequence[str],
+    columns: tuple[str, str, str, str] = PAPER_JOINT_COLUMNS,
+    spatial: bool = False,
+) -> tuple[str, ...]:
+    """The columns of :func:`window_rows`, in its order.
+
+    Args:
+        joints: what names each joint in its columns (the paper arm's: "1", "2", "3").
+        columns: format strings of the position, rate, torque and command columns, each
+            filled with a joint's name.
+        spatial: the tip has a z column (a spatial arm).
+    """
+    q, dq, tau, cmd = ([c.format(j) for j in joints] for c in columns)
+    return (
+        "t",
+        *q,
+        *dq,
+        *tau,
+        "penetration",
+        "normal_velocity",
+        "normal_force",
+        "tip_x",
+        "tip_y",
+        *(("tip_z",) if spatial else ()),
+        "in_contact",
+        *cmd,
+        "ctrl_active",
+        "ctrl_saturated",
+        "ctrl_a_x",
+        "peak_penetration",
+        "peak_penetration_t",
+    )
+
+
+#: The paper arm's CSV columns (3 joints, planar tip).
+CSV_HEADER = csv_header(("1", "2", "3"))
 
 
 def window_rows(window: ImpactWindow, n: int = 3, spatial: bool = False) -> list[list[Any]]:

@@ -126,19 +126,29 @@ class ExperimentRunner:
             wall_stiffness=self.config.wall_stiffness,
         ).as_dict()
         try:
-            pred = predict_impact(indices["a_x"], indices["c_x"], self.config.approach_speed)
-            predicted = {
-                "peak_penetration": pred.peak_penetration,
-                "time_to_peak": pred.time_to_peak,
-                "separation_time": pred.separation_time
-                if math.isfinite(pred.separation_time)
-                else None,
-                "peak_force": pred.peak_force(self.config.wall_stiffness),
-                "regime": pred.regime,
-            }
+            predicted = self.one_d_prediction(indices["a_x"], indices["c_x"])
         except ValueError as exc:
             predicted = {"error": str(exc)}
         return indices, predicted
+
+    def one_d_prediction(self, a_x: float, c_x: float) -> dict[str, Any]:
+        """Eq. 35's impact at the job's approach speed and wall stiffness, from a_x [1/s] and
+        c_x [1/s²]: peak penetration [m], time to peak and separation time [s] (None when the
+        tip never leaves), peak force [N] and the regime.
+
+        Raises:
+            ValueError: the model refuses a_x or c_x (:func:`impact_dynamics.predict_impact`).
+        """
+        pred = predict_impact(a_x, c_x, self.config.approach_speed)
+        return {
+            "peak_penetration": pred.peak_penetration,
+            "time_to_peak": pred.time_to_peak,
+            "separation_time": pred.separation_time
+            if math.isfinite(pred.separation_time)
+            else None,
+            "peak_force": pred.peak_force(self.config.wall_stiffness),
+            "regime": pred.regime,
+        }
 
     def linear_model(self, q: np.ndarray, h1: float, h2: float) -> SampledImpactModel:
         """The sampled linear impact model at q for the job's wall, K_D and control period."""
@@ -362,6 +372,7 @@ class ExperimentRunner:
         request.wall_stiffness = float(cfg.wall_stiffness)
         request.return_sweep = sweep
         return request
+
 
 def _step_time(value: float, start: float) -> float:
     """A ContactState time [s] on the window's clock; NaN for the message's "none" (-1)."""
