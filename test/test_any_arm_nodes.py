@@ -8,7 +8,6 @@ normal, the simulator's 3-D plane wall, and a closed-loop Panda impact in lockst
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Iterator
 
 import numpy as np
@@ -22,7 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from impact_common.params import ParameterConfigError
-from impact_common.testing import Spinner, wait_for
+from impact_common.testing import RecordingNode, Spinner, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.robots import ROBOTS, load_robot
@@ -131,28 +130,17 @@ def test_unknown_robot_is_refused_at_start(ros_context) -> None:
 
 
 # --- controller: ros2_control command format, 3-D normal -------------------------------------
-class Listener(Node):
+class Listener(RecordingNode):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("any_arm_listener", **kwargs)
-        self.lock = threading.Lock()
-        self.commands: list[Float64MultiArray] = []
-        self.states: list[ImpactControllerState] = []
-        self.create_subscription(
-            Float64MultiArray, "/effort_controller/commands", self._on_command, RELIABLE
+        self.commands: list[Float64MultiArray] = self.record(
+            Float64MultiArray, "/effort_controller/commands", RELIABLE
         )
-        self.create_subscription(
-            ImpactControllerState, "/impact_controller/state", self._on_state, RELIABLE
+        self.states: list[ImpactControllerState] = self.record(
+            ImpactControllerState, "/impact_controller/state", RELIABLE
         )
         self.state_pub = self.create_publisher(JointState, "/joint_states", RELIABLE)
         self.wrench_pub = self.create_publisher(WrenchStamped, "/ft_sensor/wrench", RELIABLE)
-
-    def _on_command(self, msg: Float64MultiArray) -> None:
-        with self.lock:
-            self.commands.append(msg)
-
-    def _on_state(self, msg: ImpactControllerState) -> None:
-        with self.lock:
-            self.states.append(msg)
 
 
 def test_controller_drives_a_forward_effort_controller(ros_context, spinner_factory) -> None:
@@ -206,30 +194,19 @@ def test_controller_drives_a_forward_effort_controller(ros_context, spinner_fact
 
 
 # --- the closed loop: simulator and controller, Panda, lockstep -------------------------------
-class Probe(Node):
+class Probe(RecordingNode):
     def __init__(self, **kwargs: object) -> None:
         super().__init__("any_arm_probe", **kwargs)
-        self.lock = threading.Lock()
-        self.contacts: list[ContactState] = []
-        self.joints: list[JointState] = []
-        self.create_subscription(ContactState, "/impact_sim/contact", self._on_contact, RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, RELIABLE)
+        self.contacts: list[ContactState] = self.record(
+            ContactState, "/impact_sim/contact", RELIABLE
+        )
+        self.joints: list[JointState] = self.record(JointState, "/joint_states", RELIABLE)
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
-
-    def _on_contact(self, msg: ContactState) -> None:
-        with self.lock:
-            self.contacts.append(msg)
-
-    def _on_joints(self, msg: JointState) -> None:
-        with self.lock:
-            self.joints.append(msg)
 
     def run(self, q: np.ndarray, run_time: float, *, speed: float = 0.1, wall=None) -> tuple:
         """Reset at q (net-only approach), wait ``run_time`` of sim time; return the joint
         states and contact states since the reset."""
-        with self.lock:
-            self.contacts.clear()
-            self.joints.clear()
+        self.clear()
         request = ResetSimulation.Request()
         request.state.name = [f"panda_joint{i}" for i in range(1, 8)]
         request.state.position = [float(v) for v in q]

@@ -9,19 +9,17 @@ from __future__ import annotations
 
 import itertools
 import math
-import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from impact_common.testing import wait_for
+from impact_common.testing import RecordingNode, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_dynamics import ArmModel, effective_mass_free, operational_inertia
 from impact_interfaces.msg import ContactState
@@ -51,31 +49,15 @@ class Run:
         return float(self.penetration.max())
 
 
-class Probe(Node):
+class Probe(RecordingNode):
     """Records the simulator's output and resets it."""
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("control_loop_probe", **kwargs)
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.lock = threading.Lock()
-        self.contacts: list[ContactState] = []
-        self.joints: list[JointState] = []
-        self.create_subscription(ContactState, "/impact_sim/contact", self._on_contact, qos)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, qos)
+        self.contacts: list[ContactState] = self.record(ContactState, "/impact_sim/contact", qos)
+        self.joints: list[JointState] = self.record(JointState, "/joint_states", qos)
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
-
-    def _on_contact(self, msg: ContactState) -> None:
-        with self.lock:
-            self.contacts.append(msg)
-
-    def _on_joints(self, msg: JointState) -> None:
-        with self.lock:
-            self.joints.append(msg)
-
-    def clear(self) -> None:
-        with self.lock:
-            self.contacts.clear()
-            self.joints.clear()
 
     def reset_stamp(self) -> int | None:
         """Stamp of the state published by the reset: the first at exactly the reset q."""

@@ -7,7 +7,6 @@ through its topics and its parameter services, the way a user or the simulator w
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Iterator
 
 import numpy as np
@@ -21,7 +20,7 @@ from sensor_msgs.msg import JointState
 
 from impact_common.hot_loop import executor_for
 from impact_common.params import ParameterConfigError
-from impact_common.testing import wait_for
+from impact_common.testing import RecordingNode, joint_state, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_control.law import ImpactControlLaw
 from impact_dynamics import ArmModel
@@ -32,7 +31,7 @@ Q = np.radians([60.0, -60.0, -60.0])
 DQ = np.array([0.05, -0.1, 0.2])
 
 
-class Rig(Node):
+class Rig(RecordingNode):
     """Publishes joint states and wrenches, records what the controller sends."""
 
     def __init__(self, **kwargs: object) -> None:
@@ -40,34 +39,18 @@ class Rig(Node):
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         self.state_pub = self.create_publisher(JointState, "/joint_states", qos)
         self.wrench_pub = self.create_publisher(WrenchStamped, "/wall/wrench", qos)
-        self.lock = threading.Lock()
-        self.commands: list[JointState] = []
-        self.states: list[ImpactControllerState] = []
-        self.create_subscription(JointState, "/joint_commands", self._on_command, qos)
-        self.create_subscription(
-            ImpactControllerState, "/impact_controller/state", self._on_state, qos
+        self.commands: list[JointState] = self.record(JointState, "/joint_commands", qos)
+        self.states: list[ImpactControllerState] = self.record(
+            ImpactControllerState, "/impact_controller/state", qos
         )
         self.params = AsyncParameterClient(self, "impact_controller")
         self._t = 0
-
-    def _on_command(self, msg: JointState) -> None:
-        with self.lock:
-            self.commands.append(msg)
-
-    def _on_state(self, msg: ImpactControllerState) -> None:
-        with self.lock:
-            self.states.append(msg)
 
     def send_state(self, q=Q, dq=DQ, names=NAMES, stamp_ns: int | None = None) -> int:
         """Publish a joint state; return its stamp [ns]."""
         self._t += 1_000_000
         stamp = self._t if stamp_ns is None else stamp_ns
-        msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-        msg.name = list(names)
-        msg.position = [float(v) for v in q]
-        msg.velocity = [float(v) for v in dq]
-        self.state_pub.publish(msg)
+        self.state_pub.publish(joint_state(stamp, names, q, dq))
         return stamp
 
     def send_wrench(self, fx: float, fy: float = 0.0) -> None:

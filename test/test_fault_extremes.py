@@ -26,7 +26,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from impact_common.processes import NodeProcess
-from impact_common.testing import wait_for
+from impact_common.testing import joint_state, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ImpactControllerState
 from impact_interfaces.srv import ResetSimulation
@@ -82,13 +82,7 @@ names = st.one_of(
 
 
 def _state(name, position, velocity, effort=(), stamp_ns: int = 1_000_000) -> JointState:
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    msg.name = list(name)
-    msg.position = [float(v) for v in position]
-    msg.velocity = [float(v) for v in velocity]
-    msg.effort = [float(v) for v in effort]
-    return msg
+    return joint_state(stamp_ns, name, position, velocity, effort)
 
 
 def _callback(node: Node, topic: str):

@@ -9,7 +9,6 @@ every output must stay finite, and the node must answer good input afterwards. T
 from __future__ import annotations
 
 import math
-import threading
 import time
 from collections.abc import Callable, Iterator
 
@@ -22,7 +21,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from impact_common.testing import wait_for
+from impact_common.testing import RecordingNode, wait_for
+from impact_common.testing import joint_state as make_joint_state
 from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_sim.simulator_node import SimulatorNode
@@ -41,52 +41,32 @@ def stamp_ns(msg: object) -> int:
 
 
 def joint_state(stamp: int, names=NAMES, position=Q, velocity=DQ, effort=()) -> JointState:
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
-    msg.name = list(names)
-    msg.position = [float(v) for v in position]
-    msg.velocity = [float(v) for v in velocity]
-    msg.effort = [float(v) for v in effort]
-    return msg
+    """The paper arm's test state (Q, DQ) unless told otherwise."""
+    return make_joint_state(stamp, names, position, velocity, effort)
 
 
 def finite(values) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
-class Rogue(Node):
+class Rogue(RecordingNode):
     """Publishes on the nodes' inputs and records their outputs."""
 
     def __init__(self, context, publish_qos: QoSProfile = RELIABLE) -> None:
         super().__init__("fault_rogue", context=context)
-        self.lock = threading.Lock()
         self.state_pub = self.create_publisher(JointState, "/joint_states", publish_qos)
         self.wrench_pub = self.create_publisher(WrenchStamped, "/wall/wrench", publish_qos)
         self.command_pub = self.create_publisher(JointState, "/joint_commands", publish_qos)
-        self.commands: list[JointState] = []
-        self.controller_states: list[ImpactControllerState] = []
+        self.commands: list[JointState] = self.record(JointState, "/joint_commands", RELIABLE)
+        self.controller_states: list[ImpactControllerState] = self.record(
+            ImpactControllerState, "/impact_controller/state", RELIABLE
+        )
         self.sim_states: list[JointState] = []
         self.contacts: list[ContactState] = []
-        self.create_subscription(JointState, "/joint_commands", self._keep(self.commands), RELIABLE)
-        self.create_subscription(
-            ImpactControllerState,
-            "/impact_controller/state",
-            self._keep(self.controller_states),
-            RELIABLE,
-        )
 
     def record_simulator(self) -> None:
-        self.create_subscription(JointState, "/joint_states", self._keep(self.sim_states), RELIABLE)
-        self.create_subscription(
-            ContactState, "/impact_sim/contact", self._keep(self.contacts), RELIABLE
-        )
-
-    def _keep(self, target: list) -> Callable[[object], None]:
-        def keep(msg: object) -> None:
-            with self.lock:
-                target.append(msg)
-
-        return keep
+        self.sim_states = self.record(JointState, "/joint_states", RELIABLE)
+        self.contacts = self.record(ContactState, "/impact_sim/contact", RELIABLE)
 
     def answer_for(self, stamp: int, timeout: float = TIMEOUT) -> JointState | None:
         def find() -> JointState | None:
@@ -160,14 +140,22 @@ BAD_STATES: list[tuple[str, dict]] = [
 ]
 
 
-def test_controller_drops_and_counts_every_bad_state(controller_rig) -> None:
-    controller, rogue = controller_rig
-    stamp = 1_000_000
-    for count, (label, fields) in enumerate(BAD_STATES, start=1):
+def publish_each_refused(
+    controller: ImpactControllerNode, rogue: Rogue, cases: list[tuple[str, dict]], stamp: int
+) -> int:
+    """Publish each case's state (label, joint_state fields), 1 ms apart after ``stamp``: each
+    must be dropped, counted and left unanswered. Returns the last stamp sent [ns]."""
+    for count, (label, fields) in enumerate(cases, start=1):
         stamp += 1_000_000
         rogue.state_pub.publish(joint_state(stamp, **fields))
         assert wait_for(lambda n=count: controller.dropped_states == n, TIMEOUT), label
         assert rogue.answer_for(stamp, timeout=0.2) is None, f"{label} was answered"
+    return stamp
+
+
+def test_controller_drops_and_counts_every_bad_state(controller_rig) -> None:
+    controller, rogue = controller_rig
+    stamp = publish_each_refused(controller, rogue, BAD_STATES, 1_000_000)
     stamp += 1_000_000
     rogue.state_pub.publish(joint_state(stamp))
     good = rogue.answer_for(stamp)
@@ -354,12 +342,7 @@ IMPLAUSIBLE_STATES: list[tuple[str, dict]] = [
 
 def test_controller_refuses_implausible_states_and_keeps_serving(controller_rig) -> None:
     controller, rogue = controller_rig
-    stamp = 50_000_000
-    for count, (label, fields) in enumerate(IMPLAUSIBLE_STATES, start=1):
-        stamp += 1_000_000
-        rogue.state_pub.publish(joint_state(stamp, **fields))
-        assert wait_for(lambda n=count: controller.dropped_states == n, TIMEOUT), label
-        assert rogue.answer_for(stamp, timeout=0.2) is None, f"{label} was answered"
+    stamp = publish_each_refused(controller, rogue, IMPLAUSIBLE_STATES, 50_000_000)
     assert controller.guard.total == 0, controller.guard.last_error  # refused, not failed
     stamp += 1_000_000
     arm = controller.arm

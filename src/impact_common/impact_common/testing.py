@@ -1,11 +1,18 @@
-"""Helpers for launch-free tests: a DDS domain of a child job's own (and, re-exported from
-:mod:`impact_common.background`, a background spinner and a condition poll)."""
+"""Helpers for launch-free tests: a DDS domain of a child job's own, a node that records what it
+hears, a JointState builder (and, re-exported from :mod:`impact_common.background`, a background
+spinner and a condition poll)."""
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Iterable
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
 from .background import Spinner, wait_for
 
-__all__ = ["Spinner", "domain_env", "wait_for"]
+__all__ = ["RecordingNode", "Spinner", "domain_env", "joint_state", "wait_for"]
 
 
 def domain_env(offset: int) -> dict[str, str]:
@@ -20,3 +27,50 @@ def domain_env(offset: int) -> dict[str, str]:
         raise ValueError(f"offset must be in 1..99, got {offset}")
     base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     return {**os.environ, "ROS_DOMAIN_ID": str((base + offset) % 100 + (base + offset >= 100))}
+
+
+def joint_state(
+    stamp_ns: int,
+    names: Iterable[str],
+    position: Iterable[float] = (),
+    velocity: Iterable[float] = (),
+    effort: Iterable[float] = (),
+) -> JointState:
+    """A JointState stamped ``stamp_ns`` [ns] with the given names and fields (as floats)."""
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.name = list(names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    msg.effort = [float(v) for v in effort]
+    return msg
+
+
+class RecordingNode(Node):
+    """A test node that keeps every message of the topics it :meth:`record` s, under one lock.
+
+    The lists fill from the executor's thread; read them (or copy them) under :attr:`lock`.
+    """
+
+    def __init__(self, node_name: str, **kwargs: object) -> None:
+        super().__init__(node_name, **kwargs)
+        self.lock = threading.Lock()
+        self._recorded: list[list] = []
+
+    def record(self, msg_type: type, topic: str, qos: object) -> list:
+        """Subscribe to ``topic``; return the list each message is appended to, in order."""
+        received: list = []
+
+        def keep(msg: object) -> None:
+            with self.lock:
+                received.append(msg)
+
+        self.create_subscription(msg_type, topic, keep, qos)
+        self._recorded.append(received)
+        return received
+
+    def clear(self) -> None:
+        """Forget every message recorded so far (the lists stay the same objects)."""
+        with self.lock:
+            for received in self._recorded:
+                received.clear()
