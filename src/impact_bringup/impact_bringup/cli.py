@@ -181,26 +181,22 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def config_from_args(args: argparse.Namespace) -> JobConfig:
     """The :class:`JobConfig` the options describe."""
+    scenario = {  # what every arm's job takes
+        "wall_point": args.wall_point,
+        "wall_normal": args.wall_normal,
+        "approach_speed": args.approach_speed,
+        "duration": args.duration,
+        "sweep_points": args.sweep_points,
+    }
     if getattr(args, "robot", DEFAULT_ROBOT) != DEFAULT_ROBOT:
-        return arm_job_config(
-            args.robot,
-            wall_point=args.wall_point,
-            wall_normal=args.wall_normal,
-            approach_speed=args.approach_speed,
-            duration=args.duration,
-            sweep_points=args.sweep_points,
-        )
+        return arm_job_config(args.robot, **scenario)
     return JobConfig(
         experiments=args.experiments,
-        wall_point=args.wall_point,
-        wall_normal=args.wall_normal,
-        approach_speed=args.approach_speed,
         fig4_h1=args.fig4_h1,
         h1_values=args.h1,
         h2_values=args.h2,
         fig5_h1=args.fig5_h1,
         fig6_h2=args.fig6_h2,
-        sweep_points=args.sweep_points,
-        duration=args.duration,
         paper_q_deg=args.test_q_deg,
+        **scenario,
     )

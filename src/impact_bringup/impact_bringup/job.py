@@ -43,8 +43,9 @@ from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
 from impact_dynamics import ArmModel
 from impact_dynamics.null_space import NullSpacePlanner
+from impact_dynamics.plan_request import PlanningError
 from impact_dynamics.robots import DEFAULT_ROBOT, load_robot
-from impact_dynamics.self_motion import PlanningError, SelfMotionPlanner
+from impact_dynamics.self_motion import SelfMotionPlanner
 
 #: The file a run folder keeps until its run has finished.
 INCOMPLETE = "INCOMPLETE"
