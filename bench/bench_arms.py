@@ -54,6 +54,7 @@ def bench_panda_law(quick: bool) -> list[dict]:
 
 
 def bench_panda_planner(quick: bool) -> list[dict]:
+    from impact_dynamics import ImpactConditions
     from impact_dynamics.null_space import NullSpacePlanner
     from impact_dynamics.robots import ROBOTS, load_robot
 
@@ -73,11 +74,11 @@ def bench_panda_planner(quick: bool) -> list[dict]:
         optima = plan.local_optima
     u = np.array([0.0, 0.0, -1.0])
     q = planner._starts(planner.starts)
-    kw = {"h1": 1.0, "wall_stiffness": 1e5, "approach_speed": 0.1}
+    conditions = ImpactConditions(h1=1.0, wall_stiffness=1e5, approach_speed=0.1)
     floors = []
     for _ in range(calls):
         start = time.process_time()
-        planner.score(q, u, "a_x", kw)
+        planner.score(q, u, "a_x", conditions)
         floors.append(time.process_time() - start)
     value = float(np.median(times)) * 1e3
     return [

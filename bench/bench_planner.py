@@ -23,7 +23,7 @@ import time
 import numpy as np
 from bench_common import cli
 
-from impact_dynamics import paper
+from impact_dynamics import ImpactConditions, paper
 
 POINT = (1.5, 0.5)
 NORMAL = paper.WALL_NORMAL
@@ -39,14 +39,16 @@ def _brute_force_ms(planner, accuracy: float) -> tuple[float, float]:
     """Time [ms] of a uniform grid at ``accuracy`` [rad] over both branches; its best a_x."""
     u = -np.asarray(NORMAL) / np.linalg.norm(NORMAL)
     point = np.asarray(POINT)
-    kw = {"h1": 1.0, "wall_stiffness": 1e5, "approach_speed": 0.1}
+    conditions = ImpactConditions(h1=1.0, wall_stiffness=1e5, approach_speed=0.1)
     start = time.perf_counter()
     best = -math.inf
     for lo, hi in planner.geometry.link_angle_range(point):
         phi = np.arange(lo, hi + 2 * accuracy, 2 * accuracy)
         for chunk in np.array_split(phi, max(1, phi.size // 50_000)):
             for branch in (1, -1):
-                _, ind, valid = planner.evaluate(point, u, chunk, np.full(chunk.size, branch), **kw)
+                _, ind, valid = planner.evaluate(
+                    point, u, chunk, np.full(chunk.size, branch), conditions
+                )
                 if np.any(valid):
                     best = max(best, float(np.max(ind.a_x[valid])))
     return (time.perf_counter() - start) * 1e3, best

@@ -28,6 +28,7 @@ from impact_bringup.client import ImpactWindow
 from impact_bringup.experiments import JobConfig
 from impact_bringup.impact_run import ImpactRun, csv_header, window_rows
 from impact_bringup.runner import ExperimentRunner
+from impact_dynamics import ImpactConditions
 from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.robots import ROBOTS, load_robot
 from impact_dynamics.task_indices import impact_indices
@@ -152,9 +153,7 @@ class ArmExperimentRunner(ExperimentRunner):
             k.H_inv,
             -self.normal,
             np.asarray(cfg.kd),
-            h1=h1,
-            wall_stiffness=cfg.wall_stiffness,
-            approach_speed=cfg.approach_speed,
+            ImpactConditions(h1, cfg.wall_stiffness, cfg.approach_speed),
             max_condition=1e12,
         )
         indices = {
@@ -205,12 +204,8 @@ class ArmExperimentRunner(ExperimentRunner):
         point = np.asarray(self.config.wall_point, dtype=float)
         q, err = self.search.project(self.search._starts(512), point)
         q = q[err <= 1e-9]
-        kw = {
-            "h1": 1.0,
-            "wall_stiffness": self.config.wall_stiffness,
-            "approach_speed": self.config.approach_speed,
-        }
-        ind, valid = self.search.evaluate(q, -self.normal, **kw)
+        conditions = ImpactConditions(1.0, self.config.wall_stiffness, self.config.approach_speed)
+        ind, valid = self.search.evaluate(q, -self.normal, conditions)
         q, a_x = q[valid], ind.a_x[valid]
         order = np.argsort(a_x)
         count = 2 * self.config.sweep_points

@@ -24,7 +24,7 @@ from impact_bringup.impact_run import CSV_HEADER, ImpactRun, SkippedImpact, wind
 from impact_bringup.metrics import impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_markers
-from impact_dynamics import ArmModel, predict_impact, unit_direction
+from impact_dynamics import ArmModel, ImpactConditions, predict_impact, unit_direction
 from impact_dynamics.error_budget import error_budget
 from impact_dynamics.indices import configuration_indices
 from impact_dynamics.sampled_impact import SampledImpactModel
@@ -117,14 +117,9 @@ class ExperimentRunner:
     def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
         """Indices at q along u = −n and eq. 35's prediction (Pinocchio H and J)."""
         k = self.arm.kinematics(q)
-        indices = configuration_indices(
-            k.H,
-            k.J,
-            -self.normal,
-            self.config.kd,
-            h1=h1,
-            wall_stiffness=self.config.wall_stiffness,
-        ).as_dict()
+        cfg = self.config
+        conditions = ImpactConditions(h1, cfg.wall_stiffness, cfg.approach_speed)
+        indices = configuration_indices(k.H, k.J, -self.normal, cfg.kd, conditions).as_dict()
         try:
             predicted = self.one_d_prediction(indices["a_x"], indices["c_x"])
         except ValueError as exc:

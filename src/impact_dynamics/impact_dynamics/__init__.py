@@ -41,6 +41,7 @@ from .arm import ArmModel, Kinematics, default_urdf_path
 from .damping import TorqueSplit, damping_torque, scaled_damping_torque, split_net_null
 from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
+    ImpactConditions,
     cartesian_damping,
     damping_map,
     damping_to_mass_ratio,
@@ -61,6 +62,7 @@ from .planar_ik import Planar3R, UnreachableError, planar_3r_from_arm, wrap_angl
 
 __all__ = [
     "ArmModel",
+    "ImpactConditions",
     "ImpactPrediction",
     "Kinematics",
     "OperationalInertia",

@@ -10,16 +10,18 @@ holds the five indices of one configuration or of many. :func:`indices_batch` co
 N configurations in one numpy pass, by the 2×2 closed forms (the paper arm's search) or for any
 task dimension (the n-joint planner's); :func:`configuration_indices` is its answer for one
 configuration, so a planner's search and its answer agree to the last bit. The tests compare
-them all with the reference.
+them all with the reference. :class:`ImpactConditions` is what they are judged for besides the
+arm and K_D: h1, the wall's K_e and the approach speed v₀.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Generic, TypeVar
 
 import numpy as np
 
+from . import paper
 from .impact_1d import peak_penetration_batch
 from .operational import (
     SINGULAR_CONDITION,
@@ -31,6 +33,25 @@ from .operational import (
 #: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) leaves M⁻¹ uninverted, its indices
 #: NaN: the planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
 BATCH_SINGULAR_CONDITION = 1e15
+
+
+@dataclass(frozen=True)
+class ImpactConditions:
+    """The impact the indices are judged for, besides the arm and K_D (defaults: the paper's).
+
+    Attributes:
+        h1: the controller's net damping scale (eq. 18), in A = h1 J H⁻¹ K_D J_H⁺ (eq. 33).
+        wall_stiffness: K_e [N/m], in c_x = K_e uᵀ M⁻¹ u (eq. 35).
+        approach_speed: v₀ ≥ 0 [m/s], the tip's speed along u at contact (eq. 35's ẋ(0)).
+    """
+
+    h1: float = paper.H1
+    wall_stiffness: float = paper.WALL_STIFFNESS
+    approach_speed: float = paper.APPROACH_SPEED
+
+
+#: The paper's conditions (Section 5: h1 = 1, K_e = 1e5 N/m, v₀ = 0.1 m/s).
+PAPER_CONDITIONS = ImpactConditions()
 
 
 def _kd_matrix(kd: np.ndarray) -> np.ndarray:
@@ -123,9 +144,8 @@ def configuration_indices(
     J: np.ndarray,
     u: np.ndarray,
     kd: np.ndarray,
+    conditions: ImpactConditions = PAPER_CONDITIONS,
     *,
-    h1: float,
-    wall_stiffness: float,
     max_condition: float = SINGULAR_CONDITION,
 ) -> ConfigurationIndices:
     """Eqs. 15 and 33–37 at one configuration (H n×n [kg m²], J 2×n [m/rad]) along unit u.
@@ -136,16 +156,14 @@ def configuration_indices(
 
     Args:
         kd: the diagonal of K_D [N m s/rad].
-        h1: net damping scale (eq. 18); wall_stiffness: K_e [N/m].
+        conditions: h1 and K_e [N/m] (v₀ does not enter these indices).
         max_condition: cond(J H⁻¹ Jᵀ) above which the configuration counts as singular.
 
     Raises:
         SingularConfigurationError: the configuration is singular.
     """
     op = operational_inertia(J, np.linalg.inv(H), max_condition=max_condition)
-    ind = indices_batch(
-        H[None], J[None], u, kd, h1=h1, wall_stiffness=wall_stiffness, approach_speed=0.0
-    )
+    ind = indices_batch(H[None], J[None], u, kd, replace(conditions, approach_speed=0.0))
     first = {name: float(values[0]) for name, values in ind.as_dict().items()}
     return ConfigurationIndices(**first, operational=op)
 
@@ -243,10 +261,7 @@ def indices_batch(
     J: np.ndarray,
     u: np.ndarray,
     kd: np.ndarray,
-    *,
-    h1: float,
-    wall_stiffness: float,
-    approach_speed: float,
+    conditions: ImpactConditions,
     closed_form: bool = True,
 ) -> IndicesBatch:
     """The batch form of eqs. 33–37 and 15 for H (N×n×n) and J (N×m×n) along unit u (m).
@@ -256,7 +271,7 @@ def indices_batch(
 
     Args:
         kd: diagonal of K_D [N m s/rad].
-        h1: net damping scale; wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
+        conditions: h1, K_e [N/m] and v₀ [m/s].
         closed_form: the 2×2 closed forms (m = 2; the paper arm's search): singular samples
             give inf/NaN entries and a large condition. False: any m (the n-joint planner's):
             samples with cond(J H⁻¹ Jᵀ) ≥ :data:`BATCH_SINGULAR_CONDITION` get NaN indices, and
@@ -266,15 +281,16 @@ def indices_batch(
         ValueError: ``closed_form`` for a task that is not 2-D.
     """
     kd = np.asarray(kd, dtype=float)
+    h1 = conditions.h1
     if closed_form:
         if J.shape[1] != 2:
             raise ValueError(f"the closed forms need a 2-D task, got J of shape {J.shape}")
         matrices = _planar_task_matrices(H, J, u, kd, h1)
-        return _along_u(u, *matrices, wall_stiffness, approach_speed)
+        return _along_u(u, *matrices, conditions)
     with np.errstate(all="ignore"):
         matrices = _general_task_matrices(H, J, u, kd, h1)
         singular = ~(matrices[-1] < BATCH_SINGULAR_CONDITION)
-        return _along_u(u, *matrices, wall_stiffness, approach_speed, singular)
+        return _along_u(u, *matrices, conditions, singular)
 
 
 def _along_u(
@@ -284,8 +300,7 @@ def _along_u(
     K_T: np.ndarray,
     a_x: np.ndarray,
     condition: np.ndarray,
-    wall_stiffness: float,
-    approach_speed: float,
+    conditions: ImpactConditions,
     singular: np.ndarray | None = None,
 ) -> IndicesBatch:
     """The indices of N configurations from their task matrices (see :func:`indices_batch`);
@@ -293,14 +308,16 @@ def _along_u(
     with np.errstate(divide="ignore", invalid="ignore"):
         minv_uu = np.einsum("i,nij,j->n", u, M_inv, u)
         m_locked = np.einsum("i,nij,j->n", u, M, u)
-        c_x = wall_stiffness * minv_uu
+        c_x = conditions.wall_stiffness * minv_uu
         values = {
             "a_x": a_x,
             "c_x": c_x,
             "effective_mass": 1.0 / minv_uu,
             "effective_mass_locked": m_locked,
             "k_x_over_m_x": np.einsum("i,nij,j->n", u, K_T, u) / m_locked,
-            "peak_penetration": peak_penetration_batch(np.maximum(a_x, 0.0), c_x, approach_speed),
+            "peak_penetration": peak_penetration_batch(
+                np.maximum(a_x, 0.0), c_x, conditions.approach_speed
+            ),
         }
     if singular is not None:
         values = {name: np.where(singular, np.nan, v) for name, v in values.items()}

@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 
 from .impact_plan import ImpactPlan, with_sweep
-from .indices import IndicesBatch, indices_batch
+from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from .null_space_search import (
     DISTINCT_OPTIMUM,
     TIP_TOLERANCE,
@@ -201,10 +201,7 @@ class NullSpacePlanner(ContactPlanner):
         self,
         q: np.ndarray,
         u: np.ndarray,
-        *,
-        h1: float,
-        wall_stiffness: float,
-        approach_speed: float,
+        conditions: ImpactConditions = PAPER_CONDITIONS,
     ) -> tuple[IndicesBatch, np.ndarray]:
         """Indices of configurations q (N×n) [rad] along u and their validity.
 
@@ -212,16 +209,15 @@ class NullSpacePlanner(ContactPlanner):
         (Whether the tip is on the contact point is the caller's business.)
         """
         H, _, J = self.chain.dynamics(q)
-        kw = {"h1": h1, "wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
-        ind = indices_batch(H, J, u, np.asarray(self.kd), **kw, closed_form=False)
+        ind = indices_batch(H, J, u, np.asarray(self.kd), conditions, closed_form=False)
         valid = self.admissible(q, ind.condition)
         return ind, valid & ind.finite()
 
     def score(
-        self, q: np.ndarray, u: np.ndarray, criterion: str, kw: dict[str, float]
+        self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
     ) -> np.ndarray:
         """The criterion of each configuration, larger is better; −inf where invalid."""
-        return criterion_score(*self.evaluate(q, u, **kw), criterion)
+        return criterion_score(*self.evaluate(q, u, conditions), criterion)
 
     def project(
         self, q: np.ndarray, point: np.ndarray, iterations: int = 40
@@ -249,7 +245,7 @@ class NullSpacePlanner(ContactPlanner):
             PlanningError: no start reaches the point inside the limits, or all are singular.
         """
         point, u, criterion = request.point, request.u, request.criterion
-        kw = request.conditions
+        conditions = request.conditions
         q0 = self._starts(self.starts if starts is None else int(starts))
         q, err = self.project(q0, point)
         on_point = err <= TIP_TOLERANCE
@@ -259,7 +255,7 @@ class NullSpacePlanner(ContactPlanner):
                 f"tip on {point.tolist()} m (closest {float(np.min(err)):.4g} m off)"
             )
         q = q[on_point]
-        f = self.score(q, u, criterion, kw)
+        f = self.score(q, u, criterion, conditions)
         if not np.any(np.isfinite(f)):
             raise PlanningError(
                 "no valid configuration reaches contact_point: every one found is singular"
@@ -271,7 +267,7 @@ class NullSpacePlanner(ContactPlanner):
             point,
             np.asarray(self.lower_limits),
             np.asarray(self.upper_limits),
-            score=lambda x: self.score(x, u, criterion, kw),
+            score=lambda x: self.score(x, u, criterion, conditions),
         )
         q, f = search.free_joint_grid(q[seeds], f[seeds])
         q, f = search.ascend(q, f, self.iterations)
@@ -283,9 +279,11 @@ class NullSpacePlanner(ContactPlanner):
         for i in order:
             if all(np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima):
                 optima.append(LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])))
-        plan = self._answer(optima[0].q, point, u, criterion, kw, optima, int(on_point.sum()))
+        plan = self._answer(
+            optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
+        )
         if return_sweep:
-            plan = self._with_sweep(plan, optima, u, kw)
+            plan = self._with_sweep(plan, optima, u, conditions)
         return plan
 
     def _starts(self, count: int) -> np.ndarray:
@@ -300,7 +298,7 @@ class NullSpacePlanner(ContactPlanner):
 
     # --- the answer ----------------------------------------------------------------------
     def _indices(
-        self, q: np.ndarray, u: np.ndarray, kw: dict[str, float]
+        self, q: np.ndarray, u: np.ndarray, conditions: ImpactConditions
     ) -> tuple[ImpactIndices, np.ndarray, np.ndarray]:
         """Indices at q from Pinocchio's H⁻¹ and J; also the tip position and rotation."""
         model = self.model
@@ -311,8 +309,9 @@ class NullSpacePlanner(ContactPlanner):
         placement = data.oMf[self.tip_frame_id]
         rows = list(self.chain.task_axes)
         try:
+            kd = np.asarray(self.kd)
             ind = impact_indices(
-                J6[rows, :], H_inv, u, np.asarray(self.kd), max_condition=self.max_condition, **kw
+                J6[rows], H_inv, u, kd, conditions, max_condition=self.max_condition
             )
         except SingularConfigurationError as exc:  # pragma: no cover - excluded by the search
             raise PlanningError(str(exc)) from exc
@@ -331,15 +330,15 @@ class NullSpacePlanner(ContactPlanner):
         point: np.ndarray,
         u: np.ndarray,
         criterion: str,
-        kw: dict[str, float],
+        conditions: ImpactConditions,
         optima: list[LocalOptimum],
         starts: int,
     ) -> NullSpacePlan:
-        ind, tip, rotation = self._indices(q, u, kw)
+        ind, tip, rotation = self._indices(q, u, conditions)
         link_angle, wall_angle = self._angles(q, u, rotation)
         return NullSpacePlan(
             q=q.copy(),
-            dq=ind.J_H_pinv @ (kw["approach_speed"] * u),
+            dq=ind.J_H_pinv @ (conditions.approach_speed * u),
             branch=0,
             link_angle=link_angle,
             wall_angle=wall_angle,
@@ -360,10 +359,10 @@ class NullSpacePlanner(ContactPlanner):
         plan: NullSpacePlan,
         optima: list[LocalOptimum],
         u: np.ndarray,
-        kw: dict[str, float],
+        conditions: ImpactConditions,
     ) -> NullSpacePlan:
         q = np.array([o.q for o in optima])
-        ind, _ = self.evaluate(q, u, **kw)
+        ind, _ = self.evaluate(q, u, conditions)
         rotations, _ = self.chain.tip_pose(q)
         angles = np.array([self._angles(qi, u, Ri) for qi, Ri in zip(q, rotations, strict=True)])
         branch = np.zeros(len(optima), dtype=np.int8)

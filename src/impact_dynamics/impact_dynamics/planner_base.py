@@ -21,6 +21,7 @@ import numpy as np
 
 from . import paper
 from .impact_plan import ImpactPlan
+from .indices import ImpactConditions
 from .plan_request import DEFAULT_CRITERION, PLANNING_MAX_CONDITION, check_request
 
 
@@ -32,24 +33,13 @@ class PlanRequest:
         point: the contact point in the task axes (m values) [m].
         u: the unit impact direction −n/|n| (m values).
         criterion: a key of :data:`.plan_request.CRITERIA` (never empty).
-        h1: net damping scale (eq. 18); wall_stiffness: K_e [N/m]; approach_speed: v₀ [m/s].
+        conditions: h1 (eq. 18), K_e [N/m] and v₀ [m/s].
     """
 
     point: np.ndarray
     u: np.ndarray
     criterion: str
-    h1: float
-    wall_stiffness: float
-    approach_speed: float
-
-    @property
-    def conditions(self) -> dict[str, float]:
-        """h1, wall_stiffness and approach_speed by name, the keywords of the batch indices."""
-        return {
-            "h1": self.h1,
-            "wall_stiffness": self.wall_stiffness,
-            "approach_speed": self.approach_speed,
-        }
+    conditions: ImpactConditions
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,9 +98,7 @@ class ContactPlanner(ABC):
             point=point,
             u=u,
             criterion=criterion or DEFAULT_CRITERION,
-            h1=h1,
-            wall_stiffness=wall_stiffness,
-            approach_speed=approach_speed,
+            conditions=ImpactConditions(h1, wall_stiffness, approach_speed),
         )
         return self._search(request, return_sweep, **options)
 

@@ -35,13 +35,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .impact_1d import predict_impact
 from .impact_plan import ImpactPlan, with_sweep
-from .indices import IndicesBatch, configuration_indices, indices_batch
+from .indices import (
+    PAPER_CONDITIONS,
+    ImpactConditions,
+    IndicesBatch,
+    configuration_indices,
+    indices_batch,
+)
 from .operational import SingularConfigurationError
 from .plan_request import PLANNING_MAX_CONDITION, PlanningError, criterion_score
 from .planar_chain import PlanarChainDynamics
@@ -137,10 +143,8 @@ class SelfMotionPlanner(ContactPlanner):
         u: np.ndarray,
         link_angle: np.ndarray,
         branch: np.ndarray,
+        conditions: ImpactConditions = PAPER_CONDITIONS,
         *,
-        h1: float,
-        wall_stiffness: float,
-        approach_speed: float,
         h2: float = 1.0,
         control_period: float = 1e-3,
         linear: bool = False,
@@ -155,8 +159,7 @@ class SelfMotionPlanner(ContactPlanner):
         """
         q, reachable = self.geometry.inverse_batch(point, link_angle, branch)
         H, J, _ = self.dynamics.kinematics_batch(q)
-        conditions = {"wall_stiffness": wall_stiffness, "approach_speed": approach_speed}
-        ind = indices_batch(H, J, u, np.asarray(self.kd), h1=h1, **conditions)
+        ind = indices_batch(H, J, u, np.asarray(self.kd), conditions)
         valid = reachable & self.admissible(q, ind.condition)
         if linear:
             penetration = np.full(valid.size, np.nan)
@@ -165,10 +168,11 @@ class SelfMotionPlanner(ContactPlanner):
                 J[valid],
                 u,
                 self.kd,
-                h1=h1,
+                h1=conditions.h1,
                 h2=h2,
                 period=control_period,
-                **conditions,
+                wall_stiffness=conditions.wall_stiffness,
+                approach_speed=conditions.approach_speed,
             )
             ind = replace(ind, peak_penetration=penetration)
         return q, ind, valid & ind.finite()
@@ -200,7 +204,7 @@ class SelfMotionPlanner(ContactPlanner):
         except UnreachableError as exc:
             raise PlanningError(f"contact_point unreachable: {exc}") from exc
         kw = {
-            **request.conditions,
+            "conditions": request.conditions,
             "h2": h2,
             "control_period": control_period,
             "linear": criterion == "peak_penetration",
@@ -265,7 +269,7 @@ class SelfMotionPlanner(ContactPlanner):
         hi: np.ndarray,
         branch: np.ndarray,
         criterion: str,
-        kw: dict[str, float | bool],
+        kw: dict[str, Any],
     ) -> np.ndarray:
         """Maximise the score on each bracket [lo, hi] to ``tolerance``, all brackets at once.
 
@@ -307,8 +311,9 @@ class SelfMotionPlanner(ContactPlanner):
         the linear model's impact (exact, :meth:`.SampledImpactModel.simulate`) and the
         stability limit of the sampled loop there."""
         point, u, criterion = request.point, request.u, request.criterion
-        h1, wall_stiffness = request.h1, request.wall_stiffness
-        approach_speed = request.approach_speed
+        conditions = request.conditions
+        h1, wall_stiffness = conditions.h1, conditions.wall_stiffness
+        approach_speed = conditions.approach_speed
         try:
             q = self.geometry.inverse(point, phi, branch)
         except UnreachableError as exc:  # pragma: no cover - the search only keeps reachable φ
@@ -318,13 +323,7 @@ class SelfMotionPlanner(ContactPlanner):
         kd = np.asarray(self.kd)
         try:
             ind = configuration_indices(
-                H,
-                J,
-                u,
-                kd,
-                h1=h1,
-                wall_stiffness=wall_stiffness,
-                max_condition=self.max_condition,
+                H, J, u, kd, conditions, max_condition=self.max_condition
             )
         except SingularConfigurationError as exc:  # pragma: no cover - excluded by the search
             raise PlanningError(str(exc)) from exc

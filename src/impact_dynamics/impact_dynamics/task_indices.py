@@ -22,9 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import paper
 from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
+    PAPER_CONDITIONS,
+    ImpactConditions,
     TaskIndices,
     cartesian_damping,
     damping_map,
@@ -70,10 +71,8 @@ def impact_indices(
     H_inv: np.ndarray,
     u: np.ndarray,
     kd: np.ndarray,
+    conditions: ImpactConditions = PAPER_CONDITIONS,
     *,
-    h1: float = paper.H1,
-    wall_stiffness: float = paper.WALL_STIFFNESS,
-    approach_speed: float = paper.APPROACH_SPEED,
     max_condition: float = SINGULAR_CONDITION,
 ) -> ImpactIndices:
     """Eqs. 15, 33–37 at one configuration (J: m×n [m/rad], H⁻¹: n×n, u: m, kd: n [N m s/rad]).
@@ -85,9 +84,9 @@ def impact_indices(
     u = unit_direction(u, J.shape[0])
     kd = np.asarray(kd, dtype=float)
     op = operational_inertia(J, H_inv, max_condition=max_condition)
-    a_x = effective_damping(damping_map(J, H_inv, kd, op.J_H_pinv, h1), u)
-    c_x = effective_stiffness_ratio(op.M_inv, wall_stiffness, u)
-    prediction = predict_impact(max(a_x, 0.0), c_x, approach_speed)
+    a_x = effective_damping(damping_map(J, H_inv, kd, op.J_H_pinv, conditions.h1), u)
+    c_x = effective_stiffness_ratio(op.M_inv, conditions.wall_stiffness, u)
+    prediction = predict_impact(max(a_x, 0.0), c_x, conditions.approach_speed)
     return ImpactIndices(
         a_x=a_x,
         c_x=c_x,
@@ -95,7 +94,7 @@ def impact_indices(
         effective_mass_locked=effective_mass_locked(op.M, u),
         k_x_over_m_x=damping_to_mass_ratio(cartesian_damping(J, kd), op.M, u),
         prediction=prediction,
-        peak_force=prediction.peak_force(wall_stiffness),
+        peak_force=prediction.peak_force(conditions.wall_stiffness),
         J_H_pinv=op.J_H_pinv,
         condition=op.condition,
     )

@@ -20,6 +20,7 @@ import pytest
 
 from impact_dynamics import (
     ArmModel,
+    ImpactConditions,
     damping_map,
     effective_damping,
     effective_mass_free,
@@ -135,9 +136,9 @@ def test_nd_indices_agree_with_planar_closed_forms(robots: dict) -> None:
     q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
     u = np.array([math.cos(2.1), math.sin(2.1)])
     H, J, _ = PlanarChainDynamics.from_arm(arm).kinematics_batch(q)
-    planar = indices_batch(H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0)
+    planar = indices_batch(H, J, u, kd, ImpactConditions(1.3, KE, V0))
     nd = indices_batch(
-        H, J, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0, closed_form=False
+        H, J, u, kd, ImpactConditions(1.3, KE, V0), closed_form=False
     )
     for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
         np.testing.assert_allclose(getattr(nd, name), getattr(planar, name), rtol=1e-9)
@@ -146,7 +147,7 @@ def test_nd_indices_agree_with_planar_closed_forms(robots: dict) -> None:
     for i in range(0, 40, 7):
         kin = arm.kinematics(q[i])
         single = impact_indices(
-            kin.J, kin.H_inv, u, kd, h1=1.3, wall_stiffness=KE, approach_speed=V0
+            kin.J, kin.H_inv, u, kd, ImpactConditions(1.3, KE, V0)
         )
         assert single.a_x == pytest.approx(planar.a_x[i], rel=1e-9)
         assert single.effective_mass == pytest.approx(planar.effective_mass[i], rel=1e-9)
@@ -162,7 +163,7 @@ def test_nd_indices_on_the_panda_match_reference_functions(robots: dict) -> None
     u = np.array([0.2, -0.3, -0.9]) / np.linalg.norm([0.2, -0.3, -0.9])
     H, _, J = SerialChain.from_arm(arm).dynamics(q)
     nd = indices_batch(
-        H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0, closed_form=False
+        H, J, u, kd, ImpactConditions(1.0, KE, V0), closed_form=False
     )
     for i in range(q.shape[0]):
         kin = arm.kinematics(q[i])
@@ -243,7 +244,7 @@ def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, co
     q = q[np.all((q >= arm.lower_limits + margin) & (q <= arm.upper_limits - margin), axis=1)]
     H, J, tip = chain.kinematics_batch(q)
     np.testing.assert_allclose(tip, np.broadcast_to(point, tip.shape), atol=1e-9)
-    ind = indices_batch(H, J, u, kd, h1=1.0, wall_stiffness=KE, approach_speed=V0)
+    ind = indices_batch(H, J, u, kd, ImpactConditions(1.0, KE, V0))
     valid = ind.condition <= 1e4
     return q[valid], ind, valid
 
@@ -331,9 +332,9 @@ def test_panda_planner_covers_a_much_longer_search(
         longer.criterion_value
     ), (plan.criterion_value, longer.criterion_value)
     u = -np.asarray(normal, float) / np.linalg.norm(normal)
-    kw = {"h1": 1.0, "wall_stiffness": KE, "approach_speed": V0}
+    conditions = ImpactConditions(1.0, KE, V0)
     q, err = panda_planner.project(panda_planner._starts(4096), np.asarray(point, float))
-    sampled = panda_planner.score(q[err <= 1e-9], u, criterion, kw)
+    sampled = panda_planner.score(q[err <= 1e-9], u, criterion, conditions)
     assert sign * plan.criterion_value >= float(np.max(sampled)) - 1e-12
 
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from impact_dynamics import ArmModel, Planar3R, paper, predict_impact
+from impact_dynamics import ArmModel, ImpactConditions, Planar3R, paper, predict_impact
 from impact_dynamics.impact_1d import peak_penetration_batch
 from impact_dynamics.indices import configuration_indices, indices_batch
 from impact_dynamics.planar_chain import PlanarChainDynamics
@@ -63,12 +63,12 @@ def test_batch_indices_match_single_configuration_functions(arm: ArmModel, refer
     u = np.array([math.cos(0.7), math.sin(0.7)])
     H = np.stack([arm.mass_matrix(x) for x in q])
     J = np.stack([arm.jacobian(x) for x in q])
-    ind = indices_batch(H, J, u, KD, h1=1.7, wall_stiffness=KE, approach_speed=V0)
+    ind = indices_batch(H, J, u, KD, ImpactConditions(1.7, KE, V0))
     for i, x in enumerate(q):
         kin = arm.kinematics(x)
         ref = reference(kin, u, KD, h1=1.7, wall_stiffness=KE)
         op = ref.op
-        one = configuration_indices(kin.H, kin.J, u, KD, h1=1.7, wall_stiffness=KE)
+        one = configuration_indices(kin.H, kin.J, u, KD, ImpactConditions(1.7, KE))
         for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
             expected = getattr(ref, name)
             assert getattr(ind, name)[i] == pytest.approx(expected, rel=1e-9), name

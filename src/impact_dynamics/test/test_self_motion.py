@@ -15,6 +15,7 @@ import pytest
 
 from impact_dynamics import (
     ArmModel,
+    ImpactConditions,
     Planar3R,
     SingularConfigurationError,
     UnreachableError,
@@ -116,10 +117,10 @@ def test_refinement_reaches_the_tolerance(planner: SelfMotionPlanner) -> None:
     point, normal = CASES[0]
     plan = planner.plan(point, normal)
     u = -np.asarray(normal) / np.linalg.norm(normal)
-    kw = {"h1": 1.0, "wall_stiffness": KE, "approach_speed": 0.1}
+    conditions = ImpactConditions(h1=1.0, wall_stiffness=KE, approach_speed=0.1)
     phi = plan.link_angle + np.linspace(-1e-4, 1e-4, 2001)  # 1e-7 rad spacing
     _, ind, valid = planner.evaluate(
-        np.asarray(point), u, phi, np.full(phi.size, plan.branch), **kw
+        np.asarray(point), u, phi, np.full(phi.size, plan.branch), conditions
     )
     assert valid.all()
     assert abs(phi[int(np.argmax(ind.a_x))] - plan.link_angle) <= 1.1e-6
