@@ -3,6 +3,7 @@ project(impact_interfaces)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(sensor_msgs REQUIRED)
@@ -12,7 +13,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ImpactControllerState.msg"
   "srv/PlanImpact.srv"
   "srv/ResetSimulation.srv"
-  DEPENDENCIES std_msgs geometry_msgs sensor_msgs
+  "srv/RunSimulation.srv"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

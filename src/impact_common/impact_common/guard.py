@@ -10,6 +10,11 @@ rate-limited warning with it and gives that cycle's safe answer:
 - a service: ``success = false`` and a message starting with :data:`INTERNAL_ERROR`;
 - a timer or a parameter callback: nothing more than the log and the count.
 
+Every guarded callback also runs under the guard's :attr:`CallbackGuard.lock`: a node's
+callbacks never run at once, whether a SingleThreadedExecutor, a MultiThreadedExecutor of any
+thread count or the node's own hot-path thread (:mod:`.hot_path`) calls them — one node-wide
+mutually exclusive group that does not depend on the executor honouring callback groups.
+
 Input that the node refuses by design (implausible values, wrong names) is refused before the
 maths with its own reason; what reaches the guard is a bug, so its answers say "internal
 error" and the fault tests fail on them.
@@ -18,6 +23,7 @@ error" and the fault tests fail on them.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -61,9 +67,11 @@ class CallbackGuard:
     Attributes:
         errors: exceptions caught so far, by callback name.
         last_error: "<callback>: <ExceptionType>: <text>" of the newest one ("" if none).
+        lock: held while any guarded callback of the node runs (re-entrant).
     """
 
     def __init__(self, logger: _Logger, period: float = WARN_PERIOD) -> None:
+        self.lock = threading.RLock()
         self.log = RateLimitedLog(logger, period)
         self.errors: dict[str, int] = {}
         self.last_error = ""
@@ -93,16 +101,19 @@ class CallbackGuard:
     ) -> Callable[[Any], None]:
         """A subscription callback; ``on_error(msg, reason)`` gives the safe answer."""
 
+        lock = self.lock
+
         def guarded(msg: Any) -> None:
-            try:
-                callback(msg)
-            except Exception as exc:
-                reason = self.caught(name, exc)
-                if on_error is not None:
-                    try:
-                        on_error(msg, reason)
-                    except Exception as inner:
-                        self.caught(f"{name} (safe answer)", inner)
+            with lock:
+                try:
+                    callback(msg)
+                except Exception as exc:
+                    reason = self.caught(name, exc)
+                    if on_error is not None:
+                        try:
+                            on_error(msg, reason)
+                        except Exception as inner:
+                            self.caught(f"{name} (safe answer)", inner)
 
         guarded.__wrapped__ = callback  # type: ignore[attr-defined]
         return guarded
@@ -113,14 +124,17 @@ class CallbackGuard:
         The response type must have ``success`` and ``message`` fields.
         """
 
+        lock = self.lock
+
         def guarded(request: Any, response: Any) -> Any:
-            try:
-                return callback(request, response)
-            except Exception as exc:
-                reason = self.caught(name, exc)
-                response.success = False
-                response.message = f"{INTERNAL_ERROR}: {reason}"
-                return response
+            with lock:
+                try:
+                    return callback(request, response)
+                except Exception as exc:
+                    reason = self.caught(name, exc)
+                    response.success = False
+                    response.message = f"{INTERNAL_ERROR}: {reason}"
+                    return response
 
         guarded.__wrapped__ = callback  # type: ignore[attr-defined]
         return guarded
@@ -128,11 +142,14 @@ class CallbackGuard:
     def call(self, name: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         """A timer or post-set parameter callback: an exception is counted and logged."""
 
+        lock = self.lock
+
         def guarded(*args: Any) -> None:
-            try:
-                callback(*args)
-            except Exception as exc:
-                self.caught(name, exc)
+            with lock:
+                try:
+                    callback(*args)
+                except Exception as exc:
+                    self.caught(name, exc)
 
         guarded.__wrapped__ = callback  # type: ignore[attr-defined]
         return guarded

@@ -42,6 +42,7 @@ from std_msgs.msg import Float64MultiArray
 
 from impact_common.guard import CallbackGuard, RateLimitedLog
 from impact_common.hot_loop import take_newest
+from impact_common.hot_path import HotPath
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import declare_parameters
 from impact_common.robot_params import declare_robot
@@ -133,9 +134,7 @@ class ImpactControllerNode(Node):
         self._state_msg = ImpactControllerState()
         self._state_msg.header.frame_id = "world"
 
-        self.add_post_set_parameters_callback(
-            self.guard.call("parameters", self._apply_parameters)
-        )
+        self.add_post_set_parameters_callback(self.guard.call("parameters", self._apply_parameters))
         self._multi_array = values["command_format"] == "float64_multi_array"
         self._multi_msg = Float64MultiArray()
         self.command_pub = self.create_publisher(
@@ -146,21 +145,15 @@ class ImpactControllerNode(Node):
         self.state_pub = self.create_publisher(
             ImpactControllerState, "/impact_controller/state", OUTPUT_QOS
         )
-        # The wrench is taken inside the state callback (and by the timeout timer), not by the
-        # executor: a subscription of its own in the wait set cost one more executor wake-up per
-        # 1 ms cycle (the simulator publishes the wrench just before the state). It lives on a
-        # hidden helper node that no executor spins.
-        self._wrench_node = Node(
-            f"_{self.get_name()}_wrench",
-            namespace=self.get_namespace(),
-            context=self.context,
-            start_parameter_services=False,
-            enable_rosout=False,
+        # The joint states are served by a thread of the node's own (impact_common.hot_path),
+        # whatever executor spins the node. The wrench is taken inside the state callback (and
+        # by the timeout timer), not waited on: a wake-up of its own per 1 ms cycle would cost
+        # more (the simulator publishes the wrench just before the state).
+        self._hot_path = HotPath(self)
+        self._wrench_sub = self._hot_path.side_input(
+            WrenchStamped, values["wrench_topic"], INPUT_QOS
         )
-        self._wrench_sub = self._wrench_node.create_subscription(
-            WrenchStamped, values["wrench_topic"], self._on_wrench, INPUT_QOS
-        )
-        self.create_subscription(
+        self._hot_path.subscribe(
             JointState,
             "/joint_states",
             self.guard.message("joint_states", self._on_state, self._answer_failed_state),
@@ -176,6 +169,7 @@ class ImpactControllerNode(Node):
             self.guard.call("stability_timer", self.check_stability),
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
+        self._hot_path.start()
         self.get_logger().info(
             f"impact control: kd={list(self.law.kd)} h1={self.law.h1} h2={self.law.h2} "
             f"torque_limit={list(self.law.torque_limit)} activation={values['activation']}"
@@ -364,15 +358,16 @@ class ImpactControllerNode(Node):
         self._check_timeout()
 
     def destroy_node(self) -> None:
-        """Destroy the helper node too."""
-        self._wrench_node.destroy_node()
+        """Stop the hot-path thread (and its helper node) first."""
+        self._hot_path.stop()
         super().destroy_node()
 
     def _check_timeout(self) -> None:
         if self._timed_out or time.monotonic() - self._last_valid < self.state_timeout:
             return
         self._timed_out = True
-        self.gate.reset()
+        # The contact gate is left alone: it follows the states' stamps (a reset's stamp going
+        # back starts it over), so a pause of a lockstep simulator changes no later torque.
         command = self._command
         # keeps the stamp of the last answered state (0 before any): a stamp of the node's clock
         # (wall time unless use_sim_time) lies in the simulator's future and was dropped there

@@ -29,5 +29,9 @@ bool diverged                   # the divergence guard stopped integration
 string status                   # human-readable state ("ok", or why integration stopped)
 
 uint64 dropped_commands         # commands rejected since start (non-finite, wrong size, names)
-uint64 timeout_steps            # steps taken with zero torque because no command arrived in time
+uint64 timeout_steps            # realtime: steps taken with zero torque (no fresh command in time);
+                                # lockstep never steps without the command of its state: 0
 uint64 late_steps               # realtime mode: timer ticks that came later than one period
+uint64 stalls                   # lockstep: waits for a command longer than lockstep_timeout
+                                # (each reported; the simulator went on waiting)
+bool paused                     # lockstep: the run asked for ends at this state (paused here)

@@ -8,7 +8,7 @@ Topics (published every step, QoS reliable, depth 1): ``/joint_states`` (positio
 velocity [rad/s], effort = applied torque [N m]), ``/wall/wrench`` (the wall's force on the tip,
 frame ``world``), ``/impact_sim/contact`` (ContactState), ``/clock`` (sim time from 0).
 Subscribes ``/joint_commands`` (torques in effort, stamp = stamp of the state answered).
-Service ``/impact_sim/reset`` (ResetSimulation).
+Services ``/impact_sim/reset`` (ResetSimulation), ``/impact_sim/run`` (RunSimulation, lockstep).
 
 Refused, counted in ``dropped_commands`` (ContactState) and never applied: commands with wrong
 names or lengths, non-finite torques, torques above the URDF's effort limits, stamps in the
@@ -25,8 +25,14 @@ Modes:
   catching up missed steps (each counted as late when run more than a period after it was due);
   the latest command is held while its stamp is younger than ``command_timeout`` (sim time).
   ``realtime_priority`` > 0 puts the thread running the timer under SCHED_FIFO (opt-in).
-- ``lockstep``: state k is published, the command stamped with state k triggers the step; with
-  no such command within ``lockstep_timeout`` (wall clock) the step is taken with zero torque.
+- ``lockstep``: state k is published, the first command stamped with state k triggers the
+  step k → k+1 — never anything else: a command is waited for however late, a wait longer than
+  ``lockstep_timeout`` (wall clock) is reported as a stall (a warning, ``stalls`` in
+  ContactState) and the wait goes on. The simulation runs on demand (:mod:`.lockstep`): paused
+  at start (unless ``start_run_duration`` > 0), for ``reset_run_duration`` (or the request's
+  ``run_duration``) after a reset, and as asked by ``/impact_sim/run`` (RunSimulation: a
+  number of steps, a sim duration, or up to a sim time); ContactState's ``paused`` marks the
+  state a run ends at. Paused, it publishes nothing and costs no CPU.
 
 Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
 ``tip_frame``): ``initial_position_deg`` then has the arm's n values (default: its nominal
@@ -53,14 +59,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from impact_common.guard import CallbackGuard
+from impact_common.hot_path import HotPath
 from impact_common.joint_state import InvalidMessage, JointStateReader
 from impact_common.params import ParameterConfigError
 from impact_common.spin import run_node
 from impact_dynamics import inverse_task_mass
 from impact_interfaces.msg import ContactState
-from impact_interfaces.srv import ResetSimulation
+from impact_interfaces.srv import ResetSimulation, RunSimulation
 
 from .contact import Wall, check_substep
+from .lockstep import LockstepRun, steps_for
 from .realtime_schedule import RealtimeSchedule
 from .reset import moved_wall, validate_reset
 from .simulator_params import OUTPUT_QOS, command_qos, declare_simulator_parameters, stepper_of
@@ -126,7 +134,9 @@ class SimulatorNode(ViewerTopics, Node):
         self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", OUTPUT_QOS)
         self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", OUTPUT_QOS)
         self._pub_clock = self.create_publisher(Clock, "/clock", OUTPUT_QOS)
-        self.create_subscription(
+        # served by a thread of the node's own, whatever executor spins the node
+        self._hot_path = HotPath(self)
+        self._hot_path.subscribe(
             JointState,
             "/joint_commands",
             self.guard.message(
@@ -137,6 +147,15 @@ class SimulatorNode(ViewerTopics, Node):
         self.create_service(
             ResetSimulation, "/impact_sim/reset", self.guard.service("reset", self._on_reset)
         )
+        self.create_service(
+            RunSimulation, "/impact_sim/run", self.guard.service("run", self._on_run)
+        )
+        self._lockstep = LockstepRun(p["lockstep_timeout"])
+        self._reset_run_duration = float(p["reset_run_duration"])
+        if self._mode == "lockstep":
+            self._lockstep.run_until(
+                steps_for(self._period_ns, 0, duration=p["start_run_duration"]), 0, time.monotonic()
+            )
         self._init_messages()
 
         self._init_viewer_topics(p)
@@ -151,17 +170,22 @@ class SimulatorNode(ViewerTopics, Node):
                 self._wall_period, self.guard.call("realtime_timer", self._on_realtime_timer)
             )
         else:
-            self._published_at = time.monotonic()
+            self._lockstep.new_state(0, time.monotonic())
             self.create_timer(
-                self._lockstep_timeout / 4.0,
-                self.guard.call("lockstep_timer", self._on_lockstep_timer),
+                self._lockstep_timeout, self.guard.call("lockstep_timer", self._on_lockstep_timer)
             )
+        self._hot_path.start()
         self.get_logger().info(
             f"{self._mode} simulation, {self._stepper.n_substeps} RK4 substeps of "
             f"{self._stepper.substep * 1e3:.3g} ms per {p['publish_period'] * 1e3:.3g} ms step, "
             f"wall {wall.model} K_e = {wall.stiffness:g} N/m at {list(wall.point)} "
             f"normal {list(wall.normal)}; parameters {p}"
         )
+
+    def destroy_node(self) -> None:
+        """Stop the hot-path thread (and its helper node) first."""
+        self._hot_path.stop()
+        super().destroy_node()
 
     # --- public read-only view (tests, benchmarks) -----------------------------------------
     @property
@@ -237,6 +261,9 @@ class SimulatorNode(ViewerTopics, Node):
         contact.dropped_commands = self.dropped_commands
         contact.timeout_steps = self.timeout_steps
         contact.late_steps = self.late_steps
+        lockstep = self._lockstep
+        contact.stalls = lockstep.stalls
+        contact.paused = self._mode == "lockstep" and lockstep.paused(s.steps)
         self._msg_clock.clock = stamp
         # The joint state goes last: a controller answering it has already been sent the wrench
         # of the same instant, so its contact gate sees this step's force, not the previous one
@@ -301,13 +328,26 @@ class SimulatorNode(ViewerTopics, Node):
             )
 
     def _on_lockstep_timer(self) -> None:
-        if time.monotonic() - self._published_at > self._lockstep_timeout:
-            self.timeout_steps += 1
-            self._lockstep_advance(self._zero)
+        waited = self._lockstep.stalled(time.monotonic())
+        if waited is not None:
+            self.get_logger().warning(
+                f"lockstep stalled at t = {self.stamp_ns * 1e-9:.6f} s: no command stamped with "
+                f"this state for {waited:.2f} s (stall {self._lockstep.stalls}); still waiting, "
+                "nothing is stepped without it (is the controller running, and does its QoS "
+                "match command_reliability?)"
+            )
 
-    def _lockstep_advance(self, tau: np.ndarray) -> None:
+    def _lockstep_step(self) -> None:
+        """Take the step the kept command answers, if there is one and the run goes on."""
+        run = self._lockstep
+        tau = run.take(self._stepper.steps)
+        if tau is None:
+            return
+        waited = run.waiting(time.monotonic())
         self._advance(tau)
-        self._published_at = time.monotonic()
+        run.new_state(self._stepper.steps, time.monotonic())
+        if waited > run.stall_timeout:
+            self.get_logger().warning(f"lockstep resumed after waiting {waited:.2f} s")
 
     # --- commands ------------------------------------------------------------------------
     def _drop(self, reason: str) -> None:
@@ -332,12 +372,47 @@ class SimulatorNode(ViewerTopics, Node):
             )
             return
         if self._mode == "lockstep":
-            if stamp_ns == self.stamp_ns:
-                self._lockstep_advance(tau)
-            return  # an answer to an older state: its step was already taken
+            if stamp_ns == self.stamp_ns:  # older: an answer to a state already stepped from
+                self._lockstep.offer(tau)
+                self._lockstep_step()
+            return
         if stamp_ns >= self._command_stamp_ns:
             self._command = tau
             self._command_stamp_ns = stamp_ns
+
+    # --- runs ----------------------------------------------------------------------------
+    def _on_run(
+        self, request: RunSimulation.Request, response: RunSimulation.Response
+    ) -> RunSimulation.Response:
+        steps = self._stepper.steps
+        _stamp(self.stamp_ns, response.header.stamp)
+        response.header.frame_id = "world"
+        try:
+            if self._mode != "lockstep":
+                raise ValueError("the simulator runs in realtime mode (the wall clock runs it)")
+            pause = steps_for(
+                self._period_ns,
+                steps,
+                steps=request.steps,
+                duration=request.duration,
+                until=request.until,
+            )
+        except ValueError as exc:
+            response.success = False
+            response.message = f"run refused, nothing changed: {exc}"
+            self.get_logger().warning(response.message)
+            return response
+        self._lockstep.run_until(pause, steps, time.monotonic())
+        _stamp(pause * self._period_ns, response.pause_at)
+        response.success = True
+        now, end = self.stamp_ns * 1e-9, pause * self._period_ns * 1e-9
+        response.message = (
+            f"running from t = {now:.6f} s to {end:.6f} s"
+            if pause > steps
+            else f"paused at t = {now:.6f} s"
+        )
+        self._lockstep_step()  # the current state's command may be here already
+        return response
 
     # --- reset ---------------------------------------------------------------------------
     def _on_reset(
@@ -373,8 +448,15 @@ class SimulatorNode(ViewerTopics, Node):
         self._command_stamp_ns = -1
         if self._mode == "realtime":
             self._schedule.use_slot()
+        else:
+            run = request.run_duration if request.run_duration else self._reset_run_duration
+            self._lockstep.run_until(
+                steps_for(self._period_ns, s.steps, duration=max(run, 0.0)),
+                s.steps,
+                time.monotonic(),
+            )
         self._publish()
-        self._published_at = time.monotonic()
+        self._lockstep.new_state(s.steps, time.monotonic())
         response.success = True
         _stamp(self.stamp_ns, response.header.stamp)
         response.header.frame_id = "world"

@@ -46,8 +46,8 @@ def command_qos(reliability: str) -> QoSProfile:
 
     Depth-1 input: only the newest command matters. Best effort by default: it matches
     reliable and best-effort (sensor-data QoS) controllers alike. ``reliable`` is for
-    deterministic lockstep runs (the main job), where a command lost under load would stall a
-    step until ``lockstep_timeout`` and then apply zero torque.
+    lockstep runs (the main job): a lost command would stall the lockstep run (it waits for
+    the command of each state, reporting a stall after ``lockstep_timeout``).
     """
     return QoSProfile(depth=1, reliability=COMMAND_RELIABILITY[reliability])
 
@@ -106,9 +106,25 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ),
     ParamSpec(
         "lockstep_timeout",
-        0.05,
-        "lockstep: step with zero torque when no command came within this wall time [s]",
+        1.0,
+        "lockstep: a wait for the command of a state longer than this wall time [s] is "
+        "reported as a stall (warning, ContactState.stalls); the wait goes on, nothing is "
+        "stepped without the command",
         checks=(positive,),
+    ),
+    ParamSpec(
+        "start_run_duration",
+        0.0,
+        "lockstep: sim time [s] run from the start state, then paused (0: paused until "
+        "/impact_sim/run or a reset)",
+        checks=(non_negative,),
+    ),
+    ParamSpec(
+        "reset_run_duration",
+        1.0,
+        "lockstep: sim time [s] run after a reset whose request gives no run_duration, then "
+        "paused (0: stay paused)",
+        checks=(non_negative,),
     ),
     ParamSpec(
         "max_penetration",
