@@ -77,6 +77,8 @@ def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
             context=context,
             parameter_overrides=[
                 Parameter("mode", value="lockstep"),
+                # runs on (the tests watch an uninterrupted loop); paused otherwise
+                Parameter("start_run_duration", value=1e4),
                 Parameter("lockstep_timeout", value=0.5),
             ],
         )

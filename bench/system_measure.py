@@ -251,7 +251,12 @@ def in_process_lockstep(duration: float, hot_loop: bool) -> dict:
     from impact_sim.simulator_node import SimulatorNode
 
     controller = ImpactControllerNode(parameter_overrides=[Parameter("activation", value="always")])
-    sim = SimulatorNode(parameter_overrides=[Parameter("mode", value="lockstep")])
+    sim = SimulatorNode(
+        parameter_overrides=[
+            Parameter("mode", value="lockstep"),
+            Parameter("start_run_duration", value=1e4),
+        ]
+    )
     executor = HotLoop() if hot_loop else SingleThreadedExecutor()
     executor.add_node(controller)
     executor.add_node(sim)
@@ -300,7 +305,9 @@ def resident_memory() -> dict[str, int]:
     from impact_common.processes import NodeProcess
 
     procs = {
-        "simulator": NodeProcess("impact_sim", "simulator", ["-p", "mode:=lockstep"]),
+        "simulator": NodeProcess(
+            "impact_sim", "simulator", ["-p", "mode:=lockstep", "-p", "start_run_duration:=1e4"]
+        ),
         "controller": NodeProcess("impact_control", "impact_controller"),
         "planner": NodeProcess("impact_planner", "impact_planner"),
     }

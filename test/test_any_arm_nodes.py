@@ -211,6 +211,7 @@ class Probe(RecordingNode):
         request.state.name = [f"panda_joint{i}" for i in range(1, 8)]
         request.state.position = [float(v) for v in q]
         request.approach_speed = speed
+        request.run_duration = run_time
         if wall is not None:
             request.move_wall = True
             point, normal = wall
@@ -243,6 +244,7 @@ def _panda_rig(context, gravity=(0.0, 0.0, 0.0)):
         parameter_overrides=[
             *arm_params,
             Parameter("mode", value="lockstep"),
+            Parameter("start_run_duration", value=0.01),  # the loop closes, then pauses
             # long: a step taken without the controller's command (a timeout) is what the test
             # rules out, and a loaded machine can delay one answer by more than 0.5 s
             Parameter("lockstep_timeout", value=5.0),

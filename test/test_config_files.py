@@ -42,8 +42,10 @@ def test_every_parameter_is_listed_with_its_default(name: str) -> None:
     defaults = {spec.name: spec.default for spec in table}
     assert set(listed) - ROS_PARAMETERS == set(defaults), name
     for key, default in defaults.items():
-        assert listed[key] == pytest.approx(default) if not isinstance(default, str) else (
-            listed[key] == default
+        assert (
+            listed[key] == pytest.approx(default)
+            if not isinstance(default, str)
+            else (listed[key] == default)
         ), (name, key, listed[key], default)
 
 

@@ -158,20 +158,25 @@ def test_h2_matters_far_less_than_h1(loop: Loop) -> None:
     assert spread_h2 < 0.25 * spread_h1, (by_h2, by_h1)
 
 
-def test_stopped_controller_falls_back_to_zero_torque(loop: Loop) -> None:
+def test_silent_controller_stalls_lockstep_without_a_zero_torque_step(
+    loop: Loop, monkeypatch
+) -> None:
+    """Lockstep: a controller that stops answering stalls the simulator (reported, the state
+    sent again) and no step is taken without its command; answering again resumes it."""
     loop.run(1.0, 1.0, run_time=0.01)
-    timeouts = loop.sim.timeout_steps
-    loop.executor.remove_node(loop.controller)
-    try:
-        before = loop.sim.steps_published
-        # lockstep_timeout is 0.5 s: a few steps with zero torque, and the simulator goes on
-        assert wait_for(lambda: loop.sim.timeout_steps >= timeouts + 3, 30.0)
-        assert loop.sim.steps_published >= before + 3
-        with loop.probe.lock:
-            last = loop.probe.joints[-1]
-        assert list(last.effort) == [0.0, 0.0, 0.0]
-        assert all(math.isfinite(v) for v in (*last.position, *last.velocity))
-    finally:
-        loop.executor.add_node(loop.controller)
+    sim = loop.sim
+    timeouts, stalls, steps = sim.timeout_steps, sim._lockstep.stalls, sim.stepper.steps
+    monkeypatch.setattr(loop.controller, "_send", lambda _command: None)
+    request = ResetSimulation.Request(run_duration=0.05)
+    future = loop.probe.reset_client.call_async(request)
+    assert wait_for(future.done, 20.0) and future.result().success
+    steps = sim.stepper.steps
+    # lockstep_timeout is 0.5 s: a stall is reported, nothing is stepped
+    assert wait_for(lambda: sim._lockstep.stalls >= stalls + 1, 30.0)
+    assert sim.stepper.steps == steps and sim.timeout_steps == timeouts
+    monkeypatch.undo()
+    # the next re-sent state is answered: the run goes on to its end
+    assert wait_for(lambda: sim.stepper.steps >= steps + 50, 30.0), sim.stepper.steps
+    assert sim.timeout_steps == timeouts
     run = loop.run(1.0, 1.0, run_time=0.01)  # the loop closes again
     assert len(run.t) >= 5

@@ -126,9 +126,7 @@ def test_singular_configuration_uses_damped_inverse(arm: ArmModel) -> None:
     assert all(math.isfinite(v) for v in values)
     # the same damping rule through the numpy reference
     kin = arm.kinematics(q)
-    op = operational_inertia(
-        kin.J, kin.H_inv, allow_damping=True, max_condition=law.max_condition
-    )
+    op = operational_inertia(kin.J, kin.H_inv, allow_damping=True, max_condition=law.max_condition)
     ref = split_net_null(
         damping_torque(np.array(KD), np.array([0.3, -0.2, 0.5])), kin.J, op.J_H_pinv
     )

@@ -94,9 +94,7 @@ def test_controller_process_closes_loop_with_simulator_process(
             # wait until it sees both streams before measuring
             assert wait_for(
                 lambda: len(observer.commands) > 10 and len(observer.states) > 10, 30.0
-            ), (
-                tmp_path / "sim.log"
-            ).read_text() + (tmp_path / "controller.log").read_text()
+            ), (tmp_path / "sim.log").read_text() + (tmp_path / "controller.log").read_text()
             with observer.lock:
                 observer.states.clear()
                 observer.commands.clear()

@@ -113,6 +113,7 @@ def simulator(ros_context) -> Iterator[SimulatorNode]:
         context=ros_context,
         parameter_overrides=[
             Parameter("mode", value="lockstep"),
+            Parameter("start_run_duration", value=1e4),
             Parameter("lockstep_timeout", value=60.0),
         ],
     )

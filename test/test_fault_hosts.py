@@ -122,7 +122,7 @@ def test_simulator_and_controller_on_two_hosts_close_the_loop(link, tmp_path) ->
     sim = NodeProcess(
         "impact_sim",
         "simulator",
-        ["-p", "mode:=lockstep", "-p", "lockstep_timeout:=0.05"],
+        ["-p", "mode:=lockstep", "-p", "lockstep_timeout:=0.05", "-p", "start_run_duration:=1e4"],
         env=env["sim"],
         log_path=tmp_path / "sim.log",
         wrapper=net.wrapper(net.sim),

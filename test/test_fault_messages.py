@@ -273,7 +273,13 @@ def sim_rig(ros_context, spin) -> Callable[..., tuple[SimulatorNode, Rogue]]:
 def test_simulator_drops_empty_maps_reordered_and_takes_best_effort(sim_rig) -> None:
     best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     # lockstep with a long wall-clock timeout: the sim steps only on an answering command
-    sim, rogue = sim_rig(best_effort, mode="lockstep", lockstep_timeout=60.0, approach_speed=0.0)
+    sim, rogue = sim_rig(
+        best_effort,
+        mode="lockstep",
+        start_run_duration=1e4,
+        lockstep_timeout=60.0,
+        approach_speed=0.0,
+    )
     now = sim.stamp_ns
     rogue.command_pub.publish(JointState())
     assert wait_for(lambda: sim.dropped_commands == 1, TIMEOUT), "empty command not counted"
@@ -366,7 +372,9 @@ def test_controller_refuses_wrenches_above_max_wall_force(controller_rig) -> Non
 
 
 def test_simulator_refuses_torques_above_the_effort_limits(sim_rig) -> None:
-    sim, rogue = sim_rig(mode="lockstep", lockstep_timeout=60.0, approach_speed=0.0)
+    sim, rogue = sim_rig(
+        mode="lockstep", start_run_duration=1e4, lockstep_timeout=60.0, approach_speed=0.0
+    )
     now = sim.stamp_ns
     limit = float(sim._arm.effort_limits[0])
     for count, effort in enumerate(([limit * 1.001, 0.0, 0.0], [0.0, -1e308, 0.0]), start=1):
@@ -430,16 +438,19 @@ def test_exception_in_the_controller_timer_and_parameter_callbacks(
 def test_exception_in_the_simulator_callbacks_keeps_it_stepping(sim_rig, monkeypatch) -> None:
     from impact_interfaces.srv import ResetSimulation
 
-    sim, rogue = sim_rig(mode="lockstep", lockstep_timeout=0.2, approach_speed=0.0)
+    sim, rogue = sim_rig(
+        mode="lockstep", start_run_duration=1e4, lockstep_timeout=0.2, approach_speed=0.0
+    )
     # the command callback: the command is dropped and counted
     monkeypatch.setattr(sim._stepper, "step", _raise)
     now = sim.stamp_ns
     rogue.command_pub.publish(joint_state(now, (), (), (), effort=[1.0, 0.0, 0.0]))
     assert wait_for(lambda: sim.guard.errors.get("joint_commands") == 1, TIMEOUT)
     assert sim.dropped_commands == 1
-    # the lockstep timer steps with zero torque: it fails too, and is logged
-    assert wait_for(lambda: sim.guard.errors.get("lockstep_timer", 0) >= 1, TIMEOUT)
+    # lockstep never steps without a command: the state waits (no zero-torque step)
+    assert sim.timeout_steps == 0 and sim.stamp_ns == now
     monkeypatch.undo()
+    rogue.command_pub.publish(joint_state(now, (), (), (), effort=[1.0, 0.0, 0.0]))
     assert wait_for(lambda: sim.stamp_ns > now, TIMEOUT), "the simulator stopped stepping"
     # the reset service: success = false with the reason, the state unchanged
     monkeypatch.setattr(sim, "_check_substep", _raise)

@@ -123,7 +123,10 @@ def sim_process(tmp_path: Path, name: str, mode: str = "realtime") -> NodeProces
     return NodeProcess(
         "impact_sim",
         "simulator",
-        ["-p", f"mode:={mode}", "-p", "wall_stiffness:=100.0", "-p", "approach_speed:=0.1"],
+        [
+            *("-p", f"mode:={mode}", "-p", "wall_stiffness:=100.0", "-p", "approach_speed:=0.1"),
+            *("-p", "start_run_duration:=1e4"),  # lockstep: runs on from the start
+        ],
         log_path=tmp_path / f"{name}.log",
     )
 
@@ -238,11 +241,12 @@ def test_simulator_restarted_controller_waits_and_resumes(observer: Observer, tm
             }
             contact = observer.last_contact()
             assert sim2.running() and controller.running()
-    # a lockstep step is taken on the command for its state, or after lockstep_timeout without
+    # lockstep: every step is taken on the command for its state (a stall waits for it)
     assert len(answered) >= 0.75 * len(stamps), (len(answered), len(stamps))
+    assert contact.timeout_steps == 0
     print(
         f"\nrestarted simulator: {len(answered)} of {len(stamps)} states answered once "
-        f"discovery settled, {contact.timeout_steps} lockstep timeouts in all"
+        f"discovery settled, {contact.stalls} lockstep stalls in all"
     )
     assert all(finite(c.effort) for c in observer.copy(observer.commands))
 
@@ -315,13 +319,13 @@ def test_best_effort_command_loss_keeps_the_loop_stable(ros_context, spinner_fac
     assert wait_for(lambda: sim.stepper.steps >= 400, TIMEOUT * 2), sim.stepper.steps
     contacts = observer.copy(observer.contacts)
     assert relay.dropped > 20 and relay.forwarded > 100
-    # every lost command shows as a zero-torque (timeout) step; late answers add to it
-    assert sim.timeout_steps >= relay.dropped - 2, (sim.timeout_steps, relay.dropped)
-    # the published counter is the node's, sampled: never decreasing, never ahead of the node,
-    # and it saw most of the losses (the last ones may fall after the copy was taken)
-    published = [c.timeout_steps for c in contacts]
-    assert published == sorted(published)
-    assert relay.dropped // 2 <= published[-1] <= sim.timeout_steps, (published[-1], relay.dropped)
+    # lockstep never steps without the command of its state: every lost command is a stall
+    # (the state is sent again, the new answer steps it), never a zero-torque step
+    assert sim.timeout_steps == 0
+    assert sim._lockstep.stalls >= relay.dropped // 2, (sim._lockstep.stalls, relay.dropped)
+    # the published counter is the node's, sampled: never decreasing, never ahead of the node
+    published = [c.stalls for c in contacts]
+    assert published == sorted(published) and published[-1] <= sim._lockstep.stalls
     assert not sim.stepper.diverged and all(
         finite((c.penetration, c.normal_force)) for c in contacts
     )
@@ -331,7 +335,7 @@ def test_best_effort_command_loss_keeps_the_loop_stable(ros_context, spinner_fac
     )
     print(
         f"\n20 % command loss: {relay.dropped} dropped, {relay.forwarded} forwarded, simulator "
-        f"timeout steps {sim.timeout_steps}, peak penetration "
+        f"stalls {sim._lockstep.stalls}, timeout steps {sim.timeout_steps}, peak penetration "
         f"{max(c.penetration for c in contacts) * 1e3:.3f} mm (undamped {undamped_peak * 1e3:.3f})"
     )
     for node in (sim, controller, relay):

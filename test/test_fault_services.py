@@ -44,6 +44,7 @@ class Services:
             context=context,
             parameter_overrides=[
                 Parameter("mode", value="lockstep"),
+                Parameter("start_run_duration", value=1e4),
                 Parameter("lockstep_timeout", value=600.0),
             ],
         )

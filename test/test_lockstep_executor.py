@@ -33,7 +33,11 @@ def test_hot_path_loop_steps_and_serves_services(ros_context) -> None:
         context=ros_context, parameter_overrides=[Parameter("activation", value="always")]
     )
     sim = SimulatorNode(
-        context=ros_context, parameter_overrides=[Parameter("mode", value="lockstep")]
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("mode", value="lockstep"),
+            Parameter("start_run_duration", value=1e4),
+        ],
     )
     client_node = Node("test_hot_path_client", context=ros_context)
     executor = HotLoop(context=ros_context)

@@ -109,6 +109,7 @@ def make_sim(ros_context) -> Iterator[Callable[..., tuple]]:
 
     def make(**params) -> tuple[SimulatorNode, Controller]:
         params.setdefault("mode", "lockstep")
+        params.setdefault("start_run_duration", 1e4)
         controller = Controller(ros_context)
         sim = SimulatorNode(
             context=ros_context,

@@ -28,5 +28,7 @@ setup(
         "console_scripts": [
             "impact_experiments = impact_bringup.main:main",
         ],
+        # the impact_rig fixture for users' own tests (impact_bringup.testing)
+        "pytest11": ["impact_suite = impact_bringup.testing"],
     },
 )

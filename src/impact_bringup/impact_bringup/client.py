@@ -1,8 +1,13 @@
 """The main job's ROS side: one client node that plans, resets, sets controller gains, records.
 
 The recorder subscribes to the recorded topics with ``raw=True`` (the CDR bytes go straight into
-the MCAP file, nothing is decoded on the hot path) and a deep reliable queue, so a whole impact is
-kept even when the simulator runs in lockstep faster than real time.
+the MCAP file, nothing is decoded on the hot path) and a deep reliable queue. The job waits for
+simulated time, never for wall-clock windows: an impact is reset paused, then run in chunks of
+:data:`RUN_CHUNK` [s] of sim time (``/impact_sim/run``), each only once every recorded topic
+has delivered its end — so a recorder starved by a loaded machine falls behind by at most one
+chunk (fewer steps than the simulator's publishers keep) and loses nothing; the run is only
+slower. A wait that sees no progress for :data:`STALL_LIMIT` [s] is an error that names what
+it waited for.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from impact_interfaces.msg import ContactState, ImpactControllerState
-from impact_interfaces.srv import PlanImpact, ResetSimulation
+from impact_interfaces.srv import PlanImpact, ResetSimulation, RunSimulation
 
 #: topic → (type name for MCAP, message class)
 RECORDED_TOPICS: dict[str, tuple[str, type]] = {
@@ -61,6 +66,12 @@ def cdr_header_stamp_ns(data: bytes) -> int:
     sec, nanosec = struct.unpack_from(order + "iI", data, 4)
     return sec * 1_000_000_000 + nanosec
 
+
+#: Sim time [s] run at once while recording: 50 steps of 1 ms, half of what the simulator's
+#: publishers keep for a reliable reader that falls behind (simulator_params.OUTPUT_QOS).
+RUN_CHUNK = 0.05
+#: Wall seconds without any progress after which a wait for the suite is an error.
+STALL_LIMIT = 120.0
 
 #: Seconds after which an unanswered idempotent request (/plan_impact) is sent again.
 RETRY_PERIOD = 2.0
@@ -165,6 +176,7 @@ class SuiteClient(Node):
         )
         self.plan_client = self.create_client(PlanImpact, "/plan_impact")
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
+        self.run_client = self.create_client(RunSimulation, "/impact_sim/run")
         self.controller_params = AsyncParameterClient(self, "impact_controller")
         #: Called while waiting for the suite; raises (SuiteError) to stop waiting, e.g. when a
         #: node process died. None: wait out the timeouts.
@@ -225,17 +237,30 @@ class SuiteClient(Node):
             self._latest_ns[topic] = -1
         self._recording = True
 
-    def wait_until_recorded(self, end_ns: int, timeout: float) -> list[str]:
-        """Wait until every recorded topic delivered a message stamped ≥ ``end_ns``.
+    def wait_until_recorded(self, end_ns: int, stall_limit: float = STALL_LIMIT) -> list[str]:
+        """Wait until every recorded topic delivered a message stamped ≥ ``end_ns``, however
+        long that takes while messages keep coming.
 
-        Returns the topics that had not within ``timeout`` [s] (e.g. a node that died).
+        Returns the topics that had not when nothing new came for ``stall_limit`` [s] (e.g. a
+        node that died); the health check may raise first.
         """
-        deadline = time.monotonic() + timeout
+        last = dict(self._latest_ns)
+        stalled_since = time.monotonic()
+        check_at = stalled_since + CHECK_PERIOD
         while True:
-            behind = [t for t, ns in self._latest_ns.items() if ns < end_ns]
-            if not behind or time.monotonic() > deadline:
+            latest = dict(self._latest_ns)
+            behind = [t for t, ns in latest.items() if ns < end_ns]
+            now = time.monotonic()
+            if not behind:
+                return []
+            if latest != last:
+                last, stalled_since = latest, now
+            elif now - stalled_since > stall_limit:
                 return behind
-            time.sleep(0.001)
+            if self.health_check is not None and now >= check_at:
+                self.health_check()
+                check_at = now + CHECK_PERIOD
+            time.sleep(0.0005)
 
     def stop_recording(self) -> list[tuple[str, bytes]]:
         """Stop keeping messages; return (and forget) what was kept."""
@@ -253,6 +278,7 @@ class SuiteClient(Node):
         for client, name in (
             (self.plan_client, "/plan_impact"),
             (self.reset_client, "/impact_sim/reset"),
+            (self.run_client, "/impact_sim/run"),
         ):
             if not client.wait_for_service(timeout_sec=timeout):
                 raise SuiteError(f"service {name} not available after {timeout:.0f} s")
@@ -282,6 +308,14 @@ class SuiteClient(Node):
             raise SuiteError(f"/impact_sim/reset refused: {response.message}")
         return response
 
+    def run_until(self, until_ns: int, timeout: float = 10.0) -> RunSimulation.Response:
+        """Ask the lockstep simulator to run up to sim time ``until_ns`` [ns], then pause."""
+        request = RunSimulation.Request(until=until_ns * 1e-9)
+        response = self._wait(self.run_client.call_async(request), timeout, "/impact_sim/run")
+        if not response.success:
+            raise SuiteError(f"/impact_sim/run refused: {response.message}")
+        return response
+
     def set_controller(self, timeout: float = 10.0, **values: Any) -> None:
         """Set controller parameters (h1, h2, kd, torque_limit, ...) and check they were taken."""
         params = [Parameter(name, value=value) for name, value in values.items()]
@@ -296,34 +330,48 @@ class SuiteClient(Node):
         self,
         reset: ResetSimulation.Request,
         duration: float,
-        timeout: float = 60.0,
+        stall_limit: float = STALL_LIMIT,
         *,
         resend_reset: bool = False,
     ) -> ImpactWindow:
-        """Reset the simulator and record ``duration`` [s] of sim time from the reset.
+        """Reset the simulator (paused) and record ``duration`` [s] of sim time from the reset,
+        run in chunks of :data:`RUN_CHUNK` as the recorder keeps up.
 
         Returns the decoded window: for each recorded topic, its messages whose header stamp is
         within [reset stamp, reset stamp + duration].
+
+        Raises:
+            SuiteError: a refused request, or no progress for ``stall_limit`` [s] (the message
+                names the topics waited for and the sim time reached).
         """
         self.start_recording()
+        reset.run_duration = -1.0  # paused at the reset state: this method runs it
         response = self.reset(reset, resend=resend_reset)
         start_ns = _stamp_ns(response)
         end_ns = start_ns + round(duration * 1e9)
-        if not self.wait_for_sim_time(end_ns, timeout):
-            self.stop_recording()
-            raise SuiteError(
-                f"simulation did not reach t = {end_ns / 1e9:.3f} s within {timeout:.0f} s "
-                f"(sim time {self._clock_ns / 1e9:.3f} s)"
-            )
-        behind = self.wait_until_recorded(end_ns, timeout=2.0)
+        reached = start_ns
+        while True:
+            behind = self.wait_until_recorded(reached, stall_limit)
+            if behind:
+                self.stop_recording()
+                raise SuiteError(
+                    f"no progress for {stall_limit:.0f} s: waited for {behind} to reach "
+                    f"t = {reached / 1e9:.3f} s (sim time {self._clock_ns / 1e9:.3f} s)"
+                )
+            if reached >= end_ns:
+                break
+            reached = min(end_ns, reached + round(RUN_CHUNK * 1e9))
+            self.run_until(reached)
         raw = self.stop_recording()
-        if behind:
-            self.get_logger().warning(f"window incomplete on {behind} (no message up to its end)")
         window = ImpactWindow(start_ns, end_ns, {topic: [] for topic in RECORDED_TOPICS})
+        seen: set[tuple[str, int]] = set()
         for topic, data in raw:
             msg = deserialize_message(data, RECORDED_TOPICS[topic][1])
             stamp = _stamp_ns(msg)
-            if start_ns <= stamp <= end_ns:
+            # the first of a stamp: a stalled lockstep simulator sends its state again, and the
+            # controller answers it again (the simulator steps on the first answer)
+            if start_ns <= stamp <= end_ns and (topic, stamp) not in seen:
+                seen.add((topic, stamp))
                 window.messages[topic].append(RecordedMessage(topic, data, msg, stamp))
         for messages in window.messages.values():
             messages.sort(key=lambda m: m.stamp_ns)

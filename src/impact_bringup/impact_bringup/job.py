@@ -9,6 +9,7 @@ them, and whether the run finished. :mod:`impact_bringup.report` writes and prin
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -30,6 +31,7 @@ from impact_bringup.arm_scenario import (
 )
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, NodeDiedError, SuiteClient, SuiteError
+from impact_bringup.domain import lease_domain
 from impact_bringup.experiments import (
     ExperimentRunner,
     ImpactRun,
@@ -235,6 +237,19 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
     outcome = JobOutcome(config=config, run_dir=run_dir)
     recorder: McapRecorder | None = None
     runner: ExperimentRunner | None = None
+    # A graph of the job's own: a free private DDS domain unless ROS_DOMAIN_ID names one.
+    lease = lease_domain()
+    os.environ["ROS_DOMAIN_ID"] = str(lease.domain)
+    print(
+        f"ROS domain {lease.domain}"
+        + (
+            f" (private, free; join it with ROS_DOMAIN_ID={lease.domain}; set ROS_DOMAIN_ID "
+            "to choose one)"
+            if lease.chosen
+            else " (ROS_DOMAIN_ID)"
+        ),
+        flush=True,
+    )
     # SIGINT stays a KeyboardInterrupt in this thread: the job, not rclpy, decides how to stop.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     suite = Suite(run_dir / "logs", suite_overrides(config), env=default_env())
@@ -289,6 +304,7 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
             recorder.close()
         suite.stop()
         rclpy.try_shutdown()
+        lease.release()
     if runner is not None and not outcome.results:
         for run in runner.runs:
             outcome.results.setdefault(run.experiment, []).append(run)

@@ -61,7 +61,7 @@ class LockstepRun(Generic[Torque]):
         self.stalls = 0
         self._pending: Torque | None = None
         self._waiting_since = math.inf
-        self._reported = False
+        self._reported = 0
 
     # --- commands --------------------------------------------------------------------------
     def offer(self, tau: Torque) -> None:
@@ -81,7 +81,7 @@ class LockstepRun(Generic[Torque]):
     def new_state(self, step: int, now: float) -> None:
         """State ``step`` was published at wall time ``now`` [s]: its command is awaited."""
         self._pending = None
-        self._reported = False
+        self._reported = 0
         self._waiting_since = now if step < self.pause_step else math.inf
 
     # --- runs ------------------------------------------------------------------------------
@@ -100,12 +100,14 @@ class LockstepRun(Generic[Torque]):
 
     def stalled(self, now: float) -> float | None:
         """The wait [s] for the current state's command when it just passed the stall timeout
-        (counted once per state in :attr:`stalls`), else None. Paused is not a stall."""
+        or another timeout after the last report (counted once per state in :attr:`stalls`),
+        else None. Paused is not a stall."""
         waited = now - self._waiting_since
-        if self._pending is not None or self._reported or not waited > self.stall_timeout:
+        if self._pending is not None or not waited > self.stall_timeout * (1 + self._reported):
             return None
-        self._reported = True
-        self.stalls += 1
+        self._reported += 1
+        if self._reported == 1:
+            self.stalls += 1
         return waited
 
     def waiting(self, now: float) -> float:

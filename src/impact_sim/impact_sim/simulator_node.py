@@ -26,13 +26,19 @@ Modes:
   the latest command is held while its stamp is younger than ``command_timeout`` (sim time).
   ``realtime_priority`` > 0 puts the thread running the timer under SCHED_FIFO (opt-in).
 - ``lockstep``: state k is published, the first command stamped with state k triggers the
-  step k → k+1 — never anything else: a command is waited for however late, a wait longer than
-  ``lockstep_timeout`` (wall clock) is reported as a stall (a warning, ``stalls`` in
-  ContactState) and the wait goes on. The simulation runs on demand (:mod:`.lockstep`): paused
-  at start (unless ``start_run_duration`` > 0), for ``reset_run_duration`` (or the request's
-  ``run_duration``) after a reset, and as asked by ``/impact_sim/run`` (RunSimulation: a
-  number of steps, a sim duration, or up to a sim time); ContactState's ``paused`` marks the
-  state a run ends at. Paused, it publishes nothing and costs no CPU.
+  step k → k+1 — never anything else: a command is waited for however late. A wait longer
+  than ``lockstep_timeout`` (wall clock) is reported as a stall (a warning, ``stalls`` in
+  ContactState), the joint state is sent again (a lost command is asked for anew; recorders
+  see that state twice) and the wait goes on. The simulation runs on demand
+  (:mod:`.lockstep`): paused at start (unless ``start_run_duration`` > 0), for
+  ``reset_run_duration`` (or the request's ``run_duration``) after a reset, and as asked by
+  ``/impact_sim/run`` (RunSimulation: a number of steps, a sim duration, or up to a sim
+  time); ContactState's ``paused`` marks the state a run ends at. Paused, it publishes
+  nothing and costs no CPU.
+
+The command subscription is served by a thread of the node's own
+(:mod:`impact_common.hot_path`), every callback under the guard's lock: the lockstep
+hand-over is as fast, and its result the same, under any executor.
 
 Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
 ``tip_frame``): ``initial_position_deg`` then has the arm's n values (default: its nominal
@@ -330,11 +336,14 @@ class SimulatorNode(ViewerTopics, Node):
     def _on_lockstep_timer(self) -> None:
         waited = self._lockstep.stalled(time.monotonic())
         if waited is not None:
+            # ask again: a command lost on the way (best effort) is answered anew; a second
+            # answer to the same state changes nothing (the first one counts)
+            self._pub_joints.publish(self._msg_joints)
             self.get_logger().warning(
                 f"lockstep stalled at t = {self.stamp_ns * 1e-9:.6f} s: no command stamped with "
-                f"this state for {waited:.2f} s (stall {self._lockstep.stalls}); still waiting, "
-                "nothing is stepped without it (is the controller running, and does its QoS "
-                "match command_reliability?)"
+                f"this state for {waited:.2f} s (stall {self._lockstep.stalls}); the state was "
+                "sent again and the simulator waits, nothing is stepped without the command "
+                "(is the controller running, and does its QoS match command_reliability?)"
             )
 
     def _lockstep_step(self) -> None:

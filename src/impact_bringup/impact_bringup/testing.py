@@ -1,0 +1,275 @@
+"""Test your own code against the suite in pytest: a lockstep simulator and the planner in-process.
+
+Installed with the suite as a pytest plugin (entry point ``pytest11``: ``impact_suite``), so
+its fixtures need no import; ``pytest -p impact_bringup.testing`` or ``pytest_plugins =
+["impact_bringup.testing"]`` in a ``conftest.py`` load it explicitly. Fixtures:
+
+- ``impact_rig``: a factory of :class:`ImpactRig` — a private rclpy context with the
+  simulator (lockstep: it steps only on the command of each state, paused between impacts),
+  the planner, the suite's controller (or none: bring your own node), and a probe, all spun by
+  the executor you name; torn down after the test.
+
+A whole test of a controller, ours or yours::
+
+    def test_damping_reduces_the_impact(impact_rig):
+        rig = impact_rig(controller={"h1": 5.0, "activation": "always"})
+        plan = rig.plan(contact_point=(2.0, 0.0), wall_normal=(-1.0, 0.0), h1=5.0)
+        impact = rig.impact(plan.configuration.position, duration=0.3)
+        assert impact.timeout_steps == 0
+        assert impact.peak_penetration < 0.25e-3  # undamped: 0.668 mm
+
+For your own node: ``rig = impact_rig(controller=None)``, then ``rig.add(MyNode(context=
+rig.context))``; it must answer each ``/joint_states`` message with a ``/joint_commands``
+JointState stamped with that state's stamp.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from impact_common.background import Spinner, wait_for
+from impact_common.hot_loop import HotLoop
+from impact_common.hot_path import HotPath
+from impact_control.controller_node import ImpactControllerNode
+from impact_interfaces.msg import ContactState
+from impact_interfaces.srv import PlanImpact, ResetSimulation
+from impact_planner.planner_node import ImpactPlannerNode
+from impact_sim.simulator_node import SimulatorNode
+
+#: Executors by name: ``single_threaded``, ``hot_loop`` (the suite's own), ``multi_threaded``
+#: (rclpy's, its default threads) or ``multi_threaded:N`` (N threads).
+EXECUTOR_NAMES = ("single_threaded", "hot_loop", "multi_threaded")
+#: Wall seconds a rig waits for an answer or a run before it fails the test.
+TIMEOUT = 60.0
+_RECORD_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def make_executor(name: str, context: Context) -> Executor:
+    """The executor ``name`` names (see :data:`EXECUTOR_NAMES`).
+
+    Raises:
+        ValueError: an unknown name.
+    """
+    kind, _, threads = name.partition(":")
+    if kind == "single_threaded" and not threads:
+        return SingleThreadedExecutor(context=context)
+    if kind == "hot_loop" and not threads:
+        return HotLoop(context=context)
+    if kind == "multi_threaded":
+        with warnings.catch_warnings():  # one thread is a case to test, not a mistake here
+            warnings.simplefilter("ignore", UserWarning)
+            return MultiThreadedExecutor(
+                num_threads=int(threads) if threads else None, context=context
+            )
+    raise ValueError(
+        f"executor must be one of {EXECUTOR_NAMES} (or multi_threaded:N), got {name!r}"
+    )
+
+
+def _ns(stamp: Any) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+@dataclass
+class Impact:
+    """One impact: the contact states from the reset on and what they say.
+
+    Attributes:
+        contacts: every ContactState from the reset state to the end of the run, by stamp.
+        peak_penetration: the deepest penetration within any step [m].
+        peak_force: the largest wall force within any step [N].
+        timeout_steps: steps taken with zero torque for want of a command (lockstep: 0).
+        stalls: waits for a command longer than the simulator's lockstep_timeout.
+        wall_time: wall seconds from the reset call to the last state [s].
+    """
+
+    contacts: list[ContactState]
+    peak_penetration: float
+    peak_force: float
+    timeout_steps: int
+    stalls: int
+    wall_time: float
+
+
+class _Probe(Node):
+    """Calls the planner and the reset; records /impact_sim/contact on a thread of its own (so
+    that any executor keeps up with a lockstep run)."""
+
+    def __init__(self, context: Context) -> None:
+        super().__init__("impact_rig_probe", context=context)
+        self.contacts: list[ContactState] = []
+        self._hot_path = HotPath(self)
+        self._hot_path.subscribe(
+            ContactState, "/impact_sim/contact", self.contacts.append, _RECORD_QOS
+        )
+        self.plan_client = self.create_client(PlanImpact, "/plan_impact")
+        self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
+        self._hot_path.start()
+
+    def destroy_node(self) -> None:
+        self._hot_path.stop()
+        super().destroy_node()
+
+
+class ImpactRig:
+    """The simulator (lockstep), the planner and optionally the suite's controller, in-process.
+
+    Args:
+        executor: an executor name (:func:`make_executor`).
+        controller: the suite controller's parameters (``{}``: its defaults), or None for no
+            controller (add your own with :meth:`add`).
+        simulator: simulator parameters beyond the rig's (``mode`` is always lockstep).
+        robot: the arm of every node (``paper_3r``, ``planar_4r``, ``panda``).
+    """
+
+    def __init__(
+        self,
+        executor: str = "single_threaded",
+        *,
+        controller: dict[str, Any] | None = None,
+        simulator: dict[str, Any] | None = None,
+        robot: str = "paper_3r",
+    ) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self._nodes: list[Node] = []
+        self._stack = contextlib.ExitStack()
+        try:
+            arm = [Parameter("robot", value=robot)]
+            sim = {"lockstep_timeout": 0.2, **(simulator or {}), "mode": "lockstep"}
+            self.simulator = SimulatorNode(
+                context=self.context,
+                parameter_overrides=arm + [Parameter(k, value=v) for k, v in sim.items()],
+            )
+            self.planner = ImpactPlannerNode(context=self.context, parameter_overrides=arm)
+            self.controller = (
+                None
+                if controller is None
+                else ImpactControllerNode(
+                    context=self.context,
+                    parameter_overrides=arm
+                    + [Parameter(k, value=v) for k, v in controller.items()],
+                )
+            )
+            self.probe = _Probe(self.context)
+            self.executor = make_executor(executor, self.context)
+            for node in (self.simulator, self.planner, self.controller, self.probe):
+                if node is not None:
+                    self.add(node)
+            self._stack.enter_context(Spinner(self.executor))
+            for client in (self.probe.plan_client, self.probe.reset_client):
+                if not wait_for(client.service_is_ready, TIMEOUT):
+                    raise TimeoutError(f"{client.srv_name} never matched")
+        except BaseException:
+            self.close()
+            raise
+
+    def add(self, node: Node) -> Node:
+        """Spin ``node`` (built with ``context=rig.context``) with the rig; destroyed with it."""
+        self._nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def _call(self, client: Any, request: Any) -> Any:
+        future = client.call_async(request)
+        if not wait_for(future.done, TIMEOUT, period=0.001):
+            raise TimeoutError(f"{client.srv_name}: no answer within {TIMEOUT:.0f} s")
+        return future.result()
+
+    def plan(
+        self,
+        contact_point: Sequence[float],
+        wall_normal: Sequence[float],
+        criterion: str = "",
+        **fields: float,
+    ) -> PlanImpact.Response:
+        """Call /plan_impact (fields: ``h1``, ``h2``, ``approach_speed``, ...).
+
+        Raises:
+            AssertionError: the planner refused (its message says why).
+        """
+        request = PlanImpact.Request(criterion=criterion, **fields)
+        for vector, values in (
+            (request.contact_point, contact_point),
+            (request.wall_normal, wall_normal),
+        ):
+            for axis, value in zip("xyz", values, strict=False):
+                setattr(vector, axis, float(value))
+        response = self._call(self.probe.plan_client, request)
+        assert response.success, response.message
+        return response
+
+    def impact(
+        self, position: Sequence[float], duration: float, approach_speed: float = 0.1
+    ) -> Impact:
+        """Reset the simulator at ``position`` [rad] with the net-only approach at
+        ``approach_speed`` [m/s], run ``duration`` [s] of sim time, return the impact.
+
+        Raises:
+            AssertionError: the reset was refused.
+            TimeoutError: the run did not end within :data:`TIMEOUT` wall seconds.
+        """
+        request = ResetSimulation.Request(approach_speed=float(approach_speed))
+        request.state.position = [float(v) for v in position]
+        request.run_duration = float(duration)
+        started = time.monotonic()
+        response = self._call(self.probe.reset_client, request)
+        assert response.success, response.message
+        start = _ns(response.header.stamp)
+        end = start + round(duration * 1e9)
+        contacts = self.probe.contacts
+        if not wait_for(
+            lambda: bool(contacts) and _ns(contacts[-1].header.stamp) >= end, TIMEOUT, 0.001
+        ):
+            raise TimeoutError(f"the run did not reach t = {end * 1e-9:.3f} s in {TIMEOUT:.0f} s")
+        wall_time = time.monotonic() - started
+        window = [c for c in list(contacts) if start <= _ns(c.header.stamp) <= end]
+        first, last = window[0], window[-1]
+        return Impact(
+            contacts=window,
+            peak_penetration=max(c.peak_penetration for c in window),
+            peak_force=max(c.peak_force for c in window),
+            timeout_steps=last.timeout_steps - first.timeout_steps,
+            stalls=last.stalls - first.stalls,
+            wall_time=wall_time,
+        )
+
+    def close(self) -> None:
+        """Stop spinning, destroy every node, shut the context down."""
+        self._stack.close()
+        executor = getattr(self, "executor", None)
+        if executor is not None:
+            executor.shutdown()
+        for node in reversed(self._nodes):
+            node.destroy_node()
+        self._nodes.clear()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def impact_rig() -> Iterator[Callable[..., ImpactRig]]:
+    """A factory of :class:`ImpactRig` (same arguments); every rig made is closed after the
+    test."""
+    made: list[ImpactRig] = []
+
+    def make(*args: Any, **kwargs: Any) -> ImpactRig:
+        rig = ImpactRig(*args, **kwargs)
+        made.append(rig)
+        return rig
+
+    yield make
+    for rig in made:
+        rig.close()
