@@ -14,6 +14,17 @@ from collections.abc import Callable, Iterator
 import pytest
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random().randint(1, 100)))
+
+# Property tests draw the same examples on every run (CI included): a failure repeats.
+# HYPOTHESIS_PROFILE=random draws afresh (with the example database off as well).
+try:
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("derandomized", derandomize=True, database=None)
+    _hypothesis_settings.register_profile("random", database=None)
+    _hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "derandomized"))
+except ImportError:  # hypothesis is in the lock; a bare environment still collects
+    pass
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 

@@ -19,7 +19,9 @@ impact_sim:
     command_reliability: best_effort             # /joint_commands QoS: reliable | best_effort
     real_time_factor: 1.0                        # realtime: sim seconds per wall second
     command_timeout: 0.005                       # [s sim time] realtime: older command -> zero torque
-    lockstep_timeout: 0.05                       # [s wall] lockstep: no command -> step with zero torque
+    lockstep_timeout: 1.0                        # [s wall] lockstep: a longer wait for a command is a stall (reported, state re-sent; never a zero-torque step)
+    start_run_duration: 0.0                      # [s sim] lockstep: run this long from the start, then pause (0: paused)
+    reset_run_duration: 1.0                      # [s sim] lockstep: run this long after a reset without run_duration
     max_penetration: 0.05                        # [m] divergence guard
     max_joint_speed: 0.0                         # [rad/s] faster resets are refused; 0: the URDF's limits
     urdf_path: ""                                # empty: the installed config/arm.urdf

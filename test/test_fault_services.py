@@ -215,8 +215,9 @@ def break_plan(fault: tuple) -> PlanImpact.Request:
 @given(fault=PLAN_FAULTS)
 def test_bad_plan_is_refused_and_changes_nothing(services: Services, fault: tuple) -> None:
     kind, _, value = fault
-    if kind == "criterion" and value in CRITERIA:
-        return  # hypothesis found a valid criterion
+    # a ROS string ends at its first NUL on the way (C strings): what the planner reads
+    if kind == "criterion" and value.split("\x00")[0] in (*CRITERIA, ""):
+        return  # hypothesis found a valid criterion ("": the default one)
     params = [p.value for p in services.planner.get_parameters(["kd", "h1", "approach_speed"])]
     response = services.call(services.plan_client, break_plan(fault))
     assert not response.success, (fault, response.message)

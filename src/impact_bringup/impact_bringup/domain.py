@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-#: Domains the job may take (above the small numbers people configure by hand; 232 is the
-#: largest whose RTPS ports fit in 16 bits).
-PRIVATE_DOMAINS = range(101, 233)
+#: Domains the job may take: above the small numbers people configure by hand, up to 101, the
+#: largest whose ports stay below Linux's ephemeral range (ROS 2's "domain ID" guidance).
+PRIVATE_DOMAINS = range(30, 102)
 
 
 def participant_port(domain: int) -> int:
