@@ -34,7 +34,7 @@ from pathlib import Path
 
 from bench_common import row, table
 from system_children import bare_main, echo_main, observer_main
-from system_measure import in_process_lockstep, main_job, node_loop, resident_memory, round_trips
+from system_measure import idle_lockstep_pair, in_process_lockstep, main_job, node_loop, resident_memory, round_trips
 from system_procs import isolate, remap, self_process
 
 
@@ -50,7 +50,27 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
     observed = node_loop("lockstep", loop_time, observed=True)
     hot = in_process_lockstep(in_process_time, hot_loop=True)
     single = in_process_lockstep(in_process_time, hot_loop=False)
+    multi = in_process_lockstep(in_process_time, hot_loop="multi_threaded")
+    idle = idle_lockstep_pair(loop_time)
     return [
+        row(
+            "lockstep pair left alone (paused): CPU of simulator + controller",
+            idle["cpu_sim_pct"] + idle["cpu_ctrl_pct"],
+            "% core",
+            "simulator / controller",
+            f"{idle['cpu_sim_pct']:.1f} / {idle['cpu_ctrl_pct']:.1f}",
+            "< 5",
+            idle["cpu_sim_pct"] + idle["cpu_ctrl_pct"] < 5.0,
+        ),
+        row(
+            "lockstep in one process under MultiThreadedExecutor(4): steps per second",
+            multi["steps_per_s"],
+            "1/s",
+            "same nodes under rclpy's SingleThreadedExecutor",
+            single["steps_per_s"],
+            "informative (the hot paths are the nodes' own threads)",
+            True,
+        ),
         row(
             "lockstep across processes: simulated steps per wall second",
             unobserved["steps_per_s"],

@@ -196,7 +196,10 @@ def node_loop(mode: str, duration: float, observed: bool = False) -> dict:
         }
 
     controller = NodeProcess("impact_control", "impact_controller", ["-p", "activation:=always"])
-    sim = NodeProcess("impact_sim", "simulator", ["-p", f"mode:={mode}"])
+    # lockstep runs on demand: here it runs on from the start (the loop is what is measured)
+    sim = NodeProcess(
+        "impact_sim", "simulator", ["-p", f"mode:={mode}", "-p", "start_run_duration:=1e4"]
+    )
     observer = self_process("--observe") if observed else None
     procs: dict = {}
     try:
@@ -232,13 +235,37 @@ def node_loop(mode: str, duration: float, observed: bool = False) -> dict:
     }
 
 
-def in_process_lockstep(duration: float, hot_loop: bool) -> dict:
+def idle_lockstep_pair(duration: float) -> dict:
+    """A lockstep simulator and a controller process left alone (paused: no reset, no run).
+
+    Returns:
+        cpu_sim_pct, cpu_ctrl_pct [% of one core] over ``duration`` [s] after start-up.
+    """
+    from impact_common.processes import NodeProcess
+
+    controller = NodeProcess("impact_control", "impact_controller")
+    sim = NodeProcess("impact_sim", "simulator", ["-p", "mode:=lockstep"])
+    try:
+        controller.start()
+        sim.start()
+        time.sleep(8.0)  # imports, model loading, discovery
+        procs = {"sim": sim.process.pid, "ctrl": controller.process.pid}
+        cpu0 = {k: cpu_s(pid) for k, pid in procs.items()}
+        time.sleep(duration)
+        cpu = {k: 100.0 * (cpu_s(pid) - cpu0[k]) / duration for k, pid in procs.items()}
+    finally:
+        sim.stop()
+        controller.stop()
+    return {"cpu_sim_pct": cpu["sim"], "cpu_ctrl_pct": cpu["ctrl"]}
+
+
+def in_process_lockstep(duration: float, hot_loop: bool | str) -> dict:
     """Simulator and controller nodes in one process and one executor, lockstep.
 
     Args:
         duration: measured wall time [s].
-        hot_loop: the nodes' :class:`impact_common.hot_loop.HotLoop`; else rclpy's
-            SingleThreadedExecutor.
+        hot_loop: the nodes' :class:`impact_common.hot_loop.HotLoop`; ``"multi_threaded"``:
+            rclpy's MultiThreadedExecutor with 4 threads; else its SingleThreadedExecutor.
 
     Returns:
         steps_per_s [1/s], cpu_us_per_step (this process's CPU time per step [µs]).
@@ -257,7 +284,12 @@ def in_process_lockstep(duration: float, hot_loop: bool) -> dict:
             Parameter("start_run_duration", value=1e4),
         ]
     )
-    executor = HotLoop() if hot_loop else SingleThreadedExecutor()
+    if hot_loop == "multi_threaded":
+        from rclpy.executors import MultiThreadedExecutor
+
+        executor = MultiThreadedExecutor(num_threads=4)
+    else:
+        executor = HotLoop() if hot_loop else SingleThreadedExecutor()
     executor.add_node(controller)
     executor.add_node(sim)
     try:

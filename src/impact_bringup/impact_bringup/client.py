@@ -333,12 +333,16 @@ class SuiteClient(Node):
         stall_limit: float = STALL_LIMIT,
         *,
         resend_reset: bool = False,
+        complete: bool = True,
     ) -> ImpactWindow:
         """Reset the simulator (paused) and record ``duration`` [s] of sim time from the reset,
         run in chunks of :data:`RUN_CHUNK` as the recorder keeps up.
 
         Returns the decoded window: for each recorded topic, its messages whose header stamp is
         within [reset stamp, reset stamp + duration].
+
+        With ``complete=False`` (the warm-up, while discovery may still drop messages) a
+        stall ends the window with what was recorded, and a warning.
 
         Raises:
             SuiteError: a refused request, or no progress for ``stall_limit`` [s] (the message
@@ -350,18 +354,21 @@ class SuiteClient(Node):
         start_ns = _stamp_ns(response)
         end_ns = start_ns + round(duration * 1e9)
         reached = start_ns
-        while True:
-            behind = self.wait_until_recorded(reached, stall_limit)
-            if behind:
-                self.stop_recording()
-                raise SuiteError(
-                    f"no progress for {stall_limit:.0f} s: waited for {behind} to reach "
-                    f"t = {reached / 1e9:.3f} s (sim time {self._clock_ns / 1e9:.3f} s)"
-                )
-            if reached >= end_ns:
-                break
+        while reached < end_ns:
             reached = min(end_ns, reached + round(RUN_CHUNK * 1e9))
             self.run_until(reached)
+            behind = self.wait_until_recorded(reached, stall_limit)
+            if not behind:
+                continue
+            what = (
+                f"no progress for {stall_limit:.0f} s: waited for {behind} to reach "
+                f"t = {reached / 1e9:.3f} s (sim time {self._clock_ns / 1e9:.3f} s)"
+            )
+            if complete:
+                self.stop_recording()
+                raise SuiteError(what)
+            self.get_logger().warning(f"window incomplete: {what}")
+            break
         raw = self.stop_recording()
         window = ImpactWindow(start_ns, end_ns, {topic: [] for topic in RECORDED_TOPICS})
         seen: set[tuple[str, int]] = set()

@@ -215,7 +215,9 @@ class ExperimentRunner:
         if self.why_not(q) is not None:  # another wall: warm up where an impact happens
             q = np.asarray(self.client.plan(self.plan_request()).configuration.position)
         for attempt in range(1, attempts + 1):
-            window = self.client.record_impact(self.reset_request(q), 0.02, resend_reset=True)
+            window = self.client.record_impact(
+                self.reset_request(q), 0.02, 2.0, resend_reset=True, complete=False
+            )
             states = window.messages["/impact_controller/state"]
             contact = window.messages["/impact_sim/contact"]
             timeouts = (
