@@ -51,11 +51,24 @@ fi
 # shellcheck source=scripts/env.sh
 source "$ROOT/scripts/env.sh" --no-install
 
+# tf2_msgs: a sourced system ROS 2 has it; src/tf2_msgs (TFMessage only) is built where none does.
+skip=()
+if [ "$system_ros" = 1 ]; then
+  IFS=: read -r -a _prefixes <<< "${AMENT_PREFIX_PATH:-}"
+  for _prefix in "${_prefixes[@]}"; do
+    case "$_prefix" in "$ROOT"/*) continue ;; esac
+    if [ -f "$_prefix/share/tf2_msgs/package.xml" ]; then
+      skip=(--packages-skip tf2_msgs)
+      break
+    fi
+  done
+fi
+
 src_stamp=$( { find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum; cat "$VENV/.impact-lock-stamp"; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$IMPACT_INSTALL/setup.bash" ] || [ "$(cat "$IMPACT_INSTALL/.impact-src-stamp" 2>/dev/null)" != "$src_stamp" ]; then
   start=$(date +%s)
   log "colcon build (Python $IMPACT_PYVER)"
-  if ! colcon --log-base "$IMPACT_LOG" build --base-paths src \
+  if ! colcon --log-base "$IMPACT_LOG" build --base-paths src "${skip[@]}" \
         --build-base "$IMPACT_BUILD" --install-base "$IMPACT_INSTALL" \
         --event-handlers console_cohesion- summary- \
         --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$IMPACT_LOG/colcon-build.out" 2>&1; then
