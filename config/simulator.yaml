@@ -25,6 +25,7 @@ impact_sim:
     urdf_path: ""                                # empty: the installed config/arm.urdf
     realtime_priority: 0                         # realtime: SCHED_FIFO priority 1..99 of the timer thread (0: normal)
     rate_report_period: 5.0                      # [s wall] realtime: how often the achieved rate is logged
+    tf_rate: 50.0                                # [Hz wall] /tf of every moving URDF joint for viewers; 0: off
     marker_rate: 50.0                            # [Hz wall] /impact_sim/markers for viewers; 0: off
     marker_force_scale: 0.01                     # [m/N] length of the wall-force arrow per newton
     marker_path_length: 100                      # tip positions kept for the drawn path

@@ -6,8 +6,10 @@ rows, one per ``visualization_msgs/Marker``; :mod:`impact_sim.scene_msgs` conver
 simulator publishes them live from a timer (``/impact_sim/markers``) and the main job writes the
 same scene into its recording, so what Foxglove or RViz show is computed once, here.
 
-Conventions: frame ``world``, metres; the arm moves in the x-y plane; n is the wall's outward
-normal (toward the arm), the wall's force on the tip is f n with f ≥ 0 [N].
+Conventions: frame ``world``, metres; any arm: vectors are world x, y, z (a planar arm's x, y
+get z = 0; :func:`world_vector` places task-space values on their world axes); n is the wall's
+outward normal (toward the arm), the wall's force on the tip is f n with f ≥ 0 [N]. The wall is
+drawn as a slab whose arm-side face is the wall's plane.
 """
 
 from __future__ import annotations
@@ -71,8 +73,9 @@ class SceneStyle:
         link_width: line width of the links [m].
         joint_diameter: sphere diameter at each joint [m].
         wall_thickness: depth of the wall slab behind its surface [m].
-        wall_height: extent of the wall along the surface, in the arm's plane [m].
-        wall_depth: extent of the wall out of the arm's plane (z) [m].
+        wall_height: extent of the wall along the surface, in the arm's plane (a spatial
+            arm's wall: along both directions of its plane) [m].
+        wall_depth: extent of a planar arm's wall out of the arm's plane (z) [m].
         path_width: line width of the tip's path [m].
         text_height: height of the label's letters [m].
     """
@@ -91,9 +94,33 @@ def _vec3(p: Sequence[float]) -> Vec3:
     return (float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0)
 
 
-def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a rotation by ``yaw`` [rad] about z."""
-    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+def world_vector(values: Sequence[float], axes: Sequence[int] = (0, 1, 2)) -> Vec3:
+    """A task-space vector as world (x, y, z): ``values[i]`` on world axis ``axes[i]``, 0 elsewhere.
+
+    Args:
+        values: m task-space components (m = len(axes)).
+        axes: the world axis (0 = x, 1 = y, 2 = z) of each component (an arm's ``task_axes``).
+    """
+    if len(values) != len(axes):
+        raise ValueError(f"{len(values)} values for {len(axes)} task axes")
+    out = [0.0, 0.0, 0.0]
+    for axis, v in zip(axes, values, strict=True):
+        out[axis] = float(v)
+    return (out[0], out[1], out[2])
+
+
+def x_to_quaternion(direction: np.ndarray) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of the shortest rotation taking the x axis onto ``direction``.
+
+    ``direction`` is a unit 3-vector. For a direction in the x-y plane this is the rotation
+    about z by its angle, (0, 0, sin(a/2), cos(a/2)); for −x it is the half turn about z.
+    """
+    x, y, z = (float(v) for v in direction)
+    w = 1.0 + x  # q ∝ (x̂ × d, 1 + x̂·d)
+    if w < 1e-12:
+        return (0.0, 0.0, 1.0, 0.0)
+    norm = math.sqrt(z * z + y * y + w * w)
+    return (0.0, -z / norm, y / norm, w / norm)
 
 
 def impact_scene(
@@ -112,11 +139,15 @@ def impact_scene(
     Args:
         points: (k + 1) × 2 or 3 positions [m]: each joint's origin, base first, then the tip
             (:meth:`impact_dynamics.ArmModel.link_points`).
-        wall_point: a point of the wall's surface (x, y) [m].
-        wall_normal: the wall's outward normal n (x, y), toward the arm (normalised here).
-        force: the wall's force on the tip (x, y) [N] (f n; zero out of contact).
+        wall_point: a point of the wall's surface (x, y[, z]) [m].
+        wall_normal: the wall's outward normal n (x, y[, z]), toward the arm (normalised here).
+        force: the wall's force on the tip (x, y[, z]) [N] (f n; zero out of contact).
         penetration: x = (p_wall − p_tip)·n [m], > 0 inside the wall.
         path: earlier tip positions (x, y[, z]) [m], oldest first.
+
+    Two-component vectors are a planar arm's x, y (z = 0), and its wall is ``wall_height``
+    along the surface and ``wall_depth`` out of the plane; a three-component normal draws a
+    square of ``wall_height``.
         time: sim time [s] shown in the label, if given.
         style: sizes; :class:`SceneStyle` defaults when None.
 
@@ -131,8 +162,9 @@ def impact_scene(
     pts = [_vec3(p) for p in np.asarray(points, dtype=float)]
     if len(pts) < 2:
         raise ValueError(f"need at least a base and a tip, got {len(pts)} points")
-    n = np.asarray(wall_normal, dtype=float)[:2]
-    norm = float(np.hypot(*n))
+    spatial = len(wall_normal) > 2
+    n = np.array(_vec3(wall_normal))
+    norm = float(np.linalg.norm(n))
     if not norm > 0.0:
         raise ValueError(f"wall normal must be non-zero, got {list(wall_normal)}")
     n = n / norm
@@ -152,21 +184,25 @@ def impact_scene(
         ),
     ]
     # The slab's x axis is along n; its centre sits half a thickness behind the surface.
-    centre = np.asarray(wall_point, dtype=float)[:2] - 0.5 * style.wall_thickness * n
+    centre = np.array(_vec3(wall_point)) - 0.5 * style.wall_thickness * n
     markers.append(
         MarkerSpec(
             "wall",
             0,
             "cube",
-            position=(float(centre[0]), float(centre[1]), 0.0),
-            orientation=yaw_quaternion(math.atan2(n[1], n[0])),
-            scale=(style.wall_thickness, style.wall_height, style.wall_depth),
+            position=_vec3(centre),
+            orientation=x_to_quaternion(n),
+            scale=(
+                style.wall_thickness,
+                style.wall_height,
+                style.wall_height if spatial else style.wall_depth,
+            ),
             color=WALL_COLOR,
         )
     )
-    fx, fy = (float(force[0]), float(force[1]))
-    magnitude = math.hypot(fx, fy)
-    head = (tip[0] + style.force_scale * fx, tip[1] + style.force_scale * fy, tip[2])
+    f = np.array(_vec3(force))
+    magnitude = float(np.linalg.norm(f))
+    head = _vec3(np.array(tip) + style.force_scale * f)
     markers.append(
         MarkerSpec(
             "force",
@@ -205,7 +241,7 @@ def impact_scene(
             "label",
             0,
             "text_view_facing",
-            position=(tip[0] + 0.3 * n[0], tip[1] + 0.3 * n[1], tip[2] + 0.25),
+            position=_vec3(np.array(tip) + 0.3 * n + (0.0, 0.0, 0.25)),
             scale=(0.0, 0.0, style.text_height),
             color=TEXT_COLOR,
             text=label,

@@ -143,6 +143,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         checks=(between(0.0, 1000.0),),
     ),
     ParamSpec(
+        "tf_rate",
+        50.0,
+        "rate of /tf, every moving URDF joint's transform [Hz, wall clock]; 0: no /tf "
+        "(/tf_static is published once regardless)",
+        checks=(between(0.0, 1000.0),),
+    ),
+    ParamSpec(
         "marker_force_scale",
         0.01,
         "length of the force arrow per newton of wall force [m/N]",

@@ -10,7 +10,8 @@ from builtin_interfaces.msg import Time
 from visualization_msgs.msg import Marker
 
 from impact_dynamics import ArmModel
-from impact_sim.scene import SceneStyle, impact_scene
+from impact_dynamics.robots import ROBOTS, load_robot
+from impact_sim.scene import SceneStyle, impact_scene, world_vector, x_to_quaternion
 from impact_sim.scene_msgs import MarkerArrayBuilder, to_marker_array
 
 LINKS = (1.0, 1.0, 1.0)  # Table 1: two 1 m links, then 0.92 m + the 0.08 m end effector
@@ -101,3 +102,54 @@ def test_builder_gives_the_same_messages_as_fresh_conversion():
         force = next(m for m in built.markers if m.ns == "force")
         assert force.action == (Marker.DELETE if f == 0.0 else Marker.ADD)
         assert all(m.header.frame_id == "world" for m in built.markers)
+
+
+def test_x_to_quaternion_takes_x_onto_any_direction():
+    rng = np.random.default_rng(24)
+    axes = [(1.0, 0, 0), (-1.0, 0, 0), (0, 0, 1.0), (0, 0, -1.0)]
+    directions = [*rng.normal(size=(20, 3)), *axes]
+    for d in directions:
+        d = np.asarray(d) / np.linalg.norm(d)
+        q = x_to_quaternion(d)
+        assert math.isclose(float(np.linalg.norm(q)), 1.0, rel_tol=1e-12)
+        np.testing.assert_allclose(rotate(q, np.array([1.0, 0, 0])), d, atol=1e-12)
+    # in the x-y plane: the yaw about z by the direction's angle, as planar arms were drawn
+    a = 2.2
+    np.testing.assert_allclose(
+        x_to_quaternion(np.array([math.cos(a), math.sin(a), 0.0])),
+        (0.0, 0.0, math.sin(a / 2), math.cos(a / 2)),
+        atol=1e-12,
+    )
+
+
+def test_world_vector_places_task_axes():
+    assert world_vector((1.0, 2.0), (0, 1)) == (1.0, 2.0, 0.0)
+    assert world_vector((1.0, 2.0), (0, 2)) == (1.0, 0.0, 2.0)
+    assert world_vector((1.0, 2.0, 3.0)) == (1.0, 2.0, 3.0)
+    with pytest.raises(ValueError, match="task axes"):
+        world_vector((1.0, 2.0), (0, 1, 2))
+
+
+def test_a_spatial_arms_scene_is_drawn_in_3d():
+    robot = load_robot("panda").arm
+    pts = robot.link_points(np.array(ROBOTS["panda"].nominal_q))
+    assert pts.shape == (robot.n + 1, 3) and np.ptp(pts[:, 2]) > 0.1  # not in a plane
+    normal = (0.0, 0.6, 0.8)  # an oblique wall
+    point = tuple(pts[-1] - 1e-3 * np.array(normal))
+    force = (0.0, 12.0, 16.0)  # 20 N along n
+    path = [tuple(pts[-1] + (0.0, 0.0, 0.01)), tuple(pts[-1])]
+    style = SceneStyle(force_scale=0.01)
+    markers = by_ns(impact_scene(pts, point, normal, force, 1e-3, path, style=style))
+    links = np.array(markers["links"].points)
+    np.testing.assert_allclose(links[1::2], pts[1:])
+    wall = markers["wall"]
+    n = np.array(normal)
+    np.testing.assert_allclose(rotate(wall.orientation, np.array([1.0, 0, 0])), n, atol=1e-12)
+    face = np.array(wall.position) + 0.5 * wall.scale[0] * n
+    np.testing.assert_allclose(face, point, atol=1e-12)
+    assert wall.scale[1] == wall.scale[2] == style.wall_height  # a square plane
+    tail, head = (np.array(v) for v in markers["force"].points)
+    np.testing.assert_allclose(tail, pts[-1])
+    np.testing.assert_allclose(head - tail, 0.01 * np.array(force), atol=1e-12)
+    np.testing.assert_allclose(np.array(markers["path"].points), path)
+    assert markers["label"].text.startswith("penetration 1.000 mm\nforce 20.0 N")
