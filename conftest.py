@@ -100,3 +100,50 @@ def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
 def lockstep_rig() -> Callable[[Callable[[object], object]], contextlib.AbstractContextManager]:
     """Factory of in-process lockstep loops (see :func:`_lockstep_rig`)."""
     return _lockstep_rig
+
+
+FOXGLOVE_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "test", "foxglove")
+
+
+@pytest.fixture(scope="session")
+def foxglove_read() -> Callable[..., tuple[list, dict]]:
+    """Read an MCAP with Foxglove's own readers (``test/foxglove/read_mcap.mjs`` under node).
+
+    Returns a function ``read(path, topics) -> (messages, counts)``: ``messages`` the decoded
+    messages of ``topics`` as ``(topic, log_time, msg)`` with attribute access (like
+    mcap_ros2's), ``counts`` the messages per topic of the whole file, every one decoded. The
+    npm packages are installed once from ``test/foxglove/package-lock.json`` (``npm ci``);
+    the tests that use this are skipped where node, npm or the registry are not available.
+    """
+    import json
+    import shutil
+    import subprocess
+    from types import SimpleNamespace
+
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.skip("node/npm not found: Foxglove's readers not checked")
+    if not os.path.isdir(os.path.join(FOXGLOVE_DIR, "node_modules", "@mcap", "core")):
+        proc = subprocess.run(
+            [npm, "ci", "--no-audit", "--no-fund", "--prefix", FOXGLOVE_DIR],
+            capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        if proc.returncode != 0:
+            pytest.skip(f"npm ci failed, Foxglove's readers not checked: {proc.stderr[-500:]}")
+
+    def read(path: object, topics: tuple[str, ...] = ()) -> tuple[list, dict]:
+        proc = subprocess.run(
+            [node, os.path.join(FOXGLOVE_DIR, "read_mcap.mjs"), str(path), ",".join(topics)],
+            capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        lines = proc.stdout.splitlines()
+        assert proc.returncode == 0 and lines, proc.stderr[-3000:] + proc.stdout[-3000:]
+        summary = json.loads(lines[-1])
+        assert summary["errors"] == []
+        messages = []
+        for line in lines[:-1]:
+            row = json.loads(line, object_hook=lambda d: SimpleNamespace(**d))
+            messages.append((row.topic, row.log_time, row.msg))
+        return messages, summary["counts"]
+
+    return read

@@ -3,7 +3,9 @@
 Runs ``python -m impact_bringup.main`` (the code path of ``make run``) with a few impacts, then
 reads the MCAP back through the mcap_ros2 decoder and checks it against the CSVs, the figures
 and summary.json. A second test interrupts a run with SIGINT and checks that what was recorded
-is readable and the folder is marked incomplete.
+is readable and the folder is marked incomplete. For each robot (paper arm, planar 4R, Panda)
+the recording is also decoded with Foxglove's own readers, and its /tf, composed by a tf
+consumer of our own, puts the tip frame where /impact_sim/contact says the tip is.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import signal
 import subprocess
 import sys
 import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +29,10 @@ from PIL import Image
 from visualization_msgs.msg import Marker
 
 from impact_common.testing import domain_env
+from impact_common.tf_consumer import TfTree
 from impact_dynamics import ArmModel
 from impact_dynamics.arm import default_urdf_path
+from impact_dynamics.robots import load_robot
 
 TOPICS = {
     "/joint_states",
@@ -36,12 +41,53 @@ TOPICS = {
     "/joint_commands",
     "/impact_controller/state",
 }
-SCENE_TOPICS = {"/robot_description", "/impact_sim/markers"}
+SCENE_TOPICS = {"/robot_description", "/tf_static", "/tf", "/impact_sim/markers"}
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _job(output: Path, *args: str) -> list[str]:
     return [sys.executable, "-m", "impact_bringup.main", "--output", str(output), *args]
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def assert_tf_gives_the_contact_tip(messages: list, robot: str) -> tuple[int, float]:
+    """Every recorded /tf, composed with the /tf_static before it, puts the robot's tip frame
+    on the tip of the /impact_sim/contact of the same stamp (< 1e-9 m); returns (checked /tf
+    messages, worst distance [m]).
+
+    ``messages``: (topic, log time [ns], msg) in log-time order, from either decoder.
+    """
+    arm = load_robot(robot).arm
+    tip_frame = arm.model.frames[arm.tip_frame_id].name
+    joints = {(j.find("parent").get("link"), j.find("child").get("link")): j.get("type")
+              for j in ET.parse(arm.urdf_path).getroot().iter("joint")}  # fmt: skip
+    fixed = {pair for pair, kind in joints.items() if kind == "fixed"}
+    contact = {t: m for topic, t, m in messages if topic == "/impact_sim/contact"}
+    tree, checked, worst, statics = TfTree(), 0, 0.0, 0
+    for topic, t, m in messages:
+        if topic == "/tf_static":
+            assert {(x.header.frame_id, x.child_frame_id) for x in m.transforms} == fixed
+            tree.add(m.transforms)
+            statics += 1
+        elif topic == "/tf":
+            assert statics, "a /tf before any /tf_static"
+            pairs = {(x.header.frame_id, x.child_frame_id) for x in m.transforms}
+            assert pairs == set(joints) - fixed and len(m.transforms) == arm.n  # every moving link
+            assert all(_ns(x.header.stamp) == t for x in m.transforms)
+            tree.add(m.transforms)
+            _R, tip = tree.pose(tip_frame)
+            c = contact[t]
+            world = np.zeros(3)
+            world[list(arm.task_axes)] = (c.tip.x, c.tip.y, c.tip.z)[: arm.m]
+            distance = float(np.linalg.norm(tip - world))
+            assert distance < 1e-9, (robot, t, distance)
+            worst = max(worst, distance)
+            checked += 1
+    assert checked > 0 and statics > 0
+    return checked, worst
 
 
 def _read_mcap(path: Path):
@@ -168,6 +214,17 @@ def test_recording_shows_the_arm_in_every_impact(reduced_run):
         first = window[0][1].markers[0].points
         pts = arm.link_points([math.radians(v) for v in q])
         assert math.dist((first[0].x, first[0].y), pts[0, :2]) < 1e-9
+    checked, _worst = assert_tf_gives_the_contact_tip(messages, "paper_3r")
+    assert checked == len(arrays)  # a /tf with every MarkerArray
+
+
+def test_recording_decodes_with_foxglove_readers(reduced_run, foxglove_read):
+    messages, counts = foxglove_read(
+        reduced_run / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
+    )
+    summary = json.loads((reduced_run / "summary.json").read_text())
+    assert counts == summary["recording"]["messages"]
+    assert_tf_gives_the_contact_tip(messages, "paper_3r")
 
 
 def test_fig4_animation_exists(reduced_run):
@@ -304,7 +361,7 @@ def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     )
 
 
-def test_panda_job_completes_and_reduces_the_penetration(tmp_path):
+def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read):
     """The Panda's table scenario (issue 16), reduced: the job runs it through the same graph,
     its CSVs have one value per column, and the planner's configurations penetrate less than
     the nominal one."""
@@ -328,3 +385,28 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path):
     assert "tip_z" in header and "panda_joint7" in header
     assert body and all(len(row) == len(header) for row in body)
     assert (run_dir / "figures" / "panda_penetration_vs_ax.png").read_bytes().startswith(PNG_MAGIC)
+    # the 3-D scene of a spatial arm: /tf, /tf_static and the markers, as Foxglove reads them
+    messages, counts = foxglove_read(
+        run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
+    )
+    assert counts == summary["recording"]["messages"]
+    assert set(counts) >= SCENE_TOPICS
+    assert_tf_gives_the_contact_tip(messages, "panda")
+
+
+def test_planar_4r_recording_shows_the_arm(tmp_path, foxglove_read):
+    """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders."""
+    proc = subprocess.run(
+        _job(tmp_path, "--robot", "planar_4r", "--sweep-points", "2", "--duration", "0.06"),
+        capture_output=True, text=True, timeout=600, env=domain_env(15),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(tmp_path.iterdir())
+    messages, _metadata = _read_mcap(run_dir / "recording.mcap")
+    assert {topic for topic, _t, _m in messages} >= SCENE_TOPICS
+    checked, _worst = assert_tf_gives_the_contact_tip(messages, "planar_4r")
+    assert checked == sum(1 for topic, _t, _m in messages if topic == "/impact_sim/markers")
+    messages, _counts = foxglove_read(
+        run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
+    )
+    assert_tf_gives_the_contact_tip(messages, "planar_4r")

@@ -23,7 +23,7 @@ from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.impact_run import CSV_HEADER, ImpactRun, SkippedImpact, window_rows
 from impact_bringup.metrics import impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
-from impact_bringup.scene_recording import record_window_markers
+from impact_bringup.scene_recording import record_window_scene
 from impact_dynamics import ArmModel, ImpactConditions, predict_impact, unit_direction
 from impact_dynamics.error_budget import error_budget
 from impact_dynamics.indices import configuration_indices
@@ -255,9 +255,8 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
-        # the 3-D scene is drawn for planar arms (impact_sim.scene); a spatial arm's recording
-        # has its states, wrenches and /robot_description
-        markers = record_window_markers(self.recorder, window, self.arm) if self.arm.m == 2 else 0
+        # the 3-D scene of any arm: /tf_static, /tf and the markers (impact_bringup.scene_recording)
+        scene_counts = record_window_scene(self.recorder, window, self.arm)
         self.recorder.add_metadata(
             f"impact/{name}",
             {
@@ -321,7 +320,7 @@ class ExperimentRunner:
             csv=str(csv_path),
             counts={
                 **{topic: len(msgs) for topic, msgs in window.messages.items()},
-                "/impact_sim/markers": markers,
+                **scene_counts,
             },
             trace_t=t.tolist(),
             trace_penetration=pen.tolist(),

@@ -1,12 +1,18 @@
-"""The recording's 3-D scene: ``/robot_description`` once and ``/impact_sim/markers`` per impact.
+"""The recording's 3-D scene: ``/robot_description`` once; ``/tf_static``, ``/tf`` and
+``/impact_sim/markers`` per impact, for any arm.
 
-The markers are drawn from the recorded states themselves with the simulator's own scene
-(:func:`impact_sim.scene.impact_scene`), at :data:`MARKER_PERIOD_NS` of sim time, so Foxglove's
-3-D panel replays every impact at the resolution of the recording, independent of how fast the
-lockstep run went in wall time (the simulator's live markers come from a wall-clock timer).
+The markers and the transforms are computed from the recorded states themselves with the
+simulator's own code (:func:`impact_sim.scene.impact_scene`,
+:class:`impact_sim.tf_msgs.TfMessageBuilder`), at :data:`MARKER_PERIOD_NS` of sim time, so
+Foxglove's 3-D panel replays every impact at the resolution of the recording, independent of how
+fast the lockstep run went in wall time (the simulator's live markers and /tf come from
+wall-clock timers). Each impact window starts with a ``/tf_static`` of the fixed joints, so a
+viewer that seeks to any impact has the whole tree.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from rclpy.serialization import serialize_message
@@ -14,16 +20,21 @@ from rclpy.serialization import serialize_message
 from impact_bringup.client import ImpactWindow
 from impact_bringup.recording import McapRecorder
 from impact_dynamics import ArmModel
-from impact_sim.scene import SceneStyle, impact_scene
+from impact_dynamics.link_frames import LinkFrames
+from impact_sim.scene import SceneStyle, impact_scene, world_vector
 from impact_sim.scene_msgs import MarkerArrayBuilder
+from impact_sim.tf_msgs import TfMessageBuilder
 
 #: topic → type of the scene's channels.
 SCENE_TOPICS: dict[str, str] = {
     "/robot_description": "std_msgs/msg/String",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/tf": "tf2_msgs/msg/TFMessage",
     "/impact_sim/markers": "visualization_msgs/msg/MarkerArray",
 }
 
-#: Sim time between two recorded MarkerArrays [ns]: 500 Hz, every second 1 ms state.
+#: Sim time between two recorded MarkerArrays (and TFMessages) [ns]: 500 Hz, every second 1 ms
+#: state.
 MARKER_PERIOD_NS = 2_000_000
 
 
@@ -32,55 +43,95 @@ def _time(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
-def window_markers(
+def _world(v: object, axes: tuple[int, ...]) -> tuple[float, float, float]:
+    """A ContactState vector in world x, y, z: its x, y[, z] are the task-space components."""
+    task = (v.x, v.y, v.z)[: len(axes)]
+    return world_vector(task, axes)
+
+
+@dataclass
+class WindowScene:
+    """The scene messages of one impact window, (stamp [ns], CDR bytes) each.
+
+    Attributes:
+        tf_static: one TFMessage of the fixed joints, at the window's start.
+        tf: the moving joints' TFMessages, at the instants of ``markers``.
+        markers: the MarkerArrays.
+    """
+
+    tf_static: list[tuple[int, bytes]]
+    tf: list[tuple[int, bytes]]
+    markers: list[tuple[int, bytes]]
+
+
+def window_scene(
     window: ImpactWindow,
     arm: ArmModel,
     *,
     period_ns: int = MARKER_PERIOD_NS,
     style: SceneStyle | None = None,
-) -> list[tuple[int, bytes]]:
-    """(stamp [ns], CDR bytes) of the MarkerArrays of one impact window.
+) -> WindowScene:
+    """The /tf_static, /tf and MarkerArrays of one impact window, for any arm.
 
-    One array at the window's start and then every ``period_ns`` of sim time (at the first
-    state at or after each instant), and one for every state in contact (a contact can last
-    less than a period at high damping), from that state's joint positions and the contact
-    state of the same stamp; the path holds every tip position of the window up to then (1 ms apart)
-    and the label's time is counted from the reset.
+    One /tf and one MarkerArray at the window's start and then every ``period_ns`` of sim time
+    (at the first state at or after each instant), and one for every state in contact (a
+    contact can last less than a period at high damping), from that state's joint positions
+    and the contact state of the same stamp; the path holds every tip position of the window
+    up to then (1 ms apart) and the label's time is counted from the reset. Task-space vectors
+    are placed on their world axes (``arm.task_axes``).
     """
     if period_ns <= 0:
         raise ValueError(f"period_ns must be > 0, got {period_ns}")
     contact = {m.stamp_ns: m.msg for m in window.messages.get("/impact_sim/contact", [])}
+    axes = arm.task_axes
     builder = MarkerArrayBuilder()
-    path: list[tuple[float, float]] = []
-    out: list[tuple[int, bytes]] = []
+    tf_builder = TfMessageBuilder(LinkFrames(arm))
+    scene = WindowScene(
+        tf_static=[
+            (window.start_ns, serialize_message(tf_builder.static(_time(window.start_ns))))
+        ],
+        tf=[],
+        markers=[],
+    )
+    path: list[tuple[float, float, float]] = []
     due = window.start_ns
     for rec in window.messages.get("/joint_states", []):
         c = contact.get(rec.stamp_ns)
         if c is None:
             continue
-        path.append((c.tip.x, c.tip.y))
+        path.append(_world(c.tip, axes))
         if rec.stamp_ns < due and not c.normal_force > 0.0:
             continue
         due = rec.stamp_ns + period_ns
-        n = (c.wall_normal.x, c.wall_normal.y)
-        force = (c.normal_force * n[0], c.normal_force * n[1])
+        n = _world(c.wall_normal, axes)
         specs = impact_scene(
             arm.link_points(rec.msg.position),
-            (c.wall_point.x, c.wall_point.y),
+            _world(c.wall_point, axes),
             n,
-            force,
+            tuple(c.normal_force * v for v in n),
             c.penetration,
             path,
             time=(rec.stamp_ns - window.start_ns) * 1e-9,
             style=style,
         )
-        out.append((rec.stamp_ns, serialize_message(builder.build(specs, _time(rec.stamp_ns)))))
-    return out
+        stamp = _time(rec.stamp_ns)
+        scene.markers.append((rec.stamp_ns, serialize_message(builder.build(specs, stamp))))
+        tf = tf_builder.build(rec.msg.position, stamp)
+        scene.tf.append((rec.stamp_ns, serialize_message(tf)))
+    return scene
 
 
-def record_window_markers(recorder: McapRecorder, window: ImpactWindow, arm: ArmModel) -> int:
-    """Write the window's MarkerArrays to ``recorder``; returns how many."""
-    arrays = window_markers(window, arm)
-    for stamp, data in arrays:
-        recorder.write("/impact_sim/markers", data, stamp, stamp)
-    return len(arrays)
+def record_window_scene(
+    recorder: McapRecorder, window: ImpactWindow, arm: ArmModel
+) -> dict[str, int]:
+    """Write the window's /tf_static, /tf and MarkerArrays to ``recorder``; returns the counts."""
+    scene = window_scene(window, arm)
+    topics = {
+        "/tf_static": scene.tf_static,
+        "/tf": scene.tf,
+        "/impact_sim/markers": scene.markers,
+    }
+    for topic, messages in topics.items():
+        for stamp, data in messages:
+            recorder.write(topic, data, stamp, stamp)
+    return {topic: len(messages) for topic, messages in topics.items()}
