@@ -12,10 +12,18 @@ from visualization_msgs.msg import MarkerArray
 
 from impact_bringup.client import RECORDED_TOPICS
 from impact_bringup.scene_recording import SCENE_TOPICS
+from tf2_msgs.msg import TFMessage
 
 LAYOUT = Path(__file__).resolve().parents[3] / "config" / "foxglove_layout.json"
 CLASSES = {topic: cls for topic, (_name, cls) in RECORDED_TOPICS.items()}
-CLASSES.update({"/robot_description": String, "/impact_sim/markers": MarkerArray})
+CLASSES.update(
+    {
+        "/robot_description": String,
+        "/tf": TFMessage,
+        "/tf_static": TFMessage,
+        "/impact_sim/markers": MarkerArray,
+    }
+)
 PATH = re.compile(r"^(/[\w/]+)((?:\.\w+(?:\[\d+\])?)*)$")
 
 
@@ -45,6 +53,9 @@ def test_every_panel_is_placed_and_configured():
     assert {"3D", "Plot", "StateTransitions"} <= kinds
     scene = layout["configById"]["3D!impact_scene"]
     assert scene["topics"]["/impact_sim/markers"]["visible"] and scene["followTf"] == "world"
+    # the URDF drawn from /tf (every robot's root is world), the camera following it
+    assert scene["topics"]["/robot_description"]["visible"]
+    assert scene["followMode"] == "follow-pose"
 
 
 @pytest.mark.parametrize("path", _paths(_layout()))
