@@ -109,7 +109,7 @@ def world_vector(values: Sequence[float], axes: Sequence[int] = (0, 1, 2)) -> Ve
     return (out[0], out[1], out[2])
 
 
-def x_to_quaternion(direction: np.ndarray) -> tuple[float, float, float, float]:
+def x_to_quaternion(direction: Sequence[float]) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) of the shortest rotation taking the x axis onto ``direction``.
 
     ``direction`` is a unit 3-vector. For a direction in the x-y plane this is the rotation
@@ -163,11 +163,12 @@ def impact_scene(
     if len(pts) < 2:
         raise ValueError(f"need at least a base and a tip, got {len(pts)} points")
     spatial = len(wall_normal) > 2
-    n = np.array(_vec3(wall_normal))
-    norm = float(np.linalg.norm(n))
+    # Plain floats, not numpy: a handful of 3-vectors, and the marker timer runs this at 50 Hz.
+    nx, ny, nz = _vec3(wall_normal)
+    norm = math.hypot(nx, ny, nz)
     if not norm > 0.0:
         raise ValueError(f"wall normal must be non-zero, got {list(wall_normal)}")
-    n = n / norm
+    n = (nx / norm, ny / norm, nz / norm)
     tip = pts[-1]
     segments = tuple(p for a, b in itertools.pairwise(pts) for p in (a, b))
     markers = [
@@ -184,7 +185,8 @@ def impact_scene(
         ),
     ]
     # The slab's x axis is along n; its centre sits half a thickness behind the surface.
-    centre = np.array(_vec3(wall_point)) - 0.5 * style.wall_thickness * n
+    half = 0.5 * style.wall_thickness
+    centre = tuple(p - half * ni for p, ni in zip(_vec3(wall_point), n, strict=True))
     markers.append(
         MarkerSpec(
             "wall",
@@ -200,9 +202,9 @@ def impact_scene(
             color=WALL_COLOR,
         )
     )
-    f = np.array(_vec3(force))
-    magnitude = float(np.linalg.norm(f))
-    head = _vec3(np.array(tip) + style.force_scale * f)
+    f = _vec3(force)
+    magnitude = math.hypot(*f)
+    head = _vec3([t + style.force_scale * fi for t, fi in zip(tip, f, strict=True)])
     markers.append(
         MarkerSpec(
             "force",
@@ -215,8 +217,7 @@ def impact_scene(
             delete=magnitude == 0.0,
         )
     )
-    trail_xy = np.asarray(path, dtype=float)
-    trail = tuple(_vec3(p) for p in trail_xy) if trail_xy.size else ()
+    trail = tuple(map(_vec3, path))
     markers.append(
         MarkerSpec(
             "path",
@@ -241,7 +242,7 @@ def impact_scene(
             "label",
             0,
             "text_view_facing",
-            position=_vec3(np.array(tip) + 0.3 * n + (0.0, 0.0, 0.25)),
+            position=(tip[0] + 0.3 * n[0], tip[1] + 0.3 * n[1], tip[2] + 0.3 * n[2] + 0.25),
             scale=(0.0, 0.0, style.text_height),
             color=TEXT_COLOR,
             text=label,
