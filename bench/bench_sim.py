@@ -14,7 +14,7 @@ Reuses :mod:`impact_sim.benchmark` (the functions behind ``python -m impact_sim.
   and with ``realtime_priority`` (SCHED_FIFO) when the machine allows it, each beside a bare
   1 kHz sleep loop at the same priority (what the scheduler alone costs on this machine);
 - what ``/impact_sim/markers`` at 50 Hz with a subscribed viewer costs the realtime loop: its
-  thread's CPU share beside the same loop with markers off.
+  thread's CPU share beside the same loop with markers off; the same for ``/tf`` (issue 24).
 """
 
 from __future__ import annotations
@@ -66,23 +66,25 @@ def _realtime_rows(seconds: float, priority: int) -> list[dict]:
 MARKER_TARGET = 0.05
 
 
-def _marker_rows(seconds: float) -> list[dict]:
+def _marker_rows(seconds: float, kind: str = "markers") -> list[dict]:
+    """The rows of one viewer topic: ``markers`` (/impact_sim/markers) or ``tf`` (/tf)."""
     from impact_sim.benchmark import marker_overhead
 
-    m = marker_overhead(seconds)
+    m = marker_overhead(seconds, kind=kind)
     off, on = m["off"], m["on"]
+    message = {"markers": "MarkerArray", "tf": "TFMessage"}[kind]
     return [
         row(
-            "markers 50 Hz, viewer subscribed: loop CPU per MarkerArray (build + publish)",
+            f"{kind} 50 Hz, viewer subscribed: loop CPU per {message} (build + publish)",
             m["cost_per_marker_us"],
             "us",
-            "loop CPU per 1 ms step, markers off [us]",
+            f"loop CPU per 1 ms step, {kind} off [us]",
             off["loop_cpu_per_step_us"],
             "",
             None,
         ),
         row(
-            "markers 50 Hz: their CPU relative to the realtime loop's own",
+            f"{kind} 50 Hz: their CPU relative to the realtime loop's own",
             100.0 * m["loop_share"],
             "%",
             "",
@@ -91,10 +93,10 @@ def _marker_rows(seconds: float) -> list[dict]:
             m["loop_share"] <= MARKER_TARGET,
         ),
         row(
-            f"realtime mode {seconds:g} s with markers 50 Hz and a viewer: steps/s, late steps",
+            f"realtime mode {seconds:g} s with {kind} 50 Hz and a viewer: steps/s, late steps",
             f"{on['steps_per_second']:.1f} /s, {100 * on['late_fraction']:.1f} %",
             "",
-            "markers off: steps/s, late steps",
+            f"{kind} off: steps/s, late steps",
             f"{off['steps_per_second']:.1f} /s, {100 * off['late_fraction']:.1f} %",
             "",
             None,
@@ -183,6 +185,7 @@ def run(quick: bool = False) -> list[dict]:
     rows += _realtime_rows(seconds, 0)
     rows += _realtime_rows(seconds, FIFO_PRIORITY)
     rows += _marker_rows(seconds)
+    rows += _marker_rows(seconds, "tf")
     return rows
 
 

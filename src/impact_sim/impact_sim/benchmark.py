@@ -195,32 +195,49 @@ def realtime_rate(seconds: float, executor_name: str = "single", priority: int =
     }
 
 
-#: A viewer in a process of its own: subscribes to the markers until killed.
+#: A viewer in a process of its own: subscribes to the markers and /tf until killed.
 _VIEWER = """
 import rclpy
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 rclpy.init()
 node = rclpy.create_node("marker_viewer")
 node.create_subscription(MarkerArray, "/impact_sim/markers", lambda _m: None, 10)
+node.create_subscription(TFMessage, "/tf", lambda _m: None, 100)
 rclpy.spin(node)
 """
 
+#: The simulator's viewer topics a benchmark can switch: kind → (rate parameter, publisher,
+#: timer, published counter, timer callback) attribute names of the node.
+VIEWER_TOPICS: dict[str, tuple[str, str, str, str, str]] = {
+    "markers": ("marker_rate", "_pub_markers", "_marker_timer", "markers_published",
+                "_on_marker_timer"),
+    "tf": ("tf_rate", "_pub_tf", "_tf_timer", "tf_published", "_on_tf_timer"),
+}  # fmt: skip
 
-def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500) -> dict:
-    """What ``/impact_sim/markers`` costs the realtime loop.
+
+def marker_overhead(
+    seconds: float, marker_rate: float = 50.0, calls: int = 500, *, kind: str = "markers"
+) -> dict:
+    """What ``/impact_sim/markers`` (``kind="markers"``) or ``/tf`` (``"tf"``) costs the
+    realtime loop.
 
     Runs the node in realtime mode for ``seconds`` twice in this process, each time with a
-    viewer process subscribed: with ``marker_rate`` 0 (the floor) and with ``marker_rate``.
-    The loop's cost is the CPU time of the thread spinning the simulator (``time.thread_time``).
-    After the second run the timer's callback is called ``calls`` more times in that thread,
-    the viewer still matched: ``cost_per_marker_us`` is its CPU time per call (building and
-    publishing one MarkerArray), free of the machine's scheduling noise.
+    viewer process subscribed: with the topic's rate 0 (the floor) and with ``marker_rate``
+    [Hz] (the other viewer topic off in both). The loop's cost is the CPU time of the thread
+    spinning the simulator (``time.thread_time``). After the second run the timer's callback
+    is called ``calls`` more times in that thread, the viewer still matched:
+    ``cost_per_marker_us`` is its CPU time per call (building and publishing one MarkerArray
+    or TFMessage), free of the machine's scheduling noise.
 
     Returns:
         per run (``off``, ``on``): steps/s, late fraction, loop CPU per step [µs] and share of
-        a core, markers published per second; ``cost_per_marker_us``; ``loop_share``, the
-        markers' CPU at ``marker_rate`` relative to the loop's own CPU without them.
+        a core, messages published per second (``markers_per_second``);
+        ``cost_per_marker_us``; ``loop_share``, the topic's CPU at ``marker_rate`` relative to
+        the loop's own CPU without it.
     """
+    rate_name, pub_name, timer_name, count_name, callback_name = VIEWER_TOPICS[kind]
+    other_rate = next(v[0] for k, v in VIEWER_TOPICS.items() if k != kind)
     import subprocess
     import sys
     import threading
@@ -239,7 +256,10 @@ def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500)
         try:
             node = SimulatorNode(
                 context=context,
-                parameter_overrides=[Parameter("marker_rate", value=max(rate, 1.0))],
+                parameter_overrides=[
+                    Parameter(rate_name, value=max(rate, 1.0)),
+                    Parameter(other_rate, value=0.0),
+                ],
             )
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
@@ -247,13 +267,14 @@ def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500)
 
             def spin() -> None:
                 deadline = time.monotonic() + 30.0
-                while node._pub_markers.get_subscription_count() == 0:  # the viewer matched
+                while getattr(node, pub_name).get_subscription_count() == 0:  # viewer matched
                     executor.spin_once(timeout_sec=0.01)
                     if time.monotonic() > deadline:
                         raise RuntimeError("the viewer process never subscribed")
                 if rate == 0:
-                    node.destroy_timer(node._marker_timer)
-                steps, late, count = node.stepper.steps, node.late_steps, node.markers_published
+                    node.destroy_timer(getattr(node, timer_name))
+                steps, late = node.stepper.steps, node.late_steps
+                count = getattr(node, count_name)
                 cpu, t0 = time.thread_time(), time.monotonic()
                 while time.monotonic() - t0 < seconds:
                     executor.spin_once(timeout_sec=0.01)
@@ -262,12 +283,13 @@ def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500)
                     cpu=time.thread_time() - cpu,
                     steps=node.stepper.steps - steps,
                     late=node.late_steps - late,
-                    markers=node.markers_published - count,
+                    markers=getattr(node, count_name) - count,
                 )
                 if rate > 0:
                     cpu = time.thread_time()
+                    callback = getattr(node, callback_name)
                     for _ in range(calls):
-                        node._on_marker_timer()
+                        callback()
                     measured["per_call"] = (time.thread_time() - cpu) / calls
 
             thread = threading.Thread(target=spin)
@@ -280,7 +302,7 @@ def marker_overhead(seconds: float, marker_rate: float = 50.0, calls: int = 500)
             rclpy.try_shutdown(context=context)
         steps = max(measured["steps"], 1)
         return {
-            "marker_rate": rate,
+            rate_name: rate,
             "steps_per_second": measured["steps"] / measured["elapsed"],
             "late_fraction": measured["late"] / steps,
             "loop_cpu_per_step_us": measured["cpu"] / steps * 1e6,
