@@ -2,6 +2,8 @@
 
 - ``/robot_description``: the URDF, latched (a subscriber that joins late still gets it);
 - ``/impact_sim/markers``: MarkerArrays of the moving arm while the simulator runs;
+- ``/tf`` and ``/tf_static`` (latched): composed by our own consumer, the tip of the contact state
+  of the same stamp;
 - ``describe_parameters`` (what ``ros2 param describe`` calls): ranges and constraint text
   generated from the nodes' parameter tables.
 """
@@ -22,8 +24,11 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
+from impact_common.tf_consumer import TfTree
 from impact_control.controller_params import PARAMETERS as CONTROLLER_PARAMETERS
 from impact_dynamics.arm import default_urdf_path
+from impact_interfaces.msg import ContactState
+from tf2_msgs.msg import TFMessage
 
 TIMEOUT = 60.0
 
@@ -36,6 +41,9 @@ class Viewer(Node):
         self.lock = threading.Lock()
         self.descriptions: list[String] = []
         self.arrays: list[MarkerArray] = []
+        self.tf: list[TFMessage] = []
+        self.tf_static: list[TFMessage] = []
+        self.contact: dict[int, ContactState] = {}
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
@@ -44,7 +52,14 @@ class Viewer(Node):
         self.create_subscription(String, "/robot_description", self._keep(self.descriptions),
                                  latched)  # fmt: skip
         self.create_subscription(MarkerArray, "/impact_sim/markers", self._keep(self.arrays), 10)
+        self.create_subscription(TFMessage, "/tf", self._keep(self.tf), 100)
+        self.create_subscription(TFMessage, "/tf_static", self._keep(self.tf_static), latched)
+        self.create_subscription(ContactState, "/impact_sim/contact", self._on_contact, 1000)
         self.controller = AsyncParameterClient(self, "impact_controller")
+
+    def _on_contact(self, msg: ContactState) -> None:
+        with self.lock:
+            self.contact[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = msg
 
     def _keep(self, target: list):
         def keep(msg) -> None:
@@ -111,6 +126,29 @@ def test_markers_are_published_live_and_follow_the_arm(suite):
     # The tip (end of the last link) moves: the simulator steps the approach at 0.1 m/s.
     first_tip = next(m for m in arrays[0].markers if m.ns == "links").points[-1]
     assert math.dist((first_tip.x, first_tip.y), (links.points[-1].x, links.points[-1].y)) > 0
+
+
+def test_tf_is_published_live_and_composes_to_the_contact_tip(suite):
+    def stamp_ns(ts) -> int:
+        return ts.header.stamp.sec * 1_000_000_000 + ts.header.stamp.nanosec
+
+    def matched() -> list:
+        with suite.lock:
+            return [m for m in suite.tf if stamp_ns(m.transforms[0]) in suite.contact]
+
+    assert wait_for(lambda: suite.tf_static and len(matched()) >= 3, TIMEOUT)
+    with suite.lock:
+        (static,) = suite.tf_static
+        contact = dict(suite.contact)
+    tree = TfTree()
+    tree.add(static.transforms)
+    assert {t.child_frame_id for t in static.transforms} == {"end_effector", "tip"}
+    for message in matched():
+        assert [t.child_frame_id for t in message.transforms] == ["link1", "link2", "link3"]
+        tree.add(message.transforms)
+        _R, tip = tree.pose("tip")
+        c = contact[stamp_ns(message.transforms[0])]
+        assert math.dist(tip, (c.tip.x, c.tip.y, c.tip.z)) < 1e-9
 
 
 def _describe(viewer: Viewer, names: list[str]):
