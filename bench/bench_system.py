@@ -34,7 +34,14 @@ from pathlib import Path
 
 from bench_common import row, table
 from system_children import bare_main, echo_main, observer_main
-from system_measure import idle_lockstep_pair, in_process_lockstep, main_job, node_loop, resident_memory, round_trips
+from system_measure import (
+    idle_lockstep_pair,
+    in_process_lockstep,
+    main_job,
+    node_loop,
+    resident_memory,
+    round_trips,
+)
 from system_procs import isolate, remap, self_process
 
 
@@ -337,9 +344,7 @@ def run(quick: bool = False) -> list[dict]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument(
-        "--echo", choices=("waitset", "single", "events"), help="run the echo node"
-    )
+    parser.add_argument("--echo", choices=("waitset", "single", "events"), help="run the echo node")
     parser.add_argument("--bare", action="store_true", help="run the bare node")
     parser.add_argument("--observe", action="store_true", help="run the observer node")
     parser.add_argument("--lockstep", action="store_true", help="only the lockstep rows")

@@ -303,6 +303,7 @@ def test_best_effort_command_loss_keeps_the_loop_stable(ros_context, spinner_fac
         context=ros_context,
         parameter_overrides=[
             Parameter("mode", value="lockstep"),
+            Parameter("start_run_duration", value=1e4),
             Parameter("lockstep_timeout", value=0.02),
         ],
     )

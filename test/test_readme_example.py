@@ -21,7 +21,7 @@ def _example() -> str:
 
 def test_readme_example_runs(impact_rig) -> None:
     namespace: dict = {}
-    exec(compile(_example(), str(README), "exec"), namespace)  # noqa: S102 (our README)
+    exec(compile(_example(), str(README), "exec"), namespace)
     tests = [f for name, f in namespace.items() if name.startswith("test_")]
     assert len(tests) == 1
     tests[0](impact_rig)

@@ -288,6 +288,10 @@ def test_bad_commands_are_dropped_and_never_applied(make_sim) -> None:
         controller.send(future if count == len(bad) else stamp, effort, names)
         # depth-1 QoS: wait for each to be taken before sending the next
         assert wait_for(lambda n=count: sim.dropped_commands == n, TIMEOUT), sim.dropped_commands
+    # lockstep: a refused command steps nothing; the state waits, is sent again after
+    # lockstep_timeout, and a good (zero) answer steps it
+    assert sim.stamp_ns == start and sim.timeout_steps == 0
+    controller.torque = lambda _state: [0.0, 0.0, 0.0]
     assert wait_for(lambda: len(controller.since(controller.contacts, start)) > 3, TIMEOUT)
     assert controller.contacts[-1].dropped_commands == len(bad)
     with controller.lock:

@@ -12,9 +12,14 @@ subscriptions and a wake-up guard condition, a take and a direct call per messag
 
 The subscriptions live on a hidden helper node that no executor sees, so no executor serves
 them twice; everything else of the node (services, timers, parameters) stays with the
-user's executor. Thread safety comes from the node's :class:`~impact_common.guard.
-CallbackGuard`: every guarded callback, here and in the executor, runs under the guard's
-lock, so the node's callbacks never run at once, whatever the executor and its threads.
+user's executor. The thread serves only while the node is spun: while it is in the node list
+of the executor it was added to. Removed from it, or that executor shut down, the node's hot
+path pauses like every other callback of the node (its depth-1 queues keep the newest
+message), and resumes when the node is added again.
+
+Thread safety comes from the node's :class:`~impact_common.guard.CallbackGuard`: every guarded
+callback, here and in the executor, runs under the guard's lock, so the node's callbacks never
+run at once, whatever the executor and its threads.
 
 Private rclpy API (rclpy 7.1.x; checked by ``test/test_hot_loop.py``): ``_rclpy.WaitSet`` and
 the subscription handle's ``take_message``, as in :mod:`.hot_loop`.
@@ -24,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -36,6 +42,8 @@ from rclpy.subscription import Subscription
 
 #: Longest wait [s] before the thread checks that its context is still up.
 CONTEXT_CHECK_PERIOD = 0.5
+#: How often [s] a paused hot path (its node not spun) looks whether it is spun again.
+UNSPUN_POLL_PERIOD = 0.02
 
 
 class HotPath:
@@ -54,6 +62,7 @@ class HotPath:
     """
 
     def __init__(self, node: Node) -> None:
+        self._node = node
         self._context = node.context
         self.helper = Node(
             f"_{node.get_name()}_hot_path",
@@ -90,6 +99,11 @@ class HotPath:
             )
             self._thread.start()
 
+    def spun(self) -> bool:
+        """True while the node is in the node list of the executor it was added to."""
+        executor = self._node.executor
+        return executor is not None and self._node in executor.get_nodes()
+
     def _on_shutdown(self) -> None:
         self._stopping = True
         with contextlib.suppress(Exception):  # the guard condition may be gone already
@@ -125,7 +139,11 @@ class HotPath:
         held.callback(wait_set.destroy_when_not_in_use)
         wake = self._wake.handle
         timeout_ns = int(CONTEXT_CHECK_PERIOD * 1e9)
+        spun = self.spun
         while not self._stopping:
+            if not spun():
+                time.sleep(UNSPUN_POLL_PERIOD)
+                continue
             wait_set.clear_entities()
             for handle, *_ in served:
                 wait_set.add_subscription(handle)
@@ -133,6 +151,8 @@ class HotPath:
             wait_set.wait(timeout_ns)
             if self._stopping or not self._context.ok():
                 return
+            if not spun():
+                continue  # removed meanwhile: the messages wait for the node to be spun again
             for index, (handle, msg_type, raw, callback) in enumerate(served):
                 if not wait_set.is_ready("subscription", index):
                     continue

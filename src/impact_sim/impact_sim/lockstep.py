@@ -100,10 +100,11 @@ class LockstepRun(Generic[Torque]):
 
     def stalled(self, now: float) -> float | None:
         """The wait [s] for the current state's command when it just passed the stall timeout
-        or another timeout after the last report (counted once per state in :attr:`stalls`),
+        or twice the wait of the last report (counted once per state in :attr:`stalls`),
         else None. Paused is not a stall."""
         waited = now - self._waiting_since
-        if self._pending is not None or not waited > self.stall_timeout * (1 + self._reported):
+        # reported at 1, 2, 4, 8, ... stall timeouts: loud, not a flood
+        if self._pending is not None or not waited > self.stall_timeout * 2**self._reported:
             return None
         self._reported += 1
         if self._reported == 1:
