@@ -64,7 +64,7 @@ if [ "$system_ros" = 1 ]; then
   done
 fi
 
-src_stamp=$( { find src config -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum; cat "$VENV/.impact-lock-stamp"; } | sha256sum | cut -d' ' -f1)
+src_stamp=$( { find src config cmake -type f ! -path '*/__pycache__/*' ! -name '*.pyc' -print0 | sort -z | xargs -0 sha256sum; cat "$VENV/.impact-lock-stamp"; } | sha256sum | cut -d' ' -f1)
 if [ ! -f "$IMPACT_INSTALL/setup.bash" ] || [ "$(cat "$IMPACT_INSTALL/.impact-src-stamp" 2>/dev/null)" != "$src_stamp" ]; then
   start=$(date +%s)
   log "colcon build (Python $IMPACT_PYVER)"

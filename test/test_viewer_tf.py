@@ -4,8 +4,9 @@ A consumer of our own (:class:`impact_common.tf_consumer.TfTree`: numpy, no tf2)
 received transforms from ``world`` to the arm's tip frame; the result must be the tip of the
 ``/impact_sim/contact`` message of the same stamp within 1e-9 m. The frames are checked against
 the URDF read with ElementTree: one transform per joint, parent → child, fixed joints on
-/tf_static only. The simulator runs in lockstep without a controller (a zero-torque step every
-``lockstep_timeout``), so the arm coasts along its approach and the test costs little CPU.
+/tf_static only. The simulator runs in realtime slowed 50 times without a controller (a
+zero-torque step every 50 ms), so the arm coasts along its approach and the test costs little
+CPU.
 """
 
 from __future__ import annotations
@@ -83,8 +84,9 @@ def test_live_tf_composes_to_the_contact_tip(robot, ros_context):
         context=ros_context,
         parameter_overrides=[
             Parameter("robot", value=robot),
-            Parameter("mode", value="lockstep"),
-            Parameter("lockstep_timeout", value=0.01),
+            # realtime slowed 50x: 20 steps/s with zero torque (no controller: each step a
+            # timeout step), so the arm coasts along its approach at little CPU
+            Parameter("real_time_factor", value=0.02),
             Parameter("tf_rate", value=TF_RATE),
         ],
     )

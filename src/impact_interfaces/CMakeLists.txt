@@ -20,20 +20,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()
 
-# The PyPI ROS 2 wheels export CMake targets whose INTERFACE_INCLUDE_DIRECTORIES name
-# folders of the machine the wheels were built on (e.g. /opt/python/cp311-cp311/include/...).
-# CMake's generate step rejects targets that name missing folders, so drop those entries.
-# On a system ROS install every listed folder exists and nothing changes.
-get_property(_impact_imported DIRECTORY PROPERTY IMPORTED_TARGETS)
-foreach(_target IN LISTS _impact_imported)
-  get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
-  if(_dirs)
-    set(_kept "")
-    foreach(_dir IN LISTS _dirs)
-      if(_dir MATCHES "^\\$<" OR EXISTS "${_dir}")
-        list(APPEND _kept "${_dir}")
-      endif()
-    endforeach()
-    set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
-  endif()
-endforeach()
+# Drop the include folders of the wheels' build host from the imported targets
+# (the repository's cmake/wheel_include_dirs.cmake says why).
+include("${CMAKE_CURRENT_SOURCE_DIR}/../../cmake/wheel_include_dirs.cmake")

@@ -16,19 +16,6 @@ rosidl_generate_interfaces(${PROJECT_NAME}
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()
 
-# As in impact_interfaces: the PyPI ROS 2 wheels export CMake targets whose
-# INTERFACE_INCLUDE_DIRECTORIES name folders of the wheels' build host; CMake's generate step
-# rejects missing folders, so drop those entries (nothing changes on a system ROS install).
-get_property(_tf2_imported DIRECTORY PROPERTY IMPORTED_TARGETS)
-foreach(_target IN LISTS _tf2_imported)
-  get_target_property(_dirs ${_target} INTERFACE_INCLUDE_DIRECTORIES)
-  if(_dirs)
-    set(_kept "")
-    foreach(_dir IN LISTS _dirs)
-      if(_dir MATCHES "^\\$<" OR EXISTS "${_dir}")
-        list(APPEND _kept "${_dir}")
-      endif()
-    endforeach()
-    set_target_properties(${_target} PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_kept}")
-  endif()
-endforeach()
+# Drop the include folders of the wheels' build host from the imported targets
+# (the repository's cmake/wheel_include_dirs.cmake says why).
+include("${CMAKE_CURRENT_SOURCE_DIR}/../../cmake/wheel_include_dirs.cmake")
