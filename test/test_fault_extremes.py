@@ -88,7 +88,7 @@ def _state(name, position, velocity, effort=(), stamp_ns: int = 1_000_000) -> Jo
 def _callback(node: Node, topic: str):
     """The callback the node registered for ``topic`` (what its executor calls)."""
     # the hot inputs live on the node's hot-path helper (impact_common.hot_path)
-    subscriptions = [*node.subscriptions, *node._hot_path.helper.subscriptions]
+    subscriptions = [*node.subscriptions, *node.hot_path.helper.subscriptions]
     return next(s.callback for s in subscriptions if s.topic_name == topic)
 
 

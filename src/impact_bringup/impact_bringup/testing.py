@@ -111,16 +111,16 @@ class _Probe(Node):
     def __init__(self, context: Context) -> None:
         super().__init__("impact_rig_probe", context=context)
         self.contacts: list[ContactState] = []
-        self._hot_path = HotPath(self)
-        self._hot_path.subscribe(
+        self.hot_path = HotPath(self)
+        self.hot_path.subscribe(
             ContactState, "/impact_sim/contact", self.contacts.append, _RECORD_QOS
         )
         self.plan_client = self.create_client(PlanImpact, "/plan_impact")
         self.reset_client = self.create_client(ResetSimulation, "/impact_sim/reset")
-        self._hot_path.start()
+        self.hot_path.start()
 
     def destroy_node(self) -> None:
-        self._hot_path.stop()
+        self.hot_path.stop()
         super().destroy_node()
 
 

@@ -115,7 +115,11 @@ class HotLoop(KeptWaitSetExecutor):
     Attributes:
         callback_errors: callbacks that raised since the start (each logged, rate-limited).
         rebuilds: times the wait set was built (node or entity added or removed).
+        serves_hot_paths: True: the hot subscriptions of its nodes'
+            :class:`~impact_common.hot_path.HotPath` are served here, their threads stand by.
     """
+
+    serves_hot_paths = True
 
     def __init__(
         self,

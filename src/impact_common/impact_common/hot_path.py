@@ -15,7 +15,10 @@ them twice; everything else of the node (services, timers, parameters) stays wit
 user's executor. The thread serves only while the node is spun: while it is in the node list
 of the executor it was added to. Removed from it, or that executor shut down, the node's hot
 path pauses like every other callback of the node (its depth-1 queues keep the newest
-message), and resumes when the node is added again.
+message), and resumes when the node is added again. The suite's own executor,
+:class:`~impact_common.hot_loop.HotLoop` (``serves_hot_paths``), serves the hot
+subscriptions of its nodes itself, from its kept wait set, and the thread stands by: with both
+nodes in one HotLoop the in-process hand-over is a direct chain of calls, as fast as before.
 
 Thread safety comes from the node's :class:`~impact_common.guard.CallbackGuard`: every guarded
 callback, here and in the executor, runs under the guard's lock, so the node's callbacks never
@@ -99,10 +102,20 @@ class HotPath:
             )
             self._thread.start()
 
+    @property
+    def served(self) -> tuple[Subscription, ...]:
+        """The subscriptions this hot path serves (not the side inputs)."""
+        return tuple(sub for sub, _ in self._served)
+
     def spun(self) -> bool:
-        """True while the node is in the node list of the executor it was added to."""
+        """True while the thread is to serve: the node is in the node list of the executor it
+        was added to, and that executor does not serve hot paths itself."""
         executor = self._node.executor
-        return executor is not None and self._node in executor.get_nodes()
+        return (
+            executor is not None
+            and not getattr(executor, "serves_hot_paths", False)
+            and self._node in executor.get_nodes()
+        )
 
     def _on_shutdown(self) -> None:
         self._stopping = True
@@ -167,3 +180,10 @@ class HotPath:
                         f"callback raised {type(exc).__name__}: {exc} ({self.errors} so far)",
                         throttle_duration_sec=2.0,
                     )
+
+
+def hot_subscriptions(node: Node) -> tuple[Subscription, ...]:
+    """The subscriptions of ``node``'s hot path (none for a node without one): what an executor
+    that ``serves_hot_paths`` waits on beside the node's own."""
+    hot_path = getattr(node, "hot_path", None)
+    return hot_path.served if isinstance(hot_path, HotPath) else ()

@@ -29,6 +29,8 @@ from rclpy.executors import Executor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 
+from .hot_path import hot_subscriptions
+
 
 def _is_plain(callback: object) -> bool:
     """True when ``callback`` can be called directly (not a coroutine function, not None)."""
@@ -81,6 +83,7 @@ class KeptWaitSetExecutor(Executor):
             for node in self.get_nodes()
             for entities in (
                 node.subscriptions,
+                hot_subscriptions(node),
                 node.timers,
                 node.clients,
                 node.services,
@@ -122,6 +125,7 @@ class KeptWaitSetExecutor(Executor):
         subs, timers, clients, services, guards = [], [], [], [], []
         for node in self.get_nodes():
             subs += enter(node.subscriptions)
+            subs += enter(hot_subscriptions(node))  # the node's hot path: served here
             timers += enter(node.timers)
             clients += enter(node.clients)
             services += enter(node.services)

@@ -149,11 +149,11 @@ class ImpactControllerNode(Node):
         # whatever executor spins the node. The wrench is taken inside the state callback (and
         # by the timeout timer), not waited on: a wake-up of its own per 1 ms cycle would cost
         # more (the simulator publishes the wrench just before the state).
-        self._hot_path = HotPath(self)
-        self._wrench_sub = self._hot_path.side_input(
+        self.hot_path = HotPath(self)
+        self._wrench_sub = self.hot_path.side_input(
             WrenchStamped, values["wrench_topic"], INPUT_QOS
         )
-        self._hot_path.subscribe(
+        self.hot_path.subscribe(
             JointState,
             "/joint_states",
             self.guard.message("joint_states", self._on_state, self._answer_failed_state),
@@ -169,7 +169,7 @@ class ImpactControllerNode(Node):
             self.guard.call("stability_timer", self.check_stability),
             clock=Clock(clock_type=ClockType.STEADY_TIME),
         )
-        self._hot_path.start()
+        self.hot_path.start()
         self.get_logger().info(
             f"impact control: kd={list(self.law.kd)} h1={self.law.h1} h2={self.law.h2} "
             f"torque_limit={list(self.law.torque_limit)} activation={values['activation']}"
@@ -359,7 +359,7 @@ class ImpactControllerNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the hot-path thread (and its helper node) first."""
-        self._hot_path.stop()
+        self.hot_path.stop()
         super().destroy_node()
 
     def _check_timeout(self) -> None:

@@ -141,8 +141,8 @@ class SimulatorNode(ViewerTopics, Node):
         self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", OUTPUT_QOS)
         self._pub_clock = self.create_publisher(Clock, "/clock", OUTPUT_QOS)
         # served by a thread of the node's own, whatever executor spins the node
-        self._hot_path = HotPath(self)
-        self._hot_path.subscribe(
+        self.hot_path = HotPath(self)
+        self.hot_path.subscribe(
             JointState,
             "/joint_commands",
             self.guard.message(
@@ -180,7 +180,7 @@ class SimulatorNode(ViewerTopics, Node):
             self.create_timer(
                 self._lockstep_timeout, self.guard.call("lockstep_timer", self._on_lockstep_timer)
             )
-        self._hot_path.start()
+        self.hot_path.start()
         self.get_logger().info(
             f"{self._mode} simulation, {self._stepper.n_substeps} RK4 substeps of "
             f"{self._stepper.substep * 1e3:.3g} ms per {p['publish_period'] * 1e3:.3g} ms step, "
@@ -190,7 +190,7 @@ class SimulatorNode(ViewerTopics, Node):
 
     def destroy_node(self) -> None:
         """Stop the hot-path thread (and its helper node) first."""
-        self._hot_path.stop()
+        self.hot_path.stop()
         super().destroy_node()
 
     # --- public read-only view (tests, benchmarks) -----------------------------------------

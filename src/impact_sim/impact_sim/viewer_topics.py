@@ -7,9 +7,12 @@ joints, parent → child). ``/tf`` (the moving joints' transforms at the publish
 wall-clock timer at ``tf_rate`` [Hz] (0: off), ``/impact_sim/markers``
 (visualization_msgs/MarkerArray, frame ``world``: :func:`impact_sim.scene.impact_scene`, lengths
 [m], the force arrow ``marker_force_scale`` [m/N]) from one at ``marker_rate`` [Hz] (0: off);
-each is only built while someone subscribes. The drawn tip path keeps ``marker_path_length``
-points at least :data:`PATH_RESOLUTION` apart. Any arm: task-space vectors are drawn on their
-world axes (:func:`impact_sim.scene.world_vector`).
+each is only built while someone subscribes. The two timers only run while someone does: a
+watch timer (every :data:`VIEWER_WATCH_PERIOD`) starts and stops them, so a simulator nobody
+watches (a paused lockstep one above all) wakes up twice a second for its viewers, not 100
+times. The drawn tip path keeps ``marker_path_length`` points at least
+:data:`PATH_RESOLUTION` apart (while nobody draws them, one per watch period). Any arm:
+task-space vectors are drawn on their world axes (:func:`impact_sim.scene.world_vector`).
 
 :class:`ViewerTopics` is a mixin of :class:`impact_sim.simulator_node.SimulatorNode`: it reads
 the node's arm, stepper, guard and sim time and adds nothing to the step.
@@ -40,6 +43,8 @@ from .tf_msgs import TfMessageBuilder
 
 #: Least tip motion [m] between two points of the drawn path.
 PATH_RESOLUTION = 1e-4
+#: Wall seconds between two looks at who subscribes to /tf and the markers.
+VIEWER_WATCH_PERIOD = 0.5
 #: ``/tf``: as tf2_ros's TransformBroadcaster offers it.
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -75,11 +80,14 @@ class ViewerTopics(Node):
         self._pub_tf_static = self.create_publisher(TFMessage, "/tf_static", LATCHED_QOS)
         self._pub_tf_static.publish(self._tf_builder.static(_time(self.stamp_ns)))
         self.tf_published = 0
+        # (publisher, its timer) pairs the watch timer starts and stops
+        self._viewer_timers: list[tuple[Any, Any]] = []
         if p["tf_rate"] > 0:
             self._pub_tf = self.create_publisher(TFMessage, "/tf", TF_QOS)
             self._tf_timer = self.create_timer(
                 1.0 / p["tf_rate"], self.guard.call("tf_timer", self._on_tf_timer)
             )
+            self._viewer_timers.append((self._pub_tf, self._tf_timer))
         self._marker_builder = MarkerArrayBuilder()
         self._scene_style = SceneStyle(force_scale=float(p["marker_force_scale"]))
         self._tip_path: deque[tuple[float, float, float]] = deque(
@@ -91,6 +99,34 @@ class ViewerTopics(Node):
             self._marker_timer = self.create_timer(
                 1.0 / p["marker_rate"], self.guard.call("marker_timer", self._on_marker_timer)
             )
+            self._viewer_timers.append((self._pub_markers, self._marker_timer))
+        for _pub, timer in self._viewer_timers:
+            timer.cancel()  # started by the watch when someone subscribes
+        if self._viewer_timers:
+            self.create_timer(
+                VIEWER_WATCH_PERIOD, self.guard.call("viewer_watch", self._on_viewer_watch)
+            )
+
+    def _on_viewer_watch(self) -> None:
+        """Run each viewer timer only while its topic has a subscriber; keep the tip path."""
+        for pub, timer in self._viewer_timers:
+            watched = pub.get_subscription_count() > 0
+            if watched and timer.is_canceled():
+                timer.reset()
+            elif not watched and not timer.is_canceled():
+                timer.cancel()
+        marker_timer = getattr(self, "_marker_timer", None)
+        if marker_timer is not None and marker_timer.is_canceled():
+            self._extend_path()
+
+    def _extend_path(self) -> tuple[float, float, float]:
+        """Add the tip to the drawn path when it moved; return it (world axes) [m]."""
+        tip = world_vector(self._stepper.reading().tip, self._arm.task_axes)
+        path = self._tip_path
+        # A tip at rest adds nothing: the path keeps its history instead of copies of one point.
+        if path.maxlen and (not path or math.dist(path[-1], tip) > PATH_RESOLUTION):
+            path.append(tip)
+        return tip
 
     def _on_tf_timer(self) -> None:
         """Publish the moving joints' transforms at the published state, if anyone listens."""
@@ -104,11 +140,7 @@ class ViewerTopics(Node):
         s = self._stepper
         r = s.reading()
         axes = self._arm.task_axes
-        tip = world_vector(r.tip, axes)
-        path = self._tip_path
-        # A tip at rest adds nothing: the path keeps its history instead of copies of one point.
-        if path.maxlen and (not path or math.dist(path[-1], tip) > PATH_RESOLUTION):
-            path.append(tip)
+        self._extend_path()
         if self._pub_markers.get_subscription_count() == 0:
             return  # nobody draws them: only the path is kept, for a viewer that joins
         wall = s.wall
