@@ -51,4 +51,5 @@ for await (const message of reader.readMessages()) {
 }
 await handle.close();
 process.stdout.write(JSON.stringify({ counts, errors }) + "\n");
-process.exit(errors.length ? 1 : 0);
+// not process.exit(): it would cut off what is still queued for a piped stdout
+process.exitCode = errors.length ? 1 : 0;
