@@ -13,7 +13,6 @@ from __future__ import annotations
 import pytest
 
 from impact_bringup.testing import Impact, ImpactRig
-from impact_common.processes import NodeProcess
 from impact_common.testing import domain_env
 
 CONTROLLER = {"h1": 5.0, "h2": 1.0}
@@ -70,20 +69,12 @@ def test_same_impact_under_every_executor(impact_rig, reference: float, executor
 def test_same_impact_with_every_node_in_its_own_process(
     impact_rig, reference: float, tmp_path, monkeypatch
 ) -> None:
-    env = domain_env(7)
-    monkeypatch.setenv("ROS_DOMAIN_ID", env["ROS_DOMAIN_ID"])
-    args = [f"{k}:={v}" for k, v in CONTROLLER.items()]
-    controller = NodeProcess(
-        "impact_control",
-        "impact_controller",
-        [x for a in args for x in ("-p", a)],
-        env=env,
-        log_path=tmp_path / "controller.log",
-    )
-    with controller:
-        rig = impact_rig("single_threaded", controller=None)
-        impacts, _ = _impacts(rig)
-    print(f"\nseparate controller process: wall {[f'{i.wall_time:.2f}' for i in impacts]} s")
+    """Simulator, planner and controller as their executables, one process each (the probe
+    in this one): the same peak as the in-process single-threaded run."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain_env(7)["ROS_DOMAIN_ID"])
+    rig = impact_rig(controller=CONTROLLER, processes=True, log_dir=tmp_path)
+    impacts, _ = _impacts(rig)
+    print(f"\nseparate processes: wall {[f'{i.wall_time:.2f}' for i in impacts]} s")
     for impact in impacts:
         assert impact.timeout_steps == 0
         assert impact.peak_penetration == pytest.approx(reference, rel=1e-12, abs=0.0)

@@ -30,6 +30,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -43,11 +44,14 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from impact_common.background import Spinner, wait_for
 from impact_common.hot_loop import HotLoop
 from impact_common.hot_path import HotPath
+from impact_common.processes import NodeProcess
 from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import ImpactPlannerNode
 from impact_sim.simulator_node import SimulatorNode
+
+from .suite import ros_arg_value
 
 #: Executors by name: ``single_threaded``, ``hot_loop`` (the suite's own), ``multi_threaded``
 #: (rclpy's, its default threads) or ``multi_threaded:N`` (N threads).
@@ -125,7 +129,8 @@ class _Probe(Node):
 
 
 class ImpactRig:
-    """The simulator (lockstep), the planner and optionally the suite's controller, in-process.
+    """The simulator (lockstep), the planner and optionally the suite's controller, in-process
+    (or each as a process of its own).
 
     Args:
         executor: an executor name (:func:`make_executor`).
@@ -133,6 +138,10 @@ class ImpactRig:
             controller (add your own with :meth:`add`).
         simulator: simulator parameters beyond the rig's (``mode`` is always lockstep).
         robot: the arm of every node (``paper_3r``, ``planar_4r``, ``panda``).
+        processes: start the suite's nodes as their executables (``ros2 run``), one process
+            each, on this process's ROS_DOMAIN_ID; ``simulator``, ``planner`` and
+            ``controller`` are then their :class:`~impact_common.processes.NodeProcess`.
+        log_dir: where the processes write their logs (default: inherit stdout).
     """
 
     def __init__(
@@ -142,32 +151,25 @@ class ImpactRig:
         controller: dict[str, Any] | None = None,
         simulator: dict[str, Any] | None = None,
         robot: str = "paper_3r",
+        processes: bool = False,
+        log_dir: Path | None = None,
     ) -> None:
         self.context = Context()
         rclpy.init(context=self.context)
         self._nodes: list[Node] = []
-        self._stack = contextlib.ExitStack()
+        self._stack = contextlib.ExitStack()  # the spinner
+        self._processes = contextlib.ExitStack()
         try:
             arm = [Parameter("robot", value=robot)]
             sim = {"lockstep_timeout": 0.2, **(simulator or {}), "mode": "lockstep"}
-            self.simulator = SimulatorNode(
-                context=self.context,
-                parameter_overrides=arm + [Parameter(k, value=v) for k, v in sim.items()],
-            )
-            self.planner = ImpactPlannerNode(context=self.context, parameter_overrides=arm)
-            self.controller = (
-                None
-                if controller is None
-                else ImpactControllerNode(
-                    context=self.context,
-                    parameter_overrides=arm
-                    + [Parameter(k, value=v) for k, v in controller.items()],
-                )
-            )
+            if processes:
+                self._start_processes(robot, sim, controller, log_dir)
+            else:
+                self._make_nodes(arm, sim, controller)
             self.probe = _Probe(self.context)
             self.executor = make_executor(executor, self.context)
             for node in (self.simulator, self.planner, self.controller, self.probe):
-                if node is not None:
+                if isinstance(node, Node):
                     self.add(node)
             self._stack.enter_context(Spinner(self.executor))
             for client in (self.probe.plan_client, self.probe.reset_client):
@@ -176,6 +178,45 @@ class ImpactRig:
         except BaseException:
             self.close()
             raise
+
+    def _start_processes(
+        self,
+        robot: str,
+        sim: dict[str, Any],
+        controller: dict[str, Any] | None,
+        log_dir: Path | None,
+    ) -> None:
+        def start(package: str, executable: str, values: dict[str, Any]) -> NodeProcess:
+            args = [a for k, v in values.items() for a in ("-p", f"{k}:={ros_arg_value(v)}")]
+            log = None if log_dir is None else Path(log_dir) / f"{executable}.log"
+            return self._processes.enter_context(
+                NodeProcess(package, executable, args, log_path=log)
+            )
+
+        self.simulator = start("impact_sim", "simulator", {"robot": robot, **sim})
+        self.planner = start("impact_planner", "impact_planner", {"robot": robot})
+        self.controller = (
+            None
+            if controller is None
+            else start("impact_control", "impact_controller", {"robot": robot, **controller})
+        )
+
+    def _make_nodes(
+        self, arm: list[Parameter], sim: dict[str, Any], controller: dict[str, Any] | None
+    ) -> None:
+        self.simulator = SimulatorNode(
+            context=self.context,
+            parameter_overrides=arm + [Parameter(k, value=v) for k, v in sim.items()],
+        )
+        self.planner = ImpactPlannerNode(context=self.context, parameter_overrides=arm)
+        self.controller = (
+            None
+            if controller is None
+            else ImpactControllerNode(
+                context=self.context,
+                parameter_overrides=arm + [Parameter(k, value=v) for k, v in controller.items()],
+            )
+        )
 
     def add(self, node: Node) -> Node:
         """Spin ``node`` (built with ``context=rig.context``) with the rig; destroyed with it."""
@@ -248,7 +289,7 @@ class ImpactRig:
         )
 
     def close(self) -> None:
-        """Stop spinning, destroy every node, shut the context down."""
+        """Stop spinning, destroy every node, stop the processes, shut the context down."""
         self._stack.close()
         executor = getattr(self, "executor", None)
         if executor is not None:
@@ -256,6 +297,7 @@ class ImpactRig:
         for node in reversed(self._nodes):
             node.destroy_node()
         self._nodes.clear()
+        self._processes.close()
         rclpy.try_shutdown(context=self.context)
 
 
