@@ -361,16 +361,22 @@ def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     )
 
 
+def _reduced_arm_job(tmp_path, robot: str, domain_offset: int):
+    """Run another arm's scenario, reduced (2 sweep points, 60 ms windows); its run folder."""
+    proc = subprocess.run(
+        _job(tmp_path, "--robot", robot, "--sweep-points", "2", "--duration", "0.06"),
+        capture_output=True, text=True, timeout=600, env=domain_env(domain_offset),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(tmp_path.iterdir())
+    return run_dir
+
+
 def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read):
     """The Panda's table scenario (issue 16), reduced: the job runs it through the same graph,
     its CSVs have one value per column, and the planner's configurations penetrate less than
     the nominal one."""
-    proc = subprocess.run(
-        _job(tmp_path, "--robot", "panda", "--sweep-points", "2", "--duration", "0.06"),
-        capture_output=True, text=True, timeout=600, env=domain_env(14),
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    (run_dir,) = list(tmp_path.iterdir())
+    run_dir = _reduced_arm_job(tmp_path, "panda", 14)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
     planner = {r["name"]: r for r in summary["experiments"]["planner"]}
@@ -396,12 +402,7 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read
 
 def test_planar_4r_recording_shows_the_arm(tmp_path, foxglove_read):
     """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders."""
-    proc = subprocess.run(
-        _job(tmp_path, "--robot", "planar_4r", "--sweep-points", "2", "--duration", "0.06"),
-        capture_output=True, text=True, timeout=600, env=domain_env(15),
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    (run_dir,) = list(tmp_path.iterdir())
+    run_dir = _reduced_arm_job(tmp_path, "planar_4r", 15)
     messages, _metadata = _read_mcap(run_dir / "recording.mcap")
     assert {topic for topic, _t, _m in messages} >= SCENE_TOPICS
     checked, _worst = assert_tf_gives_the_contact_tip(messages, "planar_4r")
