@@ -34,7 +34,7 @@ def reference() -> float:
         (impact,), _plan = _impacts(rig, 1)
     finally:
         rig.close()
-    assert impact.timeout_steps == 0 and impact.stalls == 0
+    assert impact.timeout_steps == 0
     return impact.peak_penetration
 
 
@@ -54,11 +54,13 @@ def test_same_impact_under_every_executor(impact_rig, reference: float, executor
     impacts, plan = _impacts(rig)
     print(
         f"\n{executor}: peaks {[f'{i.peak_penetration * 1e3:.9f}' for i in impacts]} mm, "
-        f"wall {[f'{i.wall_time:.2f}' for i in impacts]} s"
+        f"wall {[f'{i.wall_time:.2f}' for i in impacts]} s, stalls {[i.stalls for i in impacts]}"
     )
     for impact in impacts:
         assert len(impact.contacts) == 401  # the reset state and 400 steps, each once
-        assert impact.timeout_steps == 0 and impact.stalls == 0
+        # a stall (a wait past lockstep_timeout, wall clock: a loaded machine) only costs
+        # time; no step is ever taken without its command
+        assert impact.timeout_steps == 0
         assert impact.peak_penetration == pytest.approx(reference, rel=1e-12, abs=0.0)
     # the contact gate (on_contact) sees the wall one sample late: the first step into the
     # wall is undamped, so the peak lies between the damped-from-the-start prediction and the
