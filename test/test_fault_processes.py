@@ -175,9 +175,15 @@ def test_controller_killed_mid_impact_then_restarted(observer_factory, tmp_path)
         assert wait_for(lambda: stamp_ns(observer.copy(observer.states)[-1]) >= last_command), (
             f"a command stamped {last_command * 1e-9:.3f} s, in the simulator's future"
         )
-        # state k carries the torque of step k-1 -> k, held while the command is <= 5 ms old
-        held = [s for s in observer.copy(observer.states) if stamp_ns(s) > last_command + 7e6]
-        assert len(held) > 100 and not torque_applied(held)
+        # state k carries the torque of step k-1 -> k, held while the command is <= 5 ms old;
+        # wait for the observer to have 100 of them (it may lag the simulator on a slow machine)
+
+        def held_states() -> list[JointState]:
+            return [s for s in observer.copy(observer.states) if stamp_ns(s) > last_command + 7e6]
+
+        assert wait_for(lambda: len(held_states()) > 100, TIMEOUT), len(held_states())
+        held = held_states()
+        assert not torque_applied(held)
         assert all(finite((*s.position, *s.velocity)) for s in held)
         commands_before = observer.count(observer.commands)
         with controller_process(tmp_path, "controller2", "-p", "activation:=always") as second:
