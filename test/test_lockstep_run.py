@@ -96,7 +96,7 @@ def test_a_reset_runs_its_duration_and_bad_runs_change_nothing(rig) -> None:
     assert sim.stepper.steps == paused_at
 
 
-def test_realtime_refuses_a_run(ros_context, spinner_factory) -> None:
+def test_realtime_refuses_a_run(ros_context) -> None:
     sim = SimulatorNode(
         context=ros_context, parameter_overrides=[Parameter("marker_rate", value=0.0)]
     )
@@ -105,11 +105,11 @@ def test_realtime_refuses_a_run(ros_context, spinner_factory) -> None:
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(probe)
-    spinner_factory(executor)
     try:
-        assert wait_for(client.service_is_ready, TIMEOUT)
-        future = client.call_async(RunSimulation.Request(steps=5))
-        assert wait_for(future.done, TIMEOUT)
+        with Spinner(executor):  # stopped before anything is destroyed
+            assert wait_for(client.service_is_ready, TIMEOUT)
+            future = client.call_async(RunSimulation.Request(steps=5))
+            assert wait_for(future.done, TIMEOUT)
         assert not future.result().success and "realtime" in future.result().message
     finally:
         executor.shutdown()
