@@ -31,7 +31,8 @@ from impact_sim.simulator_node import SimulatorNode
 
 TIMEOUT = 60.0
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-PICK_UP_CYCLES = 100  # states between the restarted controller's first command and its torque
+PICK_UP_CYCLES = 2000  # states between the restarted controller's first command and its torque:
+# DDS discovery of its writer by the simulator's reader, measured up to 1.2 s on a loaded CI run
 ALL_TOPICS = ("/joint_states", "/joint_commands", "/impact_sim/contact", "/impact_controller/state")
 
 
