@@ -6,6 +6,10 @@ coordinates (into the wall along −n and along the surface, [mm]) where each h1
 link and its path are drawn, and the penetration against time traced so far (Fig. 4 growing).
 Everything is read back from the impacts' CSV files (joint angles and contact state of each
 1 ms state), the arm drawn with :meth:`impact_dynamics.ArmModel.link_points` (as the markers).
+
+Any arm: the picture is a plane of the world (:func:`view_plane`): a planar arm's own x–y plane,
+or for a spatial arm the plane through the wall normal and the arm's reach to the contact point
+(a side view of the Panda over its table).
 """
 
 from __future__ import annotations
@@ -22,8 +26,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from impact_bringup.experiments import ImpactRun, JobConfig
+from impact_bringup.impact_run import ImpactRun
+from impact_bringup.job_config import JobConfig
 from impact_dynamics import ArmModel
+from impact_dynamics.robots import load_robot
 
 MM = 1e3
 #: Most frames of one GIF; the states are subsampled evenly to stay below it.
@@ -45,12 +51,30 @@ class _Trace:
     force: np.ndarray
 
 
-def _read(run: ImpactRun) -> _Trace:
+def _read(run: ImpactRun, n: int) -> _Trace:
     with open(run.csv, newline="") as handle:
         rows = list(csv.DictReader(handle))
     col = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "penetration", "normal_force")}
-    q = np.array([[float(r[f"q{i}"]) for i in (1, 2, 3)] for r in rows])
+    q = np.array([[float(r[f"q{i}"]) for i in range(1, n + 1)] for r in rows]).reshape(-1, n)
     return _Trace(run.h1, col["t"], q, col["penetration"], col["normal_force"])
+
+
+def view_plane(
+    task_axes: Sequence[int], wall_point: Sequence[float], wall_normal: Sequence[float]
+) -> np.ndarray:
+    """The 2×3 world directions (rows, unit, orthogonal) of the picture's horizontal and
+    vertical axes: the task plane of a 2-D task; for a 3-D task the reach to the wall point
+    along the surface (horizontal) and the wall normal (vertical)."""
+    if len(task_axes) == 2:
+        return np.eye(3)[list(task_axes)]
+    n = np.asarray(wall_normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    reach = np.asarray(wall_point, dtype=float)
+    for candidate in (reach, *np.eye(3)):
+        along = candidate - (candidate @ n) * n
+        if np.linalg.norm(along) > 1e-6:
+            return np.array([along / np.linalg.norm(along), n])
+    raise ValueError("no view plane for this wall")  # pragma: no cover - an axis always works
 
 
 def write_impact_animation(
@@ -64,23 +88,27 @@ def write_impact_animation(
 
     Args:
         runs: impacts with a CSV each; all start at the same configuration.
-        wall_point: point of the wall's surface (x, y) [m].
-        wall_normal: outward normal n of the wall (x, y).
+        wall_point: point of the wall's surface in the task axes [m].
+        wall_normal: outward normal n of the wall in the task axes.
         path: the GIF to write.
         arm: the arm model (the paper's when None).
 
     Returns:
         ``path``, or None when there is nothing to draw (no runs, empty CSVs).
     """
-    traces = [tr for tr in (_read(r) for r in runs) if tr.t.size]
+    arm = arm or ArmModel()
+    traces = [tr for tr in (_read(r, arm.n) for r in runs) if tr.t.size]
     if not traces:
         return None
-    arm = arm or ArmModel()
-    p_wall = np.asarray(wall_point, dtype=float)
-    n = np.asarray(wall_normal, dtype=float)
+    world = np.zeros((2, 3))  # the wall's point and normal in the world, z = 0 for a plane
+    world[0, list(arm.task_axes)] = wall_point
+    world[1, list(arm.task_axes)] = wall_normal
+    view = view_plane(arm.task_axes, world[0], world[1])
+    p_wall = view @ world[0]
+    n = view @ world[1]
     n = n / np.hypot(*n)
     into, along = -n, np.array([n[1], -n[0]])  # inset axes: into the wall, along its surface
-    points = [np.array([arm.link_points(q)[:, :2] for q in tr.q]) for tr in traces]
+    points = [np.array([arm.link_points(q) @ view.T for q in tr.q]) for tr in traces]
     length = min(tr.t.size for tr in traces)
     frames = np.unique(np.linspace(0, length - 1, min(MAX_FRAMES, length)).round().astype(int))
     colors = plt.get_cmap("viridis")(np.linspace(0.0, 0.85, len(traces)))
@@ -106,8 +134,9 @@ def write_impact_animation(
     ax_arm.fill(slab[:, 0], slab[:, 1], facecolor="0.8", edgecolor="0.4")
     ax_arm.plot(*p_wall, "s", ms=9, mfc="none", mec="tab:red")  # where the zoom looks
     ax_arm.set_title("arm and wall (full scale)", fontsize=10)
-    ax_arm.set_xlabel("x [m]", fontsize=9)
-    ax_arm.set_ylabel("y [m]", fontsize=9)
+    names = [_axis_name(row) for row in view]
+    ax_arm.set_xlabel(f"{names[0]} [m]", fontsize=9)
+    ax_arm.set_ylabel(f"{names[1]} [m]", fontsize=9)
     ax_arm.tick_params(labelsize=8)
     arm_lines = [ax_arm.plot([], [], "-o", color=c, lw=3, ms=5)[0] for c in colors]
 
@@ -195,6 +224,14 @@ def write_impact_animation(
     return path
 
 
+def _axis_name(direction: np.ndarray) -> str:
+    """"x", "y", "z" for a world axis, else the direction's components."""
+    for i, axis in enumerate(np.eye(3)):
+        if abs(float(direction @ axis)) > 1 - 1e-9:
+            return ("−" if direction @ axis < 0 else "") + "xyz"[i]
+    return "(" + ", ".join(f"{v:.2f}" for v in direction) + ")"
+
+
 #: File name of the Fig. 4 animation in a run's ``figures/`` (and in ``docs/figures``).
 FIG4_GIF = "fig4_impacts.gif"
 
@@ -206,4 +243,7 @@ def write_fig4_animation(
     runs = results.get("fig4") or []
     if not runs:
         return None
-    return write_impact_animation(runs, config.wall_point, config.wall_normal, out / FIG4_GIF)
+    arm = load_robot(config.robot).arm
+    return write_impact_animation(
+        runs, config.wall_point, config.wall_normal, out / FIG4_GIF, arm=arm
+    )

@@ -17,7 +17,7 @@ from impact_bringup.experiments import (
     FIG5,
     FIG6,
     FIG78,
-    NEIGHBOURS,
+    NEIGHBOUR,
     PAPER_CONFIGURATION,
     PLANNER,
     PLANNER_CRITERIA,
@@ -35,9 +35,11 @@ FIG8_AX = (
     "(Section 5.4, Fig. 8)"
 )
 FIG7_KXMX = "The largest k_x/m_x does not quite give the least penetration (Fig. 7)"
+#: The baseline configuration's name in the paper's own words (another arm's: its description).
+PAPER_BASELINE = "the paper's test configuration"
 PLANNER_AX = (
     "Choosing the configuration with the largest a_x reduces the impact force against the "
-    "paper's test configuration (Section 4)"
+    f"{PAPER_BASELINE} (Section 4)"
 )
 PLANNER_PEAK = (
     "Choosing the configuration with the least predicted penetration (the sampled linear "
@@ -101,10 +103,26 @@ def not_applicable(text: str, skipped: Sequence[SkippedImpact]) -> dict[str, Any
 
 
 def evaluate_claims(
-    results: dict[str, list[ImpactRun]], skipped: Sequence[SkippedImpact] = ()
+    results: dict[str, list[ImpactRun]],
+    skipped: Sequence[SkippedImpact] = (),
+    baseline: str = PAPER_BASELINE,
 ) -> list[dict[str, Any]]:
     """Verdicts on the paper's Section 5 claims from the runs of each experiment; claims whose
-    impacts were ``skipped`` are "not applicable" with the reason."""
+    impacts were ``skipped`` are "not applicable" with the reason. ``baseline`` names the
+    configuration the planner's answers are compared with (the paper's test configuration,
+    another arm's nominal one)."""
+    out = [
+        {**c, "claim": c["claim"].replace(PAPER_BASELINE, baseline),
+         "evidence": c["evidence"].replace(PAPER_BASELINE, baseline)}
+        for c in _evaluate(results, skipped, baseline)
+    ]  # fmt: skip
+    return out
+
+
+def _evaluate(
+    results: dict[str, list[ImpactRun]], skipped: Sequence[SkippedImpact], baseline: str
+) -> list[dict[str, Any]]:
+    """:func:`evaluate_claims` in the paper's words."""
     out = []
 
     def missing(*experiments: str, names: Sequence[str] = ()) -> list[SkippedImpact]:
@@ -245,7 +263,7 @@ def evaluate_claims(
                 worst_error=float(errors[np.argmax(np.abs(errors))]),
             )
         )
-    out.extend(linear_model_claims(results))
+    out.extend(linear_model_claims(results, baseline))
     return out
 
 
@@ -259,9 +277,12 @@ UNSTABLE_GROWTH = 0.5
 PLANNER_TOLERANCE = 0.001
 
 
-def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, Any]]:
+def linear_model_claims(
+    results: dict[str, list[ImpactRun]], baseline: str = PAPER_BASELINE
+) -> list[dict[str, Any]]:
     """This suite's claims about the sampled linear model: its accuracy, the stability limit
-    of the sampled loop, and the planner's least-penetration answer checked by simulation."""
+    of the sampled loop at the ``baseline`` configuration, and the planner's least-penetration
+    answer checked by simulation."""
     out = []
     every = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
@@ -305,9 +326,9 @@ def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, A
         )
         out.append(
             claim(
-                f"The 1 kHz sampled loop is stable up to h1 = {limit:.2f} at the paper's "
-                "configuration (spectral radius of the held loop in contact = 1) and unstable "
-                "beyond (this suite)",
+                f"The 1 kHz sampled loop is stable up to h1 = {limit:.2f} at {baseline} "
+                "(spectral radius of the held loop in contact = 1) and unstable beyond "
+                "(this suite)",
                 held,
                 "largest joint speed over the last 10 ms / over the first 10 ms: "
                 + ", ".join(
@@ -321,11 +342,7 @@ def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, A
         )
     planner = {r.name: r for r in results.get(PLANNER, [])}
     answer = planner.get(optimum_name("peak_penetration"))
-    rivals = [
-        planner[name]
-        for name in NEIGHBOURS
-        if name in planner
-    ]
+    rivals = [run for name, run in planner.items() if name.startswith(NEIGHBOUR)]
     best = planner.get(SWEEP_BEST)
     if answer is not None and best is not None:
         x = answer.metrics.peak_penetration
@@ -342,7 +359,7 @@ def linear_model_claims(results: dict[str, list[ImpactRun]]) -> list[dict[str, A
                 "The planner's least-penetration configuration (criterion peak_penetration on "
                 "the linear model) is confirmed by simulation (this suite)",
                 held,
-                f"simulated {x * 1e3:.5f} mm; its neighbours at φ ± 0.5° "
+                f"simulated {x * 1e3:.5f} mm; its {len(rivals)} neighbours on the self-motion "
                 + ", ".join(f"{r.metrics.peak_penetration * 1e3:.5f}" for r in rivals)
                 + f" mm; the best sample of its sweep {best.metrics.peak_penetration * 1e3:.5f}"
                 f" mm ({gap * 100:+.3f} %)"

@@ -9,7 +9,6 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from impact_bringup.arm_scenario import arm_job_config
 from impact_bringup.experiments import EXPERIMENTS, JobConfig
 from impact_dynamics.robots import DEFAULT_ROBOT, load_robot, robot_names
 
@@ -57,11 +56,6 @@ def _point(text: str) -> tuple[float, ...]:
     return values
 
 
-def _triple(text: str) -> tuple[float, float, float]:
-    values = _floats(text)
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"expected three numbers A,B,C, got {text!r}")
-    return values  # type: ignore[return-value]
 
 
 def _experiments(text: str) -> tuple[str, ...]:
@@ -99,30 +93,34 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--robot",
         choices=robot_names(),
         default=DEFAULT_ROBOT,
-        help="the arm: the paper's (Figs. 4-8) or another arm's scenario (panda: impacts on a "
-        "table at the planner's configurations and the nominal one)",
+        help="the arm; every arm runs the same experiments (panda: impacts on a table at its "
+        "nominal configuration and the planner's)",
     )
     # (option, type, default, help) of the options that take one value
     valued: tuple[tuple[str, object, object, str], ...] = (
         (
             "--wall-point",
             _point,
-            d.wall_point,
-            "contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default for another "
-            "robot: its own, the Panda's table at 0.5,0,0.2)",
+            None,
+            "contact point on the wall X,Y [m] (X,Y,Z for a spatial arm; default: the robot's "
+            f"own, {','.join(f'{v:g}' for v in d.wall_point)} for {DEFAULT_ROBOT}, the "
+            "Panda's table at 0.5,0,0.2)",
         ),
         (
             "--wall-normal",
             _point,
-            d.wall_normal,
-            "outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; the "
-            "Panda's default: 0,0,1)",
+            None,
+            "outward wall normal (toward the arm) NX,NY (NX,NY,NZ for a spatial arm; default: "
+            f"the robot's own, {','.join(f'{v:g}' for v in d.wall_normal)} for {DEFAULT_ROBOT}, "
+            "0,0,1 for the Panda)",
         ),
         (
             "--test-q-deg",
-            _triple,
-            d.paper_q_deg,
-            "test configuration of Figs. 4-6 and the planner's baseline [deg]",
+            _floats,
+            None,
+            "test posture of Figs. 4-6 and the planner's baseline [deg], one angle per joint, "
+            "brought onto the contact point by inverse kinematics (default: the robot's, the "
+            "paper's 60,-60,-60 for paper_3r)",
         ),
         (
             "--approach-speed",
@@ -167,36 +165,32 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         p.error("--sweep-points must be >= 2")
     if any(v < 0 for v in (*args.h1, *args.h2, *args.fig4_h1, args.fig5_h1, args.fig6_h2)):
         p.error("h1 and h2 values must be >= 0")
-    if math.hypot(*args.wall_normal) < 1e-9:
+    if args.wall_normal is not None and math.hypot(*args.wall_normal) < 1e-9:
         p.error("--wall-normal must be non-zero")
-    dims = 2 if args.robot == DEFAULT_ROBOT else load_robot(args.robot).arm.m
-    for name in ("wall_point", "wall_normal"):
+    arm = load_robot(args.robot).arm
+    for name, size in (("wall_point", arm.m), ("wall_normal", arm.m), ("test_q_deg", arm.n)):
         value = getattr(args, name)
-        if args.robot != DEFAULT_ROBOT and value == getattr(d, name):
-            setattr(args, name, None)  # the robot's own default
-        elif len(value) != dims:
-            p.error(f"--{name.replace('_', '-')} needs {dims} values for {args.robot}")
+        if value is not None and len(value) != size:
+            p.error(f"--{name.replace('_', '-')} needs {size} values for {args.robot}")
     return args
 
 
 def config_from_args(args: argparse.Namespace) -> JobConfig:
-    """The :class:`JobConfig` the options describe."""
-    scenario = {  # what every arm's job takes
-        "wall_point": args.wall_point,
-        "wall_normal": args.wall_normal,
-        "approach_speed": args.approach_speed,
-        "duration": args.duration,
-        "sweep_points": args.sweep_points,
-    }
-    if getattr(args, "robot", DEFAULT_ROBOT) != DEFAULT_ROBOT:
-        return arm_job_config(args.robot, **scenario)
-    return JobConfig(
+    """The :class:`JobConfig` the options describe (the robot's own values where an option
+    is left out)."""
+    test_q = args.test_q_deg
+    return JobConfig.for_robot(
+        getattr(args, "robot", DEFAULT_ROBOT),
         experiments=args.experiments,
+        wall_point=args.wall_point,
+        wall_normal=args.wall_normal,
+        test_q=tuple(math.radians(v) for v in test_q) if test_q is not None else None,
+        approach_speed=args.approach_speed,
+        duration=args.duration,
+        sweep_points=args.sweep_points,
         fig4_h1=args.fig4_h1,
         h1_values=args.h1,
         h2_values=args.h2,
         fig5_h1=args.fig5_h1,
         fig6_h2=args.fig6_h2,
-        paper_q_deg=args.test_q_deg,
-        **scenario,
     )

@@ -1,12 +1,13 @@
-"""The paper's experiments (Section 5), each a registered :class:`Experiment`, and the job's
-configuration.
+"""The paper's experiments (Section 5), each a registered :class:`Experiment`, for any arm.
 
-- ``fig4``: tip position vs time for several h1 at θ = (60°, −60°, −60°) (Figure 4);
+- ``fig4``: tip position vs time for several h1 at the baseline configuration (the paper's
+  θ = (60°, −60°, −60°); Figure 4);
 - ``fig5``: peak penetration vs h2 at small h1 (Figure 5);
 - ``fig6``: peak penetration vs h1 (Figure 6);
 - ``fig78``: peak penetration vs k_x/m_x and vs a_x over the self-motion of the contact point,
-  both elbow branches (Figures 7 and 8), each beside the 1-D model's prediction;
-- ``planner``: the planner's a_x-optimal configuration against the paper's test configuration,
+  along the planner's sweep (both elbow branches of the paper's arm; Figures 7 and 8), each
+  beside the 1-D model's and the linear model's predictions;
+- ``planner``: the planner's a_x-optimal configuration against the baseline configuration,
   and its least-penetration configuration (the sampled linear model) checked by simulating it,
   its neighbours on the self-motion and the best sample of its sweep;
 - ``stability``: one impact just beyond the stability limit of the sampled (1 kHz) loop.
@@ -15,20 +16,24 @@ An experiment is a function of the :class:`~impact_bringup.runner.ExperimentRunn
 runs, measures and predicts one impact at a time) registered with :func:`experiment` together
 with how many impacts it plans for a :class:`JobConfig`. Adding one is that function alone; the
 names of its runs that other modules read (:mod:`impact_bringup.claims`) are constants here.
+No experiment knows which arm runs: the baseline, the sweep, the neighbours on the self-motion
+and the stability limit come from the runner, the planner and :mod:`impact_dynamics`; an h1
+beyond the stability limit at a configuration is skipped with the reason (except in
+``stability``, which runs one on purpose).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from impact_bringup.impact_run import ImpactRun, SkippedImpact
+from impact_bringup.job_config import JobConfig
+from impact_bringup.registry import REGISTRY, Experiment, experiment
 from impact_bringup.runner import ExperimentRunner
-from impact_dynamics import paper, planar_3r_from_arm
+from impact_dynamics.contact_configuration import self_motion_neighbours
 
 #: The experiments' names: the keys of their runs in the results and in summary.json.
 FIG4, FIG5, FIG6, FIG78, PLANNER, STABILITY = (
@@ -39,13 +44,16 @@ FIG4, FIG5, FIG6, FIG78, PLANNER, STABILITY = (
     "planner",
     "stability",
 )
-#: The planner experiment's criteria, and the names of its runs at the paper's configuration,
-#: at the neighbours (φ − step, φ + step) of its least-penetration answer and at the best
-#: sample of its sweep.
+#: The planner experiment's criteria, and the names of its runs at the baseline configuration,
+#: at the neighbours of its least-penetration answer on the self-motion (the prefix) and at the
+#: best sample of its sweep.
 PLANNER_CRITERIA = ("a_x", "peak_penetration")
 PAPER_CONFIGURATION = "planner_paper_configuration"
-NEIGHBOURS = ("planner_neighbour_minus", "planner_neighbour_plus")
+NEIGHBOUR = "planner_neighbour"
 SWEEP_BEST = "planner_sweep_best"
+#: Neighbours the planner experiment plans for (one null-space direction: the paper arm's);
+#: an arm with a self-motion of r dimensions runs 2r (the runner's total follows).
+PLANNED_NEIGHBOURS = 2
 
 
 def optimum_name(criterion: str) -> str:
@@ -53,82 +61,25 @@ def optimum_name(criterion: str) -> str:
     return f"planner_{criterion}_optimum"
 
 
-@dataclass(frozen=True)
-class Experiment:
-    """One experiment of the job.
-
-    Attributes:
-        name: the key of its runs in the results and summary.json.
-        impacts: how many impacts it plans for a configuration (for progress; a run that
-            skips some lowers the runner's total).
-        run: runs its impacts; returns them, None for each impact skipped.
-    """
-
-    name: str
-    impacts: Callable[[JobConfig], int]
-    run: Callable[[ExperimentRunner], list[ImpactRun | None]]
+def neighbour_name(direction: int, sign: int) -> str:
+    """The planner experiment's run a step along ``sign`` × null-space direction ``direction``
+    (1, 2, …) from its least-penetration answer: ``planner_neighbour_minus`` / ``_plus`` for
+    the first, ``planner_neighbour_2_minus`` … for the others."""
+    side = "minus" if sign < 0 else "plus"
+    return f"{NEIGHBOUR}_{side}" if direction == 1 else f"{NEIGHBOUR}_{direction}_{side}"
 
 
-#: The registered experiments by name, in the order the job runs them.
-REGISTRY: dict[str, Experiment] = {}
-
-ExperimentFunction = Callable[[ExperimentRunner], list[ImpactRun | None]]
-
-
-def experiment(
-    name: str, impacts: Callable[[JobConfig], int]
-) -> Callable[[ExperimentFunction], Experiment]:
-    """Register the decorated function as the experiment ``name`` planning ``impacts``."""
-
-    def register(run: ExperimentFunction) -> Experiment:
-        if name in REGISTRY:
-            raise ValueError(f"experiment {name!r} is registered twice")
-        REGISTRY[name] = Experiment(name, impacts, run)
-        return REGISTRY[name]
-
-    return register
-
-
-@dataclass
-class JobConfig:
-    """Parameters of one main-job run (SI units, radians unless the name says ``_deg``)."""
-
-    #: names of registered experiments, run in this order (default: all, in registry order)
-    experiments: tuple[str, ...] = field(default_factory=lambda: tuple(REGISTRY))
-    wall_point: tuple[float, float] = paper.WALL_POINT
-    wall_normal: tuple[float, float] = paper.WALL_NORMAL
-    approach_speed: float = paper.APPROACH_SPEED
-    paper_q_deg: tuple[float, float, float] = paper.TEST_Q_DEG  # Figs. 4-6, planner baseline
-    fig4_h1: tuple[float, ...] = (0.0, 1.0, 5.0, 20.0)
-    h1_values: tuple[float, ...] = (0.0, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
-    h2_values: tuple[float, ...] = (0.01, 0.1, 1.0, 10.0)
-    fig5_h1: float = 0.01
-    fig6_h2: float = 1.0
-    sweep_points: int = 20
-    duration: float = 0.1
-    kd: tuple[float, float, float] = paper.KD
-    wall_stiffness: float = paper.WALL_STIFFNESS
-    #: the simulator's publish period = the lockstep controller's period [s]
-    control_period: float = 1e-3
-    #: Fig. 6 is extended by these fractions of the stability limit on h1 (paper configuration)
-    fig6_limit_fractions: tuple[float, ...] = (0.9, 0.97)
-    #: the ``stability`` experiment's h1, as a fraction of the limit (> 1: unstable)
-    beyond_limit_fraction: float = 1.03
-    #: the planner's least-penetration answer is compared with its neighbours at ± this [rad]
-    planner_neighbour_step: float = math.radians(0.5)
-    #: the arm (impact_dynamics.robots): the paper's, or another arm's scenario
-    robot: str = "paper_3r"
-
-    def planned_impacts(self) -> int:
-        """How many impacts the chosen experiments run (for progress)."""
-        return sum(REGISTRY[name].impacts(self) for name in self.experiments)
+def branch_tag(branch: int) -> str:
+    """The part of a Fig. 7/8 run's name that says its self-motion branch: ``b+`` / ``b-``
+    for the elbow branches of a traced self-motion, ``s`` for a searched one (branch 0)."""
+    return "s" if branch == 0 else f"b{'+' if branch > 0 else '-'}"
 
 
 @experiment(FIG4, lambda c: len(c.fig4_h1))
 def fig4(runner: ExperimentRunner) -> list[ImpactRun]:
     """Tip motion vs time for several h1 (Figure 4)."""
     return [
-        runner.run_impact(f"fig4_h1_{h1:g}", FIG4, runner.paper_q(), h1, 1.0)
+        runner.run_impact(f"fig4_h1_{h1:g}", FIG4, runner.baseline(), h1, 1.0)
         for h1 in runner.config.fig4_h1
     ]
 
@@ -138,7 +89,7 @@ def fig5(runner: ExperimentRunner) -> list[ImpactRun]:
     """Peak penetration vs h2 at h1 = fig5_h1 (Figure 5)."""
     h1 = runner.config.fig5_h1
     return [
-        runner.run_impact(f"fig5_h2_{h2:g}", FIG5, runner.paper_q(), h1, h2)
+        runner.run_impact(f"fig5_h2_{h2:g}", FIG5, runner.baseline(), h1, h2)
         for h2 in runner.config.h2_values
     ]
 
@@ -148,7 +99,7 @@ def fig6(runner: ExperimentRunner) -> list[ImpactRun]:
     """Peak penetration vs h1 at h2 = fig6_h2 (Figure 6)."""
     h2 = runner.config.fig6_h2
     runs = [
-        runner.run_impact(f"fig6_h1_{h1:g}", FIG6, runner.paper_q(), h1, h2)
+        runner.run_impact(f"fig6_h1_{h1:g}", FIG6, runner.baseline(), h1, h2)
         for h1 in runner.config.h1_values
     ]
     # extended up to the stability limit of the sampled loop (not beyond: see `stability`)
@@ -159,7 +110,7 @@ def fig6(runner: ExperimentRunner) -> list[ImpactRun]:
             runner.run_impact(
                 f"fig6_h1_{h1:g}",
                 FIG6,
-                runner.paper_q(),
+                runner.baseline(),
                 h1,
                 h2,
                 h1_limit=limit,
@@ -170,42 +121,43 @@ def fig6(runner: ExperimentRunner) -> list[ImpactRun]:
 
 
 @experiment(FIG78, lambda c: 2 * c.sweep_points)
-def fig78(runner: ExperimentRunner) -> list[ImpactRun]:
-    """Impacts along the self-motion of the contact point, both branches (Figures 7, 8)."""
+def fig78(runner: ExperimentRunner) -> list[ImpactRun | None]:
+    """Impacts along the self-motion of the contact point (Figures 7, 8): 2 × sweep_points
+    configurations of the planner's sweep, shared evenly by its branches, spread evenly along
+    each branch in the sweep's order (the angle φ of a traced self-motion, a_x of a searched
+    one)."""
     answer = runner.client.plan(runner.plan_request(sweep=True))
+    configurations = np.asarray(answer.sweep_configurations).reshape(-1, runner.arm.n)
     link = np.asarray(answer.sweep_link_angle)
-    branch = np.asarray(answer.sweep_branch)
-    runs = []
-    planar = planar_3r_from_arm(runner.arm)
-    point = np.asarray(runner.config.wall_point, dtype=float)
-    for b in (1, -1):
-        angles = np.sort(link[branch == b])
-        if angles.size == 0:
-            continue
-        picks = np.linspace(0, angles.size - 1, runner.config.sweep_points).round().astype(int)
-        for i, phi in enumerate(angles[np.unique(picks)]):
-            q = planar.inverse(point, float(phi), b)
+    branch = np.asarray(answer.sweep_branch, dtype=int)
+    branches = list(dict.fromkeys(branch.tolist()))  # in the sweep's order
+    per_branch = 2 * runner.config.sweep_points // max(len(branches), 1)
+    runs: list[ImpactRun | None] = []
+    for b in branches:
+        samples = np.flatnonzero(branch == b)
+        picks = np.unique(np.linspace(0, samples.size - 1, per_branch).round().astype(int))
+        for i, k in enumerate(samples[picks]):
             runs.append(
                 runner.run_impact(
-                    f"fig78_b{'+' if b > 0 else '-'}{i:02d}",
+                    f"fig78_{branch_tag(b)}{i:02d}",
                     FIG78,
-                    q,
+                    configurations[k],
                     1.0,
                     1.0,
                     branch=b,
-                    link_angle=float(phi),
+                    link_angle=float(link[k]),
                 )
             )
-    # Count what was skipped (fewer samples than asked) so progress totals stay right.
+    # Count what was not sampled (fewer samples than asked) so progress totals stay right.
     runner.total -= 2 * runner.config.sweep_points - len(runs)
     return runs
 
 
-@experiment(PLANNER, lambda c: len(PLANNER_CRITERIA) + 1 + len(NEIGHBOURS) + 1)
+@experiment(PLANNER, lambda c: len(PLANNER_CRITERIA) + 1 + PLANNED_NEIGHBOURS + 1)
 def planner(runner: ExperimentRunner) -> list[ImpactRun]:
     """The planner's a_x-optimal configuration (the paper's criterion) and its
-    peak-penetration-optimal one (eq. 35 with both a_x and c_x) against the paper's
-    test configuration."""
+    peak-penetration-optimal one (the sampled linear model) against the baseline
+    configuration."""
     runs = []
     for criterion in PLANNER_CRITERIA:
         answer = runner.client.plan(runner.plan_request(criterion))
@@ -233,48 +185,43 @@ def planner(runner: ExperimentRunner) -> list[ImpactRun]:
             )
         )
     runs.append(
-        runner.run_impact(PAPER_CONFIGURATION, PLANNER, runner.paper_q(), 1.0, 1.0)
+        runner.run_impact(PAPER_CONFIGURATION, PLANNER, runner.baseline(), 1.0, 1.0)
     )
-    if runner.planner_check_applies:
-        runs.extend(_planner_check(runner))
-    else:
-        runner.total -= len(NEIGHBOURS) + 1
+    runs.extend(_planner_check(runner))
     return runs
 
 
-def _planner_check(runner: ExperimentRunner) -> list[ImpactRun]:
-    """The least-penetration answer's neighbours on the self-motion (φ ± a step) and the
-    best sample of the planner's own sweep, simulated: the answer should penetrate least."""
+def _planner_check(runner: ExperimentRunner) -> list[ImpactRun | None]:
+    """The least-penetration answer's neighbours on the self-motion (a step along ± each
+    null-space direction, back on the contact point) and the best sample of the planner's own
+    sweep, simulated: the answer should penetrate least."""
     answer = runner.client.plan(runner.plan_request("peak_penetration", sweep=True))
-    planar = planar_3r_from_arm(runner.arm)
     point = np.asarray(runner.config.wall_point, dtype=float)
-    step = runner.config.planner_neighbour_step
-    runs = []
-    for sign, name in zip((-1, 1), NEIGHBOURS, strict=True):
-        phi = answer.link_angle + sign * step
-        runs.append(
-            runner.run_impact(
-                name,
-                PLANNER,
-                planar.inverse(point, phi, int(answer.branch)),
-                1.0,
-                1.0,
-                link_angle=phi,
-                branch=int(answer.branch),
-            )
+    neighbours = self_motion_neighbours(
+        runner.arm,
+        np.asarray(answer.configuration.position),
+        point,
+        runner.config.planner_neighbour_step,
+    )
+    runner.total += len(neighbours) - PLANNED_NEIGHBOURS
+    runs = [
+        runner.run_impact(
+            neighbour_name(k, sign), PLANNER, q, 1.0, 1.0, direction=k, sign=sign
         )
+        for k, sign, q in neighbours
+    ]
     penetration = np.asarray(answer.sweep_predicted_penetration)
     best = int(np.argmin(penetration))
-    phi, branch = float(answer.sweep_link_angle[best]), int(answer.sweep_branch[best])
+    configurations = np.asarray(answer.sweep_configurations).reshape(-1, runner.arm.n)
     runs.append(
         runner.run_impact(
             SWEEP_BEST,
             PLANNER,
-            planar.inverse(point, phi, branch),
+            configurations[best],
             1.0,
             1.0,
-            link_angle=phi,
-            branch=branch,
+            link_angle=float(answer.sweep_link_angle[best]),
+            branch=int(answer.sweep_branch[best]),
             predicted_by_planner=float(penetration[best]),
         )
     )
@@ -283,7 +230,7 @@ def _planner_check(runner: ExperimentRunner) -> list[ImpactRun]:
 
 @experiment(STABILITY, lambda c: 1)
 def stability(runner: ExperimentRunner) -> list[ImpactRun]:
-    """One impact beyond the h1 limit of the sampled loop at the paper's configuration:
+    """One impact beyond the h1 limit of the sampled loop at the baseline configuration:
     the loop is unstable there (the joint rates grow until the torque saturates)."""
     limit = runner.stability_limit(h2=runner.config.fig6_h2)
     if not math.isfinite(limit.h1_limit):
@@ -294,9 +241,10 @@ def stability(runner: ExperimentRunner) -> list[ImpactRun]:
         runner.run_impact(
             f"stability_h1_{h1:g}",
             STABILITY,
-            runner.paper_q(),
+            runner.baseline(),
             h1,
             runner.config.fig6_h2,
+            unstable=True,
             h1_limit=limit.h1_limit,
             h1_limit_free=limit.h1_limit_free,
             limit_fraction=runner.config.beyond_limit_fraction,
@@ -318,8 +266,7 @@ def run_experiments(
     seconds["warm_up"] = time.monotonic() - started
     for name in runner.config.experiments:
         started = time.monotonic()
-        own = runner.own_experiment(name)
-        runs = own() if own is not None else REGISTRY[name].run(runner)
+        runs = REGISTRY[name].run(runner)
         results[name] = [run for run in runs if run is not None]
         seconds[name] = time.monotonic() - started
     return results, seconds

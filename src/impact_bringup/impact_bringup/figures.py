@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -42,7 +43,12 @@ def figure4(runs: Sequence[ImpactRun], path: Path) -> Path:
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("time after first contact [ms]")
     ax.set_ylabel("tip position into the wall [mm]")
-    ax.set_title("Fig. 4: tip motion for several h1, θ = (60°, −60°, −60°)")
+    q = runs[0].q if runs else []
+    ax.set_title(
+        "Fig. 4: tip motion for several h1, θ = ("
+        + ", ".join(f"{math.degrees(v):.0f}°" for v in q)
+        + ")"
+    )
     ax.legend()
     return _save(fig, path)
 
@@ -94,16 +100,18 @@ def figure6(runs: Sequence[ImpactRun], path: Path) -> Path:
 
 
 def figure_index(runs: Sequence[ImpactRun], index: str, path: Path, title: str) -> Path:
-    """Peak penetration vs a configuration index over the self-motion, per elbow branch."""
+    """Peak penetration vs a configuration index over the self-motion, per branch (the elbow
+    branches of a traced self-motion; one for a searched one)."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for branch, marker in ((1, "o"), (-1, "s")):
+    labels = {1: "θ2 > 0", -1: "θ2 < 0", 0: "self-motion samples"}
+    for branch, marker in ((1, "o"), (-1, "s"), (0, "o")):
         sel = sorted(
             (r for r in runs if r.extra.get("branch") == branch), key=lambda r: r.indices[index]
         )
         if not sel:
             continue
         xs = [r.indices[index] for r in sel]
-        label = "θ2 > 0" if branch > 0 else "θ2 < 0"
+        label = labels[branch]
         ax.plot(
             xs, [r.metrics.peak_penetration * MM for r in sel], marker, label=f"simulated, {label}"
         )
@@ -126,13 +134,13 @@ def figure_budget(results: dict[str, list[ImpactRun]], path: Path) -> Path:
     }
     panels = [
         ("fig6", "h1", lambda r: r.h1, "Fig. 6 impacts (h2 = 1)"),
-        ("fig78", "sweep point", None, "self-motion, branch θ2 > 0 (h1 = h2 = 1)"),
+        ("fig78", "sweep point", None, "self-motion, its first branch (h1 = h2 = 1)"),
     ]
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0))
     for ax, (experiment, xlabel, xof, title) in zip(axes, panels, strict=True):
         runs = [r for r in results.get(experiment, []) if r.error_budget]
-        if experiment == "fig78":
-            runs = [r for r in runs if r.extra.get("branch") == 1]
+        if experiment == "fig78" and runs:
+            runs = [r for r in runs if r.extra.get("branch") == runs[0].extra.get("branch")]
         if not runs:
             ax.set_visible(False)
             continue

@@ -77,7 +77,7 @@ PAPER_JOINT_COLUMNS = ("q{}", "dq{}", "tau{}", "cmd{}")
 def csv_header(
     joints: Sequence[str],
     columns: tuple[str, str, str, str] = PAPER_JOINT_COLUMNS,
-    spatial: bool = False,
+    axes: Sequence[int] = (0, 1),
 ) -> tuple[str, ...]:
     """The columns of :func:`window_rows`, in its order.
 
@@ -85,7 +85,7 @@ def csv_header(
         joints: what names each joint in its columns (the paper arm's: "1", "2", "3").
         columns: format strings of the position, rate, torque and command columns, each
             filled with a joint's name.
-        spatial: the tip has a z column (a spatial arm).
+        axes: the task axes (0 = x, 1 = y, 2 = z) of the tip's columns.
     """
     q, dq, tau, cmd = ([c.format(j) for j in joints] for c in columns)
     return (
@@ -96,9 +96,7 @@ def csv_header(
         "penetration",
         "normal_velocity",
         "normal_force",
-        "tip_x",
-        "tip_y",
-        *(("tip_z",) if spatial else ()),
+        *(f"tip_{'xyz'[a]}" for a in axes),
         "in_contact",
         *cmd,
         "ctrl_active",
@@ -109,16 +107,14 @@ def csv_header(
     )
 
 
-#: The paper arm's CSV columns (3 joints, planar tip).
-CSV_HEADER = csv_header(("1", "2", "3"))
-
-
-def window_rows(window: ImpactWindow, n: int = 3, spatial: bool = False) -> list[list[Any]]:
+def window_rows(
+    window: ImpactWindow, n: int = 3, axes: Sequence[int] = (0, 1)
+) -> list[list[Any]]:
     """One CSV row per joint state of the window, joined by stamp with contact and command.
 
     Args:
         n: the arm's joints (the paper's: 3).
-        spatial: the tip has three coordinates (a spatial arm), else (x, y).
+        axes: the task axes of the tip's columns (the paper's: x, y).
     """
     by_stamp: dict[str, dict[int, Any]] = {
         topic: {m.stamp_ns: m.msg for m in window.messages[topic]}
@@ -132,7 +128,8 @@ def window_rows(window: ImpactWindow, n: int = 3, spatial: bool = False) -> list
         command = by_stamp["/joint_commands"].get(stamp)
         state = by_stamp["/impact_controller/state"].get(stamp)
         if contact:
-            tip = (contact.tip.x, contact.tip.y, contact.tip.z)[: 3 if spatial else 2]
+            xyz = (contact.tip.x, contact.tip.y, contact.tip.z)
+            tip = [xyz[a] for a in axes]
             contact_row = [
                 contact.penetration,
                 contact.normal_velocity,
@@ -146,7 +143,7 @@ def window_rows(window: ImpactWindow, n: int = 3, spatial: bool = False) -> list
                 contact.peak_penetration_time - window.start_ns / 1e9,
             ]
         else:
-            contact_row, peak_row = [math.nan] * (6 + spatial), [math.nan] * 2
+            contact_row, peak_row = [math.nan] * (4 + len(axes)), [math.nan] * 2
         rows.append(
             [
                 (stamp - window.start_ns) / 1e9,

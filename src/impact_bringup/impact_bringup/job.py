@@ -9,6 +9,7 @@ them, and whether the run finished. :mod:`impact_bringup.report` writes and prin
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
@@ -24,11 +25,6 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from impact_bringup.arm_scenario import (
-    ArmExperimentRunner,
-    arm_suite_overrides,
-    rename_baseline,
-)
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, NodeDiedError, SuiteClient, SuiteError
 from impact_bringup.domain import lease_domain
@@ -43,11 +39,9 @@ from impact_bringup.recording import McapRecorder
 from impact_bringup.scene_recording import SCENE_TOPICS
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
-from impact_dynamics import ArmModel
-from impact_dynamics.null_space import NullSpacePlanner
 from impact_dynamics.plan_request import PlanningError
-from impact_dynamics.robots import DEFAULT_ROBOT, load_robot
-from impact_dynamics.self_motion import SelfMotionPlanner
+from impact_dynamics.planner_choice import impact_planner
+from impact_dynamics.robots import load_robot
 
 #: The file a run folder keeps until its run has finished.
 INCOMPLETE = "INCOMPLETE"
@@ -95,10 +89,7 @@ def unreachable_wall(config: JobConfig) -> str | None:
     outside the workspace, or one every configuration of which leaves the joint limits or is
     singular, is refused.
     """
-    if config.robot != DEFAULT_ROBOT:
-        planner = NullSpacePlanner.from_arm(load_robot(config.robot).arm, config.kd)
-    else:
-        planner = SelfMotionPlanner.from_arm(ArmModel(), np.asarray(config.kd))
+    planner = impact_planner(load_robot(config.robot).arm, np.asarray(config.kd))
     try:
         planner.plan(
             np.asarray(config.wall_point, dtype=float),
@@ -125,14 +116,18 @@ def new_run_dir(parent: Path) -> Path:
 
 
 def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
-    """Parameters each node gets for the job (lockstep simulator on the configured wall)."""
-    if config.robot != DEFAULT_ROBOT:
-        return arm_suite_overrides(config)
+    """Parameters each node gets for the job: the robot and every arm-sized parameter (the
+    installed params files hold the paper arm's values), the simulator in lockstep on the
+    configured wall."""
+    arm = load_robot(config.robot).arm
+    robot = {"robot": config.robot}
     return {
         "impact_sim": {
+            **robot,
             "mode": "lockstep",
             "command_reliability": "reliable",
             "lockstep_timeout": 1.0,
+            "initial_position_deg": [math.degrees(v) for v in config.test_q],
             "wall_point": list(config.wall_point),
             "wall_normal": list(config.wall_normal),
             "wall_stiffness": config.wall_stiffness,
@@ -142,13 +137,21 @@ def suite_overrides(config: JobConfig) -> dict[str, dict[str, Any]]:
         # Always on: the command is a function of the state alone (no contact-gate history
         # carried from one impact to the next), as in the paper's tests, which start at the wall.
         "impact_controller": {
+            **robot,
             "use_sim_time": True,
             "kd": list(config.kd),
+            "torque_limit": arm.effort_limits.tolist(),
+            "default_normal": list(config.wall_normal),
             "activation": "always",
             "wall_stiffness": config.wall_stiffness,
             "control_period": config.control_period,
         },
-        "impact_planner": {"kd": list(config.kd), "wall_stiffness": config.wall_stiffness},
+        "impact_planner": {
+            **robot,
+            "kd": list(config.kd),
+            "wall_stiffness": config.wall_stiffness,
+            "control_period": config.control_period,
+        },
     }
 
 
@@ -274,10 +277,7 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
                 now = client.sim_time_ns()  # before the first impact: the 3-D panel has it
                 recorder.write("/robot_description", client.wait_for_robot_description(), now, now)
                 (run_dir / "csv").mkdir()
-                runner_class = (
-                    ExperimentRunner if config.robot == DEFAULT_ROBOT else ArmExperimentRunner
-                )
-                runner = runner_class(
+                runner = ExperimentRunner(
                     client, recorder, run_dir / "csv", config, CheckedProgress(suite)
                 )
                 print(
@@ -311,7 +311,7 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
     outcome.counts = recorder.counts if recorder else {}
     outcome.skipped = runner.skipped if runner is not None else []
     if outcome.complete or outcome.results:
-        outcome.claims = evaluate_claims(outcome.results, outcome.skipped)
-        if config.robot != DEFAULT_ROBOT:
-            outcome.claims = rename_baseline(outcome.claims)
+        outcome.claims = evaluate_claims(
+            outcome.results, outcome.skipped, baseline=config.baseline_name
+        )
     return outcome

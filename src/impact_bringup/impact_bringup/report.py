@@ -15,12 +15,11 @@ from pathlib import Path
 from typing import Any
 
 from impact_bringup.animation import write_fig4_animation
-from impact_bringup.arm_scenario import write_arm_figures
 from impact_bringup.budget import budget_summary, budget_table, stability_summary
 from impact_bringup.figures import write_figures
 from impact_bringup.impact_run import ImpactRun, SkippedImpact
 from impact_bringup.job import INCOMPLETE, JobOutcome
-from impact_dynamics.robots import DEFAULT_ROBOT
+from impact_dynamics.robots import ROBOTS
 
 
 def table_lines(
@@ -107,15 +106,10 @@ def report(outcome: JobOutcome, docs: Path | None = None) -> int:
     """Write the figures and ``summary.json`` of ``outcome`` into its run folder (and, for a
     complete run, ``docs``), print the table, claims and error budget; return its exit code."""
     run_dir, results = outcome.run_dir, outcome.results
-    robot = outcome.config.robot
-    other_arm = robot != DEFAULT_ROBOT
-    if other_arm:
-        figures = write_arm_figures(results, run_dir / "figures", robot) if results else []
-    else:
-        figures = write_figures(results, run_dir / "figures") if results else []
-        animation = write_fig4_animation(results, outcome.config, run_dir / "figures")
-        if animation is not None:
-            figures.append(animation)
+    figures = write_figures(results, run_dir / "figures") if results else []
+    animation = write_fig4_animation(results, outcome.config, run_dir / "figures")
+    if animation is not None:
+        figures.append(animation)
     summary = write_summary(outcome)
     if outcome.complete:
         (run_dir / INCOMPLETE).unlink()
@@ -129,7 +123,7 @@ def report(outcome: JobOutcome, docs: Path | None = None) -> int:
     print("\n".join(budget_table(results)))
     if docs and outcome.complete:
         write_docs(
-            docs / robot if other_arm else docs,  # another arm's copy: docs/<robot>/
+            docs / ROBOTS[outcome.config.robot].docs_folder,  # another arm's: docs/<robot>/
             run_dir,
             figures,
             lines,

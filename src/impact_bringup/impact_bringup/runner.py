@@ -12,31 +12,29 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from sensor_msgs.msg import JointState
 
 from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
-from impact_bringup.impact_run import CSV_HEADER, ImpactRun, SkippedImpact, window_rows
+from impact_bringup.impact_run import ImpactRun, SkippedImpact, csv_header, window_rows
+from impact_bringup.job_config import JobConfig
 from impact_bringup.metrics import impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_scene
 from impact_dynamics import ArmModel, ImpactConditions, predict_impact, unit_direction
+from impact_dynamics.contact_configuration import onto_contact_point
 from impact_dynamics.error_budget import error_budget
 from impact_dynamics.indices import configuration_indices
+from impact_dynamics.robots import load_robot
 from impact_dynamics.sampled_impact import SampledImpactModel
 from impact_dynamics.sampled_stability import StabilityLimit, stable_h1_limit
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.contact import Wall
 from impact_sim.reset import validate_reset
-
-if TYPE_CHECKING:
-    from impact_bringup.experiments import JobConfig
-
-JOINT_NAMES = ("joint1", "joint2", "joint3")
 
 #: An impact configuration must bring the tip to the wall within this fraction of the recorded
 #: window at the approach speed (the gap ≤ fraction × v₀ × duration), so that the impact itself
@@ -68,7 +66,7 @@ class ExperimentRunner:
         self.csv_dir = csv_dir
         self.config = config
         self.progress = progress or (lambda done, total, name: None)
-        self.arm = self.load_arm(config)
+        self.arm: ArmModel = load_robot(config.robot).arm
         self.total = config.planned_impacts()
         self.done = 0
         self.runs: list[ImpactRun] = []
@@ -79,10 +77,17 @@ class ExperimentRunner:
             normal=tuple(self.normal),
             stiffness=config.wall_stiffness,
         )
-
-    def load_arm(self, config: JobConfig) -> ArmModel:
-        """The arm of the job: the paper's (another arm's runner loads its own)."""
-        return ArmModel()
+        self.baseline_posture = np.asarray(config.test_q, dtype=float)
+        try:  # the posture's inverse kinematics onto the contact point (itself when on it)
+            self._baseline = onto_contact_point(
+                self.arm, self.baseline_posture, np.asarray(config.wall_point, dtype=float)
+            )
+        except ValueError:  # no solution: the impacts there are skipped with the reason
+            self._baseline = self.baseline_posture.copy()
+        #: The columns of each impact's CSV (joints by index, the tip in the task axes).
+        self.csv_header = csv_header(
+            [str(i + 1) for i in range(self.arm.n)], axes=self.arm.task_axes
+        )
 
     # --- feasibility --------------------------------------------------------------------
     def why_not(self, q: np.ndarray) -> str | None:
@@ -121,7 +126,7 @@ class ExperimentRunner:
         conditions = ImpactConditions(h1, cfg.wall_stiffness, cfg.approach_speed)
         indices = configuration_indices(k.H, k.J, -self.normal, cfg.kd, conditions).as_dict()
         try:
-            predicted = self.one_d_prediction(indices["a_x"], indices["c_x"])
+            predicted = self.one_d_prediction(max(indices["a_x"], 0.0), indices["c_x"])
         except ValueError as exc:
             predicted = {"error": str(exc)}
         return indices, predicted
@@ -187,19 +192,33 @@ class ExperimentRunner:
         return predicted, causes
 
     def stability_limit(self, q: np.ndarray | None = None, h2: float = 1.0) -> StabilityLimit:
-        """The h1 limit of the sampled loop at q (the paper's configuration by default)."""
-        return stable_h1_limit(self.linear_model(self.paper_q() if q is None else q, 1.0, h2))
+        """The h1 limit of the sampled loop at q (the baseline configuration by default)."""
+        return stable_h1_limit(self.linear_model(self.baseline() if q is None else q, 1.0, h2))
+
+    def beyond_limit(self, q: np.ndarray, h1: float, h2: float) -> str | None:
+        """Why h1 cannot be run at q: beyond the stability limit of the sampled loop there
+        (the held loop's spectral radius in contact ≥ 1); None when it is inside."""
+        try:
+            limit = self.stability_limit(q, h2).h1_limit
+        except ValueError:  # a singular configuration: no limit to state (why_not decides)
+            return None
+        if h1 < limit:
+            return None
+        return (
+            f"h1 = {h1:g} is beyond the stability limit {limit:.4g} of the sampled "
+            f"{self.config.control_period * 1e3:g} ms loop at this configuration"
+        )
 
     # --- one impact ---------------------------------------------------------------------
     def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
         """Reset at q with the net-only approach of the configured speed, wall moved there."""
         cfg = self.config
         request = ResetSimulation.Request()
-        request.state = JointState(name=list(JOINT_NAMES), position=[float(v) for v in q])
+        request.state = JointState(name=list(self.arm.joint_names), position=[float(v) for v in q])
         request.approach_speed = float(cfg.approach_speed)
         request.move_wall = True
-        request.wall_point.x, request.wall_point.y = map(float, cfg.wall_point)
-        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
+        set_xyz(request.wall_point, cfg.wall_point)
+        set_xyz(request.wall_normal, self.normal)
         return request
 
     def warm_up(self, attempts: int = 10) -> int:
@@ -211,7 +230,7 @@ class ExperimentRunner:
             SuiteError: the loop never closed.
         """
         self.client.set_controller(h1=1.0, h2=1.0)
-        q = self.paper_q()
+        q = self.baseline()
         if self.why_not(q) is not None:  # another wall: warm up where an impact happens
             q = np.asarray(self.client.plan(self.plan_request()).configuration.position)
         for attempt in range(1, attempts + 1):
@@ -231,15 +250,27 @@ class ExperimentRunner:
         )
 
     def run_impact(
-        self, name: str, experiment: str, q: np.ndarray, h1: float, h2: float, **extra: Any
+        self,
+        name: str,
+        experiment: str,
+        q: np.ndarray,
+        h1: float,
+        h2: float,
+        *,
+        unstable: bool = False,
+        **extra: Any,
     ) -> ImpactRun | None:
         """Set h1/h2, reset at q with the net-only approach, record, measure, predict.
 
         Returns None, with the impact recorded in :attr:`skipped`, when q cannot give an
-        impact on this wall (:meth:`why_not`); nothing is sent to the suite then.
+        impact on this wall (:meth:`why_not`) or, unless ``unstable``, when h1 is beyond the
+        stability limit of the sampled loop at q (:meth:`beyond_limit`); nothing is sent to
+        the suite then.
         """
         cfg = self.config
         reason = self.why_not(np.asarray(q, dtype=float))
+        if reason is None and not unstable:
+            reason = self.beyond_limit(np.asarray(q, dtype=float), h1, h2)
         if reason is not None:
             self.skip(name, experiment, q, reason)
             return None
@@ -301,7 +332,7 @@ class ExperimentRunner:
                 bool(m.msg.saturated) for m in window.messages["/impact_controller/state"]
             ),
         }
-        rows = self.window_rows(window)
+        rows = window_rows(window, self.arm.n, self.arm.task_axes)
         csv_path = self.csv_dir / f"{name}.csv"
         write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
@@ -335,24 +366,11 @@ class ExperimentRunner:
         return run
 
     # --- shared by the experiments ----------------------------------------------------
-    #: Columns of each impact's CSV (another arm's runner has its own).
-    csv_header: tuple[str, ...] = CSV_HEADER
-    #: The planner experiment's check of the answer's φ ± step neighbours on the paper arm's
-    #: one-parameter self-motion (another arm has no such parameter).
-    planner_check_applies: bool = True
-
-    def window_rows(self, window: ImpactWindow) -> list[list[Any]]:
-        """The CSV rows of one impact (:func:`impact_bringup.impact_run.window_rows`)."""
-        return window_rows(window)
-
-    def own_experiment(self, name: str) -> Callable[[], list[ImpactRun | None]] | None:
-        """This runner's own version of the registered experiment ``name``, or None to run
-        the registered one (another arm's runner replaces the planar self-motion sweep)."""
-        return None
-
-    def paper_q(self) -> np.ndarray:
-        """The paper's test configuration [rad]."""
-        return np.radians(self.config.paper_q_deg)
+    def baseline(self) -> np.ndarray:
+        """The baseline configuration [rad] of Figs. 4–6 and the planner's comparison: the
+        test posture (``test_q``: the paper's test configuration, another robot's nominal
+        one) brought onto the contact point by inverse kinematics (unchanged when on it)."""
+        return self._baseline.copy()
 
     def plan_request(self, criterion: str = "a_x", sweep: bool = False) -> PlanImpact.Request:
         """A /plan_impact request for the configured wall (h1 = h2 = 1, the job's period)."""
@@ -360,14 +378,19 @@ class ExperimentRunner:
         request = PlanImpact.Request()
         request.h2 = 1.0
         request.control_period = float(cfg.control_period)
-        request.wall_normal.x, request.wall_normal.y = map(float, self.normal)
-        request.contact_point.x, request.contact_point.y = map(float, cfg.wall_point)
+        set_xyz(request.wall_normal, self.normal)
+        set_xyz(request.contact_point, cfg.wall_point)
         request.criterion = criterion
         request.approach_speed = float(cfg.approach_speed)
         request.h1 = 1.0
         request.wall_stiffness = float(cfg.wall_stiffness)
         request.return_sweep = sweep
         return request
+
+
+def set_xyz(vector: Any, values: Sequence[float]) -> None:
+    """Write a 2-D or 3-D vector into a geometry_msgs Point or Vector3 (z = 0 for a 2-D one)."""
+    vector.x, vector.y, vector.z = [*map(float, values), 0.0][:3]
 
 
 def _step_time(value: float, start: float) -> float:

@@ -38,7 +38,7 @@ def test_other_options_are_left_alone():
         (["--wall-normal", "-0.8"], "--wall-normal", "expected two numbers"),
         (["--wall-normal", "-0.8,abc"], "--wall-normal", "comma-separated numbers"),
         (["--wall-point", "1,nan"], "--wall-point", "finite"),
-        (["--test-q-deg", "-1,2"], "--test-q-deg", "expected three numbers"),
+        (["--test-q-deg", "-1,2"], "--test-q-deg", "needs 3 values for paper_3r"),
         (["--h1", "-1,2"], "h1", ">= 0"),
     ],
 )

@@ -16,17 +16,20 @@ from typing import TypeVar
 import numpy as np
 
 from .impact_1d import ImpactPrediction
-from .indices import IndicesBatch
+from .indices import ImpactConditions, IndicesBatch
+from .sampled_impact import SampledImpactModel
 from .sampled_simulation import LinearImpact
-from .sampled_stability import StabilityLimit
+from .sampled_stability import StabilityLimit, stable_h1_limit
 
 
 @dataclass(frozen=True)
 class SelfMotionSweep:
     """The valid grid samples of the self-motion (for the paper's Figures 7 and 8).
 
-    Attributes (arrays of equal length): link_angle φ [rad], branch (±1), wall_angle [rad],
-    a_x [1/s], k_x_over_m_x [1/s], effective_mass [kg] (free), peak_penetration [m].
+    Attributes (arrays of equal length, in the sweep's order along the self-motion: by branch
+    and angle φ for a traced self-motion, by a_x for a searched one): link_angle φ [rad],
+    branch (±1; 0 for a searched self-motion), wall_angle [rad], a_x [1/s], k_x_over_m_x
+    [1/s], effective_mass [kg] (free), peak_penetration [m], configurations (N×n) [rad].
     """
 
     link_angle: np.ndarray
@@ -36,6 +39,7 @@ class SelfMotionSweep:
     k_x_over_m_x: np.ndarray
     effective_mass: np.ndarray
     peak_penetration: np.ndarray
+    configurations: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -87,12 +91,14 @@ def with_sweep(
     branch: np.ndarray,
     wall_angle: np.ndarray,
     ind: IndicesBatch,
+    configurations: np.ndarray,
     valid: np.ndarray | None = None,
 ) -> PlanT:
-    """``plan`` with the sweep of the samples (angles [rad], branches) whose indices are ``ind``.
+    """``plan`` with the sweep of the samples (angles [rad], branches, configurations N×n
+    [rad]) whose indices are ``ind``.
 
-    With ``valid`` only those entries of ``ind`` are kept (the angles are already the valid
-    samples' ones).
+    With ``valid`` (a mask or indices) only those entries of ``ind`` are kept, in its order
+    (the angles and configurations are already the kept samples', in that order).
     """
 
     def pick(values: np.ndarray) -> np.ndarray:
@@ -106,5 +112,34 @@ def with_sweep(
         k_x_over_m_x=pick(ind.k_x_over_m_x),
         effective_mass=pick(ind.effective_mass),
         peak_penetration=pick(ind.peak_penetration),
+        configurations=np.asarray(configurations, dtype=float),
     )
     return replace(plan, sweep=sweep)
+
+
+def linear_outcome(
+    H: np.ndarray,
+    J: np.ndarray,
+    u: np.ndarray,
+    kd: np.ndarray,
+    conditions: ImpactConditions,
+    *,
+    h2: float,
+    control_period: float,
+) -> tuple[LinearImpact | None, StabilityLimit]:
+    """What every planner's answer reports from the sampled linear model at its configuration
+    (H n×n [kg m²], J m×n [m/rad], u m): the impact (None for approach speed 0) and the h1
+    limit of the sampled loop (h2, K_D, the wall, ``control_period`` [s])."""
+    model = SampledImpactModel.from_matrices(
+        H,
+        J,
+        u,
+        kd,
+        h1=conditions.h1,
+        h2=h2,
+        wall_stiffness=conditions.wall_stiffness,
+        period=control_period,
+    )
+    speed = conditions.approach_speed
+    linear = model.simulate(approach_speed=speed) if speed > 0 else None
+    return linear, stable_h1_limit(model, tolerance=1e-5)

@@ -148,11 +148,11 @@ def configuration_indices(
     *,
     max_condition: float = SINGULAR_CONDITION,
 ) -> ConfigurationIndices:
-    """Eqs. 15 and 33–37 at one configuration (H n×n [kg m²], J 2×n [m/rad]) along unit u.
+    """Eqs. 15 and 33–37 at one configuration (H n×n [kg m²], J m×n [m/rad]) along unit u.
 
-    The indices are :func:`indices_batch`'s for this one configuration, so the planner's answer
-    and its search agree to the last bit; the tests check them against the single-matrix
-    functions above.
+    The indices are :func:`indices_batch`'s for this one configuration (the 2×2 closed forms
+    for a 2-D task, the general path otherwise), so a planner's answer and its search agree to
+    the last bit; the tests check them against the single-matrix functions above.
 
     Args:
         kd: the diagonal of K_D [N m s/rad].
@@ -163,7 +163,14 @@ def configuration_indices(
         SingularConfigurationError: the configuration is singular.
     """
     op = operational_inertia(J, np.linalg.inv(H), max_condition=max_condition)
-    ind = indices_batch(H[None], J[None], u, kd, replace(conditions, approach_speed=0.0))
+    ind = indices_batch(
+        H[None],
+        J[None],
+        u,
+        kd,
+        replace(conditions, approach_speed=0.0),
+        closed_form=J.shape[0] == 2,
+    )
     first = {name: float(values[0]) for name, values in ind.as_dict().items()}
     return ConfigurationIndices(**first, operational=op)
 

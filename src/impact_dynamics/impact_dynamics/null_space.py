@@ -34,13 +34,13 @@ The search is deterministic (fixed seed), pure and thread-safe (no Pinocchio ``d
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
-from .impact_plan import ImpactPlan, with_sweep
+from .impact_plan import ImpactPlan, linear_outcome, with_sweep
 from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from .null_space_search import (
     DISTINCT_OPTIMUM,
@@ -50,7 +50,13 @@ from .null_space_search import (
     project,
 )
 from .operational import SingularConfigurationError
-from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, criterion_score
+from .plan_request import (
+    CRITERIA,
+    PLANNING_MAX_CONDITION,
+    PlanningError,
+    check_sampled_settings,
+    criterion_score,
+)
 from .planner_base import ContactPlanner, PlanRequest
 from .serial_chain import SerialChain
 from .task_indices import ImpactIndices, impact_indices
@@ -83,8 +89,8 @@ class LocalOptimum:
 
 @dataclass(frozen=True)
 class NullSpacePlan(ImpactPlan):
-    """The n-joint planner's answer: a :class:`.impact_plan.ImpactPlan` (no linear model:
-    ``linear`` and ``stability`` are None) with what the many-start search found.
+    """The n-joint planner's answer: a :class:`.impact_plan.ImpactPlan` (with the linear
+    model's impact and the stability limit at q) with what the many-start search found.
 
     Attributes:
         q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
@@ -233,17 +239,28 @@ class NullSpacePlanner(ContactPlanner):
 
     # --- search --------------------------------------------------------------------------
     def _search(
-        self, request: PlanRequest, return_sweep: bool, *, starts: int | None = None
+        self,
+        request: PlanRequest,
+        return_sweep: bool,
+        *,
+        starts: int | None = None,
+        h2: float = 1.0,
+        control_period: float = 1e-3,
     ) -> NullSpacePlan:
         """The many-start search (see the module) for a request of :meth:`plan`; with
-        ``return_sweep`` the sweep holds the local optima.
+        ``return_sweep`` the sweep holds the starts brought onto the self-motion and the local
+        optima, by a_x.
 
         Args:
             starts: random starts of this call (default: the planner's).
+            h2, control_period: the null damping scale (eq. 19) and the controller's period
+                [s] of the answer's linear model and stability limit.
 
         Raises:
-            PlanningError: no start reaches the point inside the limits, or all are singular.
+            PlanningError: no start reaches the point inside the limits, or all are singular,
+                or a bad h2 / control_period.
         """
+        check_sampled_settings(h2, control_period)
         point, u, criterion = request.point, request.u, request.criterion
         conditions = request.conditions
         q0 = self._starts(self.starts if starts is None else int(starts))
@@ -261,6 +278,7 @@ class NullSpacePlanner(ContactPlanner):
                 "no valid configuration reaches contact_point: every one found is singular"
             )
         q, f = q[np.isfinite(f)], f[np.isfinite(f)]
+        samples = q.copy()
         seeds = diverse_best(q, f, self.refine, SEED_SPACING)
         search = NullSpaceSearch(
             self.chain,
@@ -282,8 +300,17 @@ class NullSpacePlanner(ContactPlanner):
         plan = self._answer(
             optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
         )
+        linear, stability = linear_outcome(
+            *self._matrices(plan.q),
+            u,
+            np.asarray(self.kd),
+            conditions,
+            h2=h2,
+            control_period=control_period,
+        )
+        plan = replace(plan, linear=linear, stability=stability)
         if return_sweep:
-            plan = self._with_sweep(plan, optima, u, conditions)
+            plan = self._with_sweep(plan, samples, optima, u, conditions)
         return plan
 
     def _starts(self, count: int) -> np.ndarray:
@@ -297,6 +324,15 @@ class NullSpacePlanner(ContactPlanner):
         return q
 
     # --- the answer ----------------------------------------------------------------------
+    def _matrices(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """H [kg m²] and the task rows of J [m/rad] at q from Pinocchio."""
+        model = self.model
+        data = model.createData()
+        H = pin.crba(model, data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        J6 = pin.computeFrameJacobian(model, data, q, self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return H, J6[list(self.chain.task_axes)].copy()
+
     def _indices(
         self, q: np.ndarray, u: np.ndarray, conditions: ImpactConditions
     ) -> tuple[ImpactIndices, np.ndarray, np.ndarray]:
@@ -357,13 +393,19 @@ class NullSpacePlanner(ContactPlanner):
     def _with_sweep(
         self,
         plan: NullSpacePlan,
+        samples: np.ndarray,
         optima: list[LocalOptimum],
         u: np.ndarray,
         conditions: ImpactConditions,
     ) -> NullSpacePlan:
-        q = np.array([o.q for o in optima])
-        ind, _ = self.evaluate(q, u, conditions)
+        """``plan`` with the sweep: the valid samples of the self-motion (the starts brought
+        onto it, N×n [rad]) and the local optima, by a_x (branch 0)."""
+        q = np.vstack((samples, [o.q for o in optima]))
+        ind, valid = self.evaluate(q, u, conditions)
+        keep = np.flatnonzero(valid)
+        keep = keep[np.argsort(ind.a_x[keep], kind="stable")]
+        q = q[keep]
         rotations, _ = self.chain.tip_pose(q)
         angles = np.array([self._angles(qi, u, Ri) for qi, Ri in zip(q, rotations, strict=True)])
-        branch = np.zeros(len(optima), dtype=np.int8)
-        return with_sweep(plan, angles[:, 0], branch, angles[:, 1], ind)
+        branch = np.zeros(q.shape[0], dtype=np.int8)
+        return with_sweep(plan, angles[:, 0], branch, angles[:, 1], ind, q, valid=keep)

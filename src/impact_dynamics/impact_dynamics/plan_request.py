@@ -110,3 +110,15 @@ def check_request(
             )
         n, p = n[:2], p[:2]
     return p.copy(), -n / float(np.linalg.norm(n))
+
+
+def check_sampled_settings(h2: float, control_period: float) -> None:
+    """Check a request's settings of the sampled linear model: h2 (eq. 19) and the
+    controller's period [s], both finite and ≥ 0.
+
+    Raises:
+        PlanningError: naming the bad value.
+    """
+    for name, value in (("h2", h2), ("control_period", control_period)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise PlanningError(f"{name} must be finite and >= 0, got {value!r}")

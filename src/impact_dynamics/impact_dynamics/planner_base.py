@@ -5,9 +5,10 @@ criterion, approach speed v₀ [m/s], h1 (eq. 18), wall stiffness K_e [N/m] — 
 configuration on the self-motion of p best for the criterion (eqs. 33–37).
 :class:`ContactPlanner` checks the request once (:func:`.plan_request.check_request`) into a
 :class:`PlanRequest` and hands it to the planner's own search:
-:class:`.self_motion.SelfMotionPlanner` (the paper's planar 3R arm, a grid over the
-one-parameter self-motion) and :class:`.null_space.NullSpacePlanner` (any serial arm, a
-many-start search along the null space).
+:class:`.self_motion.SelfMotionPlanner` (a self-motion of one dimension with a closed form,
+traced) and :class:`.null_space.NullSpacePlanner` (any serial arm, a many-start search along
+the null space); :func:`.planner_choice.impact_planner` picks one by the self-motion's
+dimension.
 It also holds the settings both have: K_D, the search's joint limits and the singularity limit,
 and the candidate rule they judge samples by (:meth:`ContactPlanner.admissible`).
 """
@@ -15,7 +16,8 @@ and the candidate rule they judge samples by (:meth:`ContactPlanner.admissible`)
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
+from typing import Any, Self
 
 import numpy as np
 
@@ -107,6 +109,13 @@ class ContactPlanner(ABC):
         self, request: PlanRequest, return_sweep: bool, **options: float | None
     ) -> ImpactPlan:
         """The planner's search for a checked request."""
+
+    def with_settings(self, **values: Any) -> Self:
+        """This planner with those of ``values`` that are its settings changed (``kd``,
+        ``max_condition`` for every planner; ``samples``, ``tolerance``, ``starts``, … for the
+        one that has them); the others are ignored."""
+        own = {f.name for f in fields(self)}
+        return replace(self, **{k: v for k, v in values.items() if k in own})
 
     def admissible(self, q: np.ndarray, condition: np.ndarray) -> np.ndarray:
         """Rows of q (N×n) [rad] inside the search's joint limits whose cond(J H⁻¹ Jᵀ)

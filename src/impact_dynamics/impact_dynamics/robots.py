@@ -29,6 +29,8 @@ from .arm import DEFAULT_TIP_FRAME, ArmModel, config_path
 SPATIAL_AXES: tuple[int, int, int] = (0, 1, 2)
 PLANAR_AXES: tuple[int, int] = (0, 1)
 DEFAULT_ROBOT = "paper_3r"
+#: What the paper calls its baseline configuration (the paper arm's ``baseline_name``).
+PAPER_BASELINE = "the paper's test configuration"
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,10 @@ class RobotDescription:
         wall_point: default contact point [m], in the task axes.
         wall_normal: default outward wall normal (toward the arm), in the task axes.
         description: one line for logs and help texts.
+        baseline_name: what the main job calls the nominal configuration on its contact point
+            (the baseline the planner's configurations are judged against).
+        docs_folder: where ``make docs`` writes this arm's results, under ``docs/`` ("" for
+            the paper's arm: ``docs/`` itself; another arm: its name).
     """
 
     name: str
@@ -57,6 +63,8 @@ class RobotDescription:
     wall_point: tuple[float, ...]
     wall_normal: tuple[float, ...]
     description: str
+    baseline_name: str = "the nominal configuration"
+    docs_folder: str = ""
 
     @property
     def planar(self) -> bool:
@@ -76,6 +84,8 @@ def _planar_arm(
     kd: tuple[float, ...],
     wall_point: tuple[float, float],
     description: str,
+    baseline_name: str = "the nominal configuration",
+    docs_folder: str = "",
 ) -> RobotDescription:
     """A planar arm of ``config/``: tip frame ``tip``, task axes x, y, and the default wall
     facing it along −x (outward normal (−1, 0), the paper's)."""
@@ -89,6 +99,8 @@ def _planar_arm(
         wall_point=wall_point,
         wall_normal=paper.WALL_NORMAL,
         description=description,
+        baseline_name=baseline_name,
+        docs_folder=docs_folder,
     )
 
 
@@ -103,6 +115,7 @@ ROBOTS: dict[str, RobotDescription] = {
             kd=paper.KD,
             wall_point=paper.WALL_POINT,
             description="the paper's planar 3R arm (Table 1)",
+            baseline_name=PAPER_BASELINE,
         ),
         _planar_arm(
             "planar_4r",
@@ -112,6 +125,7 @@ ROBOTS: dict[str, RobotDescription] = {
             kd=(200.0, 150.0, 100.0, 60.0),
             wall_point=(1.6, 0.0),
             description="a planar 4R arm (two-parameter self-motion)",
+            docs_folder="planar_4r",
         ),
         RobotDescription(
             name="panda",
@@ -127,6 +141,7 @@ ROBOTS: dict[str, RobotDescription] = {
             wall_point=(0.5, 0.0, 0.2),
             wall_normal=(0.0, 0.0, 1.0),
             description="Franka Emika Panda (7 joints, spatial; tip panda_hand_tcp)",
+            docs_folder="panda",
         ),
     )
 }
@@ -243,4 +258,6 @@ def _describe_custom(named: RobotDescription, arm: ArmModel, frame: str) -> Robo
         wall_point=tuple(float(v) for v in tip),
         wall_normal=tuple(float(v) for v in wall_normal),
         description=f"{arm.urdf_path.name} (tip {frame})",
+        baseline_name=named.baseline_name,
+        docs_folder=named.docs_folder,
     )

@@ -106,8 +106,8 @@ class SampledImpactModel:
 
     Attributes:
         H: joint inertia at θ₀, n×n [kg m²].
-        J: tip Jacobian at θ₀, 2×n [m/rad].
-        u: unit impact direction (= −n, into the wall).
+        J: tip Jacobian at θ₀, m×n [m/rad] (m = 2: the plane of a planar arm; 3: space).
+        u: unit impact direction (= −n, into the wall), m values.
         kd: diagonal of K_D [N m s/rad].
         h1, h2: net and null scales (eqs. 18–19).
         wall_stiffness: K_e [N/m] (ideal spring wall).
@@ -150,8 +150,8 @@ class SampledImpactModel:
         H = np.asarray(H, dtype=float)
         J = np.asarray(J, dtype=float)
         n = H.shape[0]
-        if H.shape != (n, n) or J.shape != (2, n):
-            raise ValueError(f"H must be n×n and J 2×n, got {H.shape} and {J.shape}")
+        if H.shape != (n, n) or J.ndim != 2 or J.shape[1] != n or not 1 <= J.shape[0] <= 3:
+            raise ValueError(f"H must be n×n and J m×n (m ≤ 3), got {H.shape} and {J.shape}")
         if not (np.all(np.isfinite(H)) and np.all(np.isfinite(J))):
             raise ValueError("H and J must be finite")
         kd_t = tuple(float(v) for v in kd)
@@ -162,7 +162,7 @@ class SampledImpactModel:
                 raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
         if not (math.isfinite(wall_stiffness) and wall_stiffness > 0.0):
             raise ValueError(f"wall_stiffness must be finite and > 0, got {wall_stiffness!r}")
-        u_arr = unit_direction(np.asarray(u, dtype=float), 2)
+        u_arr = unit_direction(np.asarray(u, dtype=float), J.shape[0])
         H_inv = np.linalg.inv(H)
         H_inv = 0.5 * (H_inv + H_inv.T)
         D = damping_gain(J, H_inv, kd_t, float(h1), float(h2))

@@ -15,16 +15,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, TypedDict
+from typing import Protocol, TypedDict
 
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from .hermite import hermite_peak_batch
-
-if TYPE_CHECKING:
-    from .sampled_impact import SampledImpactModel
 
 #: Substeps per control period at which the simulation looks for contact, peak and separation.
 DEFAULT_SUBSTEPS = 8
@@ -67,6 +64,32 @@ class LinearImpact:
         return out
 
 
+class LinearImpactModel(Protocol):
+    """What :func:`simulate_impact` steps: the generator G of ẇ = G w, w = (x, θ̇, τ), the
+    held law's gain D (τ = −D θ̇ at every t_k) and the row c (x = c δθ). Implemented by
+    :class:`.sampled_impact.SampledImpactModel` (which this module does not import: the model
+    depends on its stepping, not the other way round)."""
+
+    D: np.ndarray
+    c: np.ndarray
+    period: float
+    wall_stiffness: float
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+
+    @property
+    def held(self) -> bool:
+        """True for the sampled law (period > 0)."""
+
+    def generator(self, contact: bool) -> np.ndarray:
+        """G in contact or free."""
+
+    def net_approach(self, speed: float) -> np.ndarray:
+        """θ̇ [rad/s] of a net-only approach at tip speed ``speed`` [m/s] along u."""
+
+
 class SimulationOptions(TypedDict, total=False):
     """The optional keyword arguments of :func:`simulate_impact` (its defaults when left out):
     approach_speed [m/s], initial_penetration [m], horizon [s], substeps."""
@@ -78,7 +101,7 @@ class SimulationOptions(TypedDict, total=False):
 
 
 def simulate_impact(
-    model: SampledImpactModel,
+    model: LinearImpactModel,
     dq0: np.ndarray | None = None,
     *,
     approach_speed: float = 0.1,
@@ -221,7 +244,7 @@ def peak_penetration_sampled_batch(
     within ``horizon``, or that are singular, give NaN.
 
     Args:
-        H: N×n×n joint inertia; J: N×2×n tip Jacobians; u: unit impact direction.
+        H: N×n×n joint inertia; J: N×m×n tip Jacobians; u: unit impact direction (m).
     """
     H = np.asarray(H, dtype=float)
     J = np.asarray(J, dtype=float)

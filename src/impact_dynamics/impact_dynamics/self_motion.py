@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .impact_1d import predict_impact
-from .impact_plan import ImpactPlan, with_sweep
+from .impact_plan import ImpactPlan, linear_outcome, with_sweep
 from .indices import (
     PAPER_CONDITIONS,
     ImpactConditions,
@@ -49,13 +49,16 @@ from .indices import (
     indices_batch,
 )
 from .operational import SingularConfigurationError
-from .plan_request import PLANNING_MAX_CONDITION, PlanningError, criterion_score
+from .plan_request import (
+    PLANNING_MAX_CONDITION,
+    PlanningError,
+    check_sampled_settings,
+    criterion_score,
+)
 from .planar_chain import PlanarChainDynamics
 from .planar_ik import Planar3R, UnreachableError, wrap_angle
 from .planner_base import ContactPlanner, PlanRequest
-from .sampled_impact import SampledImpactModel
 from .sampled_simulation import peak_penetration_sampled_batch
-from .sampled_stability import stable_h1_limit
 
 if TYPE_CHECKING:
     from .arm import ArmModel
@@ -195,9 +198,7 @@ class SelfMotionPlanner(ContactPlanner):
         Raises:
             PlanningError: bad h2 / control_period, unreachable point, or no valid configuration.
         """
-        for name, value in (("h2", h2), ("control_period", control_period)):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise PlanningError(f"{name} must be finite and >= 0, got {value!r}")
+        check_sampled_settings(h2, control_period)
         point, u, criterion = request.point, request.u, request.criterion
         try:
             intervals = self.geometry.link_angle_range(point)
@@ -218,7 +219,7 @@ class SelfMotionPlanner(ContactPlanner):
             segments.extend((phi, b) for b in (1, -1))
         phis = np.concatenate([phi for phi, _ in segments])
         branches = np.concatenate([np.full(phi.size, b, dtype=np.int8) for phi, b in segments])
-        _, ind, valid = self.evaluate(point, u, phis, branches, **kw)
+        q_grid, ind, valid = self.evaluate(point, u, phis, branches, **kw)
         score = criterion_score(ind, valid, criterion)
         if not np.any(valid):
             raise PlanningError(
@@ -255,10 +256,14 @@ class SelfMotionPlanner(ContactPlanner):
         plan = self._answer(
             request, float(phi_all[k]), int(b_all[k]), h2=h2, control_period=control_period
         )
-        if return_sweep:
-            phi = phis[valid]
+        if return_sweep:  # the valid samples by branch (+1 first), then by φ
+            keep = np.flatnonzero(valid)
+            keep = keep[np.lexsort((wrap_angle(phis[keep]), -branches[keep]))]
+            phi = phis[keep]
             wall = wrap_angle(phi - math.atan2(u[1], u[0]))
-            plan = with_sweep(plan, wrap_angle(phi), branches[valid], wall, ind, valid)
+            plan = with_sweep(
+                plan, wrap_angle(phi), branches[keep], wall, ind, q_grid[keep], valid=keep
+            )
         return plan
 
     def _refine(
@@ -312,7 +317,7 @@ class SelfMotionPlanner(ContactPlanner):
         stability limit of the sampled loop there."""
         point, u, criterion = request.point, request.u, request.criterion
         conditions = request.conditions
-        h1, wall_stiffness = conditions.h1, conditions.wall_stiffness
+        wall_stiffness = conditions.wall_stiffness
         approach_speed = conditions.approach_speed
         try:
             q = self.geometry.inverse(point, phi, branch)
@@ -328,10 +333,9 @@ class SelfMotionPlanner(ContactPlanner):
         except SingularConfigurationError as exc:  # pragma: no cover - excluded by the search
             raise PlanningError(str(exc)) from exc
         prediction = predict_impact(max(ind.a_x, 0.0), ind.c_x, approach_speed)
-        model = SampledImpactModel.from_matrices(
-            H, J, u, kd, h1=h1, h2=h2, wall_stiffness=wall_stiffness, period=control_period
+        linear, stability = linear_outcome(
+            H, J, u, kd, conditions, h2=h2, control_period=control_period
         )
-        linear = model.simulate(approach_speed=approach_speed) if approach_speed > 0 else None
         values = {
             **ind.as_dict(),
             "peak_penetration": linear.peak_penetration if linear else 0.0,
@@ -349,6 +353,6 @@ class SelfMotionPlanner(ContactPlanner):
             peak_force=prediction.peak_force(wall_stiffness),
             sweep=None,
             linear=linear,
-            stability=stable_h1_limit(model, tolerance=1e-5),
+            stability=stability,
         )
 

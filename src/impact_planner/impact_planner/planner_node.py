@@ -2,15 +2,15 @@
 
 The paper's impact planner (Section 4): for a wall (outward normal n, contact point p) it returns
 the configuration on the self-motion of p that is best for the requested criterion, with the
-net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`. The search itself
-is :class:`impact_dynamics.self_motion.SelfMotionPlanner`; this module only declares parameters
-and converts messages.
+net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`, the 1-D and the
+sampled linear model's predictions and the stability limit of the sampled loop there. The
+search is :func:`impact_dynamics.planner_choice.impact_planner`'s, chosen by the dimension of
+the self-motion (traced for the paper's arm, searched from many starts for the planar 4R, the
+Panda and other arms, whose answer also says how many distinct local optima it found:
+``local_optima``); this module only declares parameters and converts messages.
 
-Any serial arm (``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
-``tip_frame``): a planar 3R chain keeps the paper's grid search; any other arm is searched by
-:class:`impact_dynamics.null_space.NullSpacePlanner` (many starts, ascent along the null space),
-whose answer also says how many distinct local optima it found (``local_optima``). ``kd`` then
-has the arm's n values (default: the robot's).
+Any serial arm: ``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
+``tip_frame``; ``kd`` then has the arm's n values (default: the robot's).
 
 Several clients may call at once: the request queue is deep and the executable answers them in
 turn (see :func:`main`). The service sits in a reentrant callback group and the planner is
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import sys
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -46,16 +45,12 @@ from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
 from impact_dynamics.impact_plan import ImpactPlan
-from impact_dynamics.null_space import DEFAULT_STARTS, NullSpacePlanner
+from impact_dynamics.null_space import DEFAULT_STARTS
 from impact_dynamics.plan_request import PLANNING_MAX_CONDITION, PlanningError
-from impact_dynamics.planar_chain import PlanarChainDynamics
+from impact_dynamics.planner_base import ContactPlanner
+from impact_dynamics.planner_choice import impact_planner
 from impact_dynamics.robots import LoadedRobot
-from impact_dynamics.self_motion import (
-    DEFAULT_CANDIDATES,
-    DEFAULT_SAMPLES,
-    DEFAULT_TOLERANCE,
-    SelfMotionPlanner,
-)
+from impact_dynamics.self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE
 from impact_interfaces.srv import PlanImpact
 
 SERVICE_NAME = "/plan_impact"
@@ -129,13 +124,14 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _count_parameter(
         "samples",
         DEFAULT_SAMPLES,
-        "grid samples per elbow branch over a full turn of the last link's angle",
+        "traced self-motion (the paper's arm): grid samples per elbow branch over a full "
+        "turn of the last link's angle",
         minimum=16,
     ),
     ParamSpec(
         "tolerance",
         DEFAULT_TOLERANCE,
-        "refinement tolerance on the last link's angle [rad]",
+        "traced self-motion: refinement tolerance on the last link's angle [rad]",
         read_only=False,
         checks=(positive,),
     ),
@@ -149,7 +145,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _count_parameter(
         "starts",
         DEFAULT_STARTS,
-        "n-joint planner (any arm but a planar 3R): starts of the many-start search",
+        "searched self-motion (the planar 4R, the Panda, any other arm): starts of the "
+        "many-start search",
         minimum=1,
     ),
 )
@@ -204,31 +201,17 @@ class ImpactPlannerNode(Node):
         kd = self._loaded.description.kd
         return kd if len(kd) == self._arm.n else (100.0,) * self._arm.n
 
-    def _build_planner(self, values: dict[str, Any]) -> SelfMotionPlanner | NullSpacePlanner:
+    def _build_planner(self, values: dict[str, Any]) -> ContactPlanner:
+        settings = _settings(values)
         try:
-            return self._build_planner_for_arm(values)
+            return impact_planner(
+                self._arm,
+                np.asarray(settings.pop("kd")),
+                nominal=np.asarray(self._loaded.description.nominal_q),
+                **settings,
+            )
         except ValueError as exc:
             raise ParameterConfigError(f"invalid parameters: {exc}") from exc
-
-    def _build_planner_for_arm(
-        self, values: dict[str, Any]
-    ) -> SelfMotionPlanner | NullSpacePlanner:
-        if not _is_planar_3r(self._arm):
-            return NullSpacePlanner.from_arm(
-                self._arm,
-                np.asarray(values["kd"], dtype=float),
-                nominal=np.asarray(self._loaded.description.nominal_q),
-                starts=int(values["starts"]),
-                max_condition=float(values["max_condition"]),
-            )
-        return SelfMotionPlanner.from_arm(
-            self._arm,
-            np.asarray(values["kd"], dtype=float),
-            samples=int(values["samples"]),
-            tolerance=float(values["tolerance"]),
-            candidates=DEFAULT_CANDIDATES,
-            max_condition=float(values["max_condition"]),
-        )
 
     def _on_parameters_set(self, params: list) -> None:
         """Apply accepted run-time changes (the on-set callback already refused bad ones)."""
@@ -236,21 +219,7 @@ class ImpactPlannerNode(Node):
         for param in params:
             if param.name in values:
                 values[param.name] = param.value
-        if isinstance(self._planner, NullSpacePlanner):
-            planner = replace(
-                self._planner,
-                kd=tuple(float(k) for k in values["kd"]),
-                starts=int(values["starts"]),
-                max_condition=float(values["max_condition"]),
-            )
-        else:
-            planner = replace(
-                self._planner,
-                kd=tuple(float(k) for k in values["kd"]),
-                samples=int(values["samples"]),
-                tolerance=float(values["tolerance"]),
-                max_condition=float(values["max_condition"]),
-            )
+        planner = self._planner.with_settings(**_settings(values))
         # two attribute stores; a concurrent call sees either the old or the new planner
         self._planner, self._values = planner, values
 
@@ -264,15 +233,10 @@ class ImpactPlannerNode(Node):
         ``success = false`` and "internal error: ..." and the node keeps serving."""
         self.calls += 1
         values, planner = self._values, self._planner
-        # the sampled linear model (h2, control period) is the paper arm's planner's
-        sampled = (
-            {
-                "h2": _or_default(request.h2, values["h2"]),
-                "control_period": _or_default(request.control_period, values["control_period"]),
-            }
-            if isinstance(planner, SelfMotionPlanner)
-            else {}
-        )
+        sampled = {  # the sampled linear model's and the stability limit's settings
+            "h2": _or_default(request.h2, values["h2"]),
+            "control_period": _or_default(request.control_period, values["control_period"]),
+        }
         try:
             plan = planner.plan(
                 (request.contact_point.x, request.contact_point.y, request.contact_point.z),
@@ -332,6 +296,7 @@ class ImpactPlannerNode(Node):
             response.sweep_k_x_over_m_x = sweep.k_x_over_m_x.tolist()
             response.sweep_effective_mass = sweep.effective_mass.tolist()
             response.sweep_predicted_penetration = sweep.peak_penetration.tolist()
+            response.sweep_configurations = sweep.configurations.ravel().tolist()
 
 
 def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
@@ -351,12 +316,15 @@ def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
         response.h1_stable_limit = response.stability_margin = -1.0
 
 
-def _is_planar_3r(arm: ArmModel) -> bool:
-    """True when ``arm`` is a planar chain of three revolute z joints (the paper's search)."""
-    try:
-        return PlanarChainDynamics.from_arm(arm).n == 3
-    except ValueError:
-        return False
+def _settings(values: dict[str, Any]) -> dict[str, Any]:
+    """The planner settings among the node's parameter values, typed."""
+    return {
+        "kd": tuple(float(k) for k in values["kd"]),
+        "samples": int(values["samples"]),
+        "tolerance": float(values["tolerance"]),
+        "starts": int(values["starts"]),
+        "max_condition": float(values["max_condition"]),
+    }
 
 
 def _or_default(value: float, default: float) -> float:
