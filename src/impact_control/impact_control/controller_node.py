@@ -215,15 +215,12 @@ class ImpactControllerNode(Node):
             )
             return
         self.in_contact = self.gate.in_contact(magnitude)
-        if self.in_contact and self.arm.m == 3:
-            if magnitude > 1e-12:
-                self.normal = (fx / magnitude, fy / magnitude, fz / magnitude)
-        elif self.in_contact:
-            axes = (fx, fy, fz)
-            n0, n1 = axes[self._axes[0]], axes[self._axes[1]]
-            norm = math.hypot(n0, n1)
+        if self.in_contact:  # the wall's normal: the force's direction in the task axes
+            xyz = (fx, fy, fz)
+            components = [xyz[a] for a in self._axes]
+            norm = math.sqrt(sum(c * c for c in components))
             if norm > 1e-12:
-                self.normal = (n0 / norm, n1 / norm)
+                self.normal = tuple(c / norm for c in components)
 
     def _read_state(self, msg: JointState) -> tuple[np.ndarray, Sequence[float]]:
         """θ [rad] as the float64 array Pinocchio needs and θ̇ [rad/s], in model order.

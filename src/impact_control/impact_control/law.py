@@ -132,9 +132,10 @@ class ImpactControlLaw:
         if arm.m not in (2, 3):
             raise ValueError(f"the law needs a 2-D or 3-D task, the arm has {arm.m} axes")
         self.arm = arm
-        self._spatial = arm.m == 3
         self._lower = np.tril_indices(arm.n, -1)
         self.gravity_compensation = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
+        # the float closed form where the maths allows it (a 2-D task, no gravity torque)
+        self._closed_form = arm.m == 2 and not self.gravity_compensation
         self.n = arm.n
         self.max_condition = float(max_condition)
         self._model = arm.model
@@ -189,7 +190,7 @@ class ImpactControlLaw:
             the saturated command and diagnostics; never NaN for finite inputs.
         """
         start = time.perf_counter()
-        if self._spatial or self.gravity_compensation:
+        if not self._closed_form:
             cycle, sat, command = self._cycle_nd(q, dq, normal)
             normal = tuple(normal)
         else:
@@ -226,37 +227,23 @@ class ImpactControlLaw:
     def _cycle_nd(
         self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...]
     ) -> tuple[DampingCycle, SaturatedTorque, tuple[float, ...]]:
-        """The cycle for a spatial arm (numpy, m = 3) or with gravity compensation: the damping
-        cycle, its saturation, and the command (gravity torque G(θ) included)."""
+        """The cycle in numpy for any task (a spatial arm, or with gravity compensation): the
+        damping cycle, its saturation, and the command (gravity torque G(θ) included)."""
         model, data = self._model, self._data
         H_inv = pin.computeMinverse(model, data, q)  # upper triangle filled
         lower = self._lower
         H_inv[lower] = H_inv.T[lower]
         J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
-        J = J6[:3] if self._spatial else J6[list(self._rows)]
-        u = -np.asarray(normal, dtype=float)
-        if self._spatial:
-            cycle = damping_cycle(
-                J,
-                H_inv,
-                np.asarray(self.kd),
-                np.asarray(dq, dtype=float),
-                self.h1,
-                self.h2,
-                u,
-                max_condition=self.max_condition,
-            )
-        else:
-            cycle = damping_cycle_2d(
-                (J[0].tolist(), J[1].tolist()),
-                H_inv.tolist(),
-                self.kd,
-                dq,
-                self.h1,
-                self.h2,
-                (u[0], u[1]),
-                max_condition=self.max_condition,
-            )
+        cycle = damping_cycle(
+            J6[list(self._rows)],
+            H_inv,
+            np.asarray(self.kd),
+            np.asarray(dq, dtype=float),
+            self.h1,
+            self.h2,
+            -np.asarray(normal, dtype=float),
+            max_condition=self.max_condition,
+        )
         limits = self.torque_limit
         if self.gravity_compensation:
             gravity = pin.computeGeneralizedGravity(model, data, q).tolist()

@@ -101,17 +101,12 @@ class Wall:
         return self.model != "ideal_spring"
 
     def penetration(self, tip: Sequence[float]) -> float:
-        """x = (p_wall − p_tip)·n [m], > 0 inside the wall."""
-        if len(self.normal) == 3:
-            return sum(n * (w - p) for n, w, p in zip(self.normal, self.point, tip, strict=True))
-        n0, n1 = self.normal
-        return n0 * (self.point[0] - tip[0]) + n1 * (self.point[1] - tip[1])
+        """x = (p_wall − p_tip)·n [m], > 0 inside the wall (2 or 3 components)."""
+        return sum(n * (w - p) for n, w, p in zip(self.normal, self.point, tip, strict=True))
 
     def penetration_rate(self, tip_velocity: Sequence[float]) -> float:
-        """ẋ = −n·ṗ_tip [m/s], > 0 moving into the wall."""
-        if len(self.normal) == 3:
-            return -sum(n * v for n, v in zip(self.normal, tip_velocity, strict=True))
-        return -(self.normal[0] * tip_velocity[0] + self.normal[1] * tip_velocity[1])
+        """ẋ = −n·ṗ_tip [m/s], > 0 moving into the wall (2 or 3 components)."""
+        return -sum(n * v for n, v in zip(self.normal, tip_velocity, strict=True))
 
     def force(self, x: float, x_rate: float = 0.0) -> float:
         """Magnitude f ≥ 0 [N] of the push along n for penetration x [m] and rate ẋ [m/s]."""

@@ -127,6 +127,7 @@ class Stepper:
         self._frame = arm.tip_frame_id
         self._axes = list(arm.task_axes)
         self._ax0, self._ax1 = arm.task_axes[:2]
+        self._rows = list(arm.task_axes)  # the task rows of positions and Jacobians
         self._gravity = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         self._planar: PlanarTip3R | None = None
         if closed_form:
@@ -201,21 +202,12 @@ class Stepper:
         model, data, frame = self._model, self._data, self._frame
         pin.forwardKinematics(model, data, q)
         p = pin.updateFramePlacement(model, data, frame).translation
-        if self.arm.m == 3:  # a spatial arm against a plane: the same with three components
-            normal = self._wall_normal
-            x = float(normal @ (self._wall_point - p))
-            if x <= 0.0:
-                return pin.aba(model, data, q, dq, tau)
-            J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
-            Jn = normal @ J[:3]
-            x_rate = -float(Jn @ dq) if self._uses_rate else 0.0
-            return pin.aba(model, data, q, dq, tau + self._wall.force(x, x_rate) * Jn)
-        n0, n1 = self._n0, self._n1
-        x = n0 * (self._w0 - p[self._ax0]) + n1 * (self._w1 - p[self._ax1])
+        normal, rows = self._wall_normal, self._rows  # a line of the plane, or a plane in space
+        x = float(normal @ (self._wall_point - p[rows]))
         if x <= 0.0:
             return pin.aba(model, data, q, dq, tau)
         J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
-        Jn = n0 * J[self._ax0] + n1 * J[self._ax1]  # n·J: 1×n [m/rad]
+        Jn = normal @ J[rows]  # n·J: 1×n [m/rad]
         x_rate = -float(Jn @ dq) if self._uses_rate else 0.0
         f = self._wall.force(x, x_rate)
         return pin.aba(model, data, q, dq, tau + f * Jn)
@@ -297,13 +289,8 @@ class Stepper:
             self._model, self._data, q, self._frame, pin.LOCAL_WORLD_ALIGNED
         )
         p = self._data.oMf[self._frame].translation
-        if self.arm.m == 3:  # a spatial arm against a plane
-            normal = self._wall_normal
-            return float(normal @ (self._wall_point - p)), -float((normal @ J[:3]) @ dq)
-        n0, n1 = self._n0, self._n1
-        x = n0 * (self._w0 - p[self._ax0]) + n1 * (self._w1 - p[self._ax1])
-        rate = -float((n0 * J[self._ax0] + n1 * J[self._ax1]) @ dq)
-        return float(x), rate
+        normal, rows = self._wall_normal, self._rows
+        return float(normal @ (self._wall_point - p[rows])), -float((normal @ J[rows]) @ dq)
 
     def step_peak(self) -> StepPeak:
         """The largest penetration and force within the last step (at the current state and
@@ -359,9 +346,7 @@ class Stepper:
     def _tip(self, q: np.ndarray) -> tuple[float, ...]:
         pin.forwardKinematics(self._model, self._data, q)
         p = pin.updateFramePlacement(self._model, self._data, self._frame).translation
-        if self.arm.m == 3:
-            return float(p[0]), float(p[1]), float(p[2])
-        return float(p[self._ax0]), float(p[self._ax1])
+        return tuple(float(p[a]) for a in self._rows)
 
     def reading(self) -> ContactReading:
         """Tip, penetration, its rate and the wall force at the current state."""
@@ -369,12 +354,8 @@ class Stepper:
             self._model, self._data, self.q, self._frame, pin.LOCAL_WORLD_ALIGNED
         )
         p = self._data.oMf[self._frame].translation
-        if self.arm.m == 3:
-            tip = tuple(float(v) for v in p)
-            v = tuple((J[:3] @ self.dq).tolist())
-        else:
-            tip = (float(p[self._ax0]), float(p[self._ax1]))
-            v = (float(J[self._ax0] @ self.dq), float(J[self._ax1] @ self.dq))
+        tip = tuple(float(p[a]) for a in self._rows)
+        v = tuple(float(J[a] @ self.dq) for a in self._rows)
         wall = self._wall
         x = wall.penetration(tip)
         x_rate = wall.penetration_rate(v)
