@@ -284,17 +284,25 @@ def linear_model_claims(
     of the sampled loop at the ``baseline`` configuration, and the planner's least-penetration
     answer checked by simulation."""
     out = []
-    every = [
+    predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
+    # the model has no torque limits: impacts whose torque saturated are outside it
+    every = [r for r in predicted if not r.extra.get("saturated_steps")]
+    saturated = [r for r in predicted if r.extra.get("saturated_steps")]
+
+    def error(run: ImpactRun) -> float:
+        return run.predicted_linear["peak_penetration"] / run.metrics.peak_penetration - 1.0
+
     if every:
-        errors = np.array(
-            [
-                r.predicted_linear["peak_penetration"] / r.metrics.peak_penetration - 1.0
-                for r in every
-            ]
-        )
+        errors = np.array([error(r) for r in every])
         worst = int(np.argmax(np.abs(errors)))
+        outside = (
+            f"; outside the model, {len(saturated)} impact(s) whose torque saturated: worst "
+            f"{max((error(r) for r in saturated), key=abs) * 100:+.3f} %"
+            if saturated
+            else ""
+        )
         out.append(
             claim(
                 "The sampled linear model (joint space at the contact configuration, the "
@@ -303,10 +311,11 @@ def linear_model_claims(
                 bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
                 f"prediction/simulation − 1 over {len(every)} impacts: median "
                 f"{np.median(errors) * 100:+.3f} %, worst {errors[worst] * 100:+.3f} % at "
-                f"{every[worst].name}",
+                f"{every[worst].name}" + outside,
                 median_error=float(np.median(errors)),
                 worst_error=float(errors[worst]),
                 worst_at=every[worst].name,
+                saturated=[r.name for r in saturated],
             )
         )
     limited = [r for runs in results.values() for r in runs if "h1_limit" in r.extra]
@@ -330,7 +339,8 @@ def linear_model_claims(
                 "(spectral radius of the held loop in contact = 1) and unstable beyond "
                 "(this suite)",
                 held,
-                "largest joint speed over the last 10 ms / over the first 10 ms: "
+                _radius_evidence(limited)
+                + "largest joint speed over the last 10 ms / over the first 10 ms: "
                 + ", ".join(
                     f"h1 = {r.h1:g} ({r.h1 / limit:.2f} × limit): "
                     f"{r.extra.get('joint_speed_growth', math.nan):.3g} "
@@ -373,3 +383,15 @@ def linear_model_claims(
             )
         )
     return out
+
+
+def _radius_evidence(limited: Sequence[ImpactRun]) -> str:
+    """The spectral radius of the held loop just below and above the limit (recorded by the
+    ``stability`` experiment), as the claim's first evidence."""
+    run = next((r for r in limited if "radius_below" in r.extra), None)
+    if run is None:
+        return ""
+    return (
+        f"spectral radius {run.extra['radius_below']:.6f} at 0.999 × limit and "
+        f"{run.extra['radius_above']:.6f} at 1.001 × limit; "
+    )

@@ -237,6 +237,11 @@ def stability(runner: ExperimentRunner) -> list[ImpactRun]:
         runner.total -= 1
         return []
     h1 = round(runner.config.beyond_limit_fraction * limit.h1_limit, 2)
+    model = runner.linear_model(runner.baseline(), limit.h1_limit, runner.config.fig6_h2)
+    radius = {  # the limit is where the held loop's spectral radius in contact crosses 1
+        f"radius_{side}": model.with_gains(h1=factor * limit.h1_limit).spectral_radius()
+        for side, factor in (("below", 0.999), ("above", 1.001))
+    }
     return [
         runner.run_impact(
             f"stability_h1_{h1:g}",
@@ -248,6 +253,7 @@ def stability(runner: ExperimentRunner) -> list[ImpactRun]:
             h1_limit=limit.h1_limit,
             h1_limit_free=limit.h1_limit_free,
             limit_fraction=runner.config.beyond_limit_fraction,
+            **radius,
         )
     ]
 

@@ -204,9 +204,15 @@ class ExperimentRunner:
             return None
         if h1 < limit:
             return None
+        period = f"{self.config.control_period * 1e3:g} ms"
+        if limit <= 1e-3:  # unstable for any h1: the null damping alone
+            return (
+                f"the sampled {period} loop is unstable here at h2 = {h2:g} for every h1 "
+                "(the null damping alone is beyond its limit)"
+            )
         return (
-            f"h1 = {h1:g} is beyond the stability limit {limit:.4g} of the sampled "
-            f"{self.config.control_period * 1e3:g} ms loop at this configuration"
+            f"h1 = {h1:g} is beyond the stability limit {limit:.4g} of the sampled {period} "
+            "loop at this configuration"
         )
 
     # --- one impact ---------------------------------------------------------------------
