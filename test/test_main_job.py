@@ -300,19 +300,22 @@ def test_job_completes_for_another_wall(wall, tmp_path):
     (run_dir,) = list(tmp_path.iterdir())
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True and not (run_dir / "INCOMPLETE").exists()
-    # The paper's test configuration cannot reach this wall: skipped with the reason, before
-    # running, in the summary and in the printed table.
-    skipped = {s["name"]: s["reason"] for s in summary["skipped"]}
-    assert set(skipped) == {"fig4_h1_0", "fig4_h1_2", "planner_paper_configuration"}
-    assert all("from the wall" in reason for reason in skipped.values())
-    assert "planner_paper_configuration" in proc.stdout and "skipped: the tip starts" in proc.stdout
-    assert summary["experiments"]["fig4"] == []
+    # The paper's test posture is brought onto this wall's contact point by inverse kinematics
+    # (the baseline of every arm): Fig. 4 and the planner's baseline run there, on the wall.
+    assert summary["skipped"] == []
+    arm = load_robot("paper_3r").arm
+    fig4 = summary["experiments"]["fig4"]
+    assert [r["name"] for r in fig4] == ["fig4_h1_0", "fig4_h1_2"]
+    for run in (*fig4, *summary["experiments"]["planner"]):
+        tip = arm.tip_position(np.radians(run["q_deg"]))
+        assert np.linalg.norm(tip - np.array(point.split(","), float)) < 1e-6, run["name"]
     # Both elbow branches of the self-motion ran, and the planner's two optima.
     branches = {r["branch"] for r in summary["experiments"]["fig78"]}
     assert branches == {1, -1}
     assert {r["name"] for r in summary["experiments"]["planner"]} == {
         "planner_a_x_optimum",
         "planner_peak_penetration_optimum",
+        "planner_paper_configuration",
         "planner_neighbour_minus",
         "planner_neighbour_plus",
         "planner_sweep_best",
@@ -321,16 +324,15 @@ def test_job_completes_for_another_wall(wall, tmp_path):
         assert run["measured"]["peak_penetration"] > 0
     pngs = {p.name for p in (run_dir / "figures").glob("*.png")}
     assert pngs == {
+        "fig4_tip_motion_vs_h1.png",
         "fig7_penetration_vs_kx_over_mx.png",
         "fig8_penetration_vs_ax.png",
         "error_budget_1d.png",
     }
     verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
-    assert set(verdicts.values()) <= {"held", "not held", "not applicable"}
+    assert set(verdicts.values()) <= {"held", "not held"}
     judged = [c for c in summary["claims"] if c["verdict"] in ("held", "not held")]
     assert any("largest a_x" in c["claim"] and "Fig. 8" in c["claim"] for c in judged)
-    na = [c for c in summary["claims"] if c["verdict"] == "not applicable"]
-    assert na and all("not applicable here" in c["evidence"] for c in na)
 
 
 def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
@@ -361,10 +363,10 @@ def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     )
 
 
-def _reduced_arm_job(tmp_path, robot: str, domain_offset: int):
-    """Run another arm's scenario, reduced (2 sweep points, 60 ms windows); its run folder."""
+def _reduced_arm_job(tmp_path, robot: str, domain_offset: int, *options: str):
+    """Run another arm's job, reduced (2 sweep points, 60 ms windows); its run folder."""
     proc = subprocess.run(
-        _job(tmp_path, "--robot", robot, "--sweep-points", "2", "--duration", "0.06"),
+        _job(tmp_path, "--robot", robot, "--sweep-points", "2", "--duration", "0.06", *options),
         capture_output=True, text=True, timeout=600, env=domain_env(domain_offset),
     )  # fmt: skip
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
@@ -373,13 +375,31 @@ def _reduced_arm_job(tmp_path, robot: str, domain_offset: int):
 
 
 def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read):
-    """The Panda's table scenario (issue 16), reduced: the job runs it through the same graph,
-    its CSVs have one value per column, and the planner's configurations penetrate less than
-    the nominal one."""
-    run_dir = _reduced_arm_job(tmp_path, "panda", 14)
+    """The Panda's table scenario (issues 16, 23), reduced: the job runs the paper arm's
+    experiments through the same graph, its CSVs have one value per column, the planner's
+    configurations penetrate less than the nominal one, the linear model predicts every
+    unsaturated impact within 0.5 %, and the stability limit is where the held loop's
+    spectral radius crosses 1 (stable below, growing beyond)."""
+    run_dir = _reduced_arm_job(
+        tmp_path, "panda", 14, "--experiments", "fig6,planner,stability", "--h1", "0,1"
+    )
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
+    runs = [r for runs in summary["experiments"].values() for r in runs]
+    for run in runs:
+        if not run["saturated_steps"]:
+            linear = run["predicted_linear"]["peak_penetration"]
+            assert abs(linear / run["measured"]["peak_penetration"] - 1) < 0.005, run["name"]
+    (beyond,) = summary["experiments"]["stability"]
+    assert beyond["radius_below"] < 1.0 < beyond["radius_above"]
+    assert {r["name"] for r in summary["experiments"]["fig6"]} >= {"fig6_h1_0", "fig6_h1_1"}
+    verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
+    (stable,) = [v for k, v in verdicts.items() if "sampled loop is stable" in k]
+    assert stable == "held"
+    assert any("the nominal configuration" in k for k in verdicts)
     planner = {r["name"]: r for r in summary["experiments"]["planner"]}
+    # a four-dimensional self-motion: a neighbour each way along each null-space direction
+    assert sum(name.startswith("planner_neighbour") for name in planner) == 8
     nominal = planner["planner_paper_configuration"]["measured"]["peak_penetration"]
     for name in ("planner_a_x_optimum", "planner_peak_penetration_optimum"):
         run = planner[name]
@@ -388,9 +408,9 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read
     with open(planner["planner_a_x_optimum"]["csv"], newline="") as handle:
         rows = list(csv.reader(handle))
     header, body = rows[0], rows[1:]
-    assert "tip_z" in header and "panda_joint7" in header
+    assert "tip_z" in header and "q7" in header
     assert body and all(len(row) == len(header) for row in body)
-    assert (run_dir / "figures" / "panda_penetration_vs_ax.png").read_bytes().startswith(PNG_MAGIC)
+    assert (run_dir / "figures" / "fig6_penetration_vs_h1.png").read_bytes().startswith(PNG_MAGIC)
     # the 3-D scene of a spatial arm: /tf, /tf_static and the markers, as Foxglove reads them
     messages, counts = foxglove_read(
         run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
