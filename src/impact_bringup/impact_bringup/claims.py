@@ -38,7 +38,7 @@ FIG7_KXMX = "The largest k_x/m_x does not quite give the least penetration (Fig.
 #: The baseline configuration's name in the paper's own words (another arm's: its description).
 PAPER_BASELINE = "the paper's test configuration"
 PLANNER_AX = (
-    "Choosing the configuration with the largest a_x reduces the impact force against the "
+    "Choosing the configuration with the largest a_x reduces the impact force against "
     f"{PAPER_BASELINE} (Section 4)"
 )
 PLANNER_PEAK = (
