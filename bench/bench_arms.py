@@ -7,8 +7,8 @@ Rows:
 - the controller's cycle for the Panda (:meth:`ImpactControlLaw.compute`, 7 joints, 3-D task:
   H⁻¹, J, the numpy damping cycle, saturation, indices) vs the raw Pinocchio calls it needs;
 - one planner call for the Panda's table (:meth:`NullSpacePlanner.plan` at (0.5, 0, 0.2) m,
-  normal +z, criterion a_x) in CPU time, vs the floor of evaluating the criterion once at
-  each of its starts (the batched dynamics and indices of 1024 configurations).
+  normal +z, criterion a_x) in CPU time (p50), beside the 10× longer search of the same
+  planner measured in the same run, with the a_x gap between the two in the label.
 """
 
 from __future__ import annotations
@@ -54,42 +54,49 @@ def bench_panda_law(quick: bool) -> list[dict]:
 
 
 def bench_panda_planner(quick: bool) -> list[dict]:
-    from impact_dynamics import ImpactConditions
+    """The default planner call (CPU time, p50 after a warm-up call) beside the 10× longer
+    search of the same planner (10× starts, refined and polished rows, 3× iterations, another
+    seed) in the same run; the label gives the a_x gap between them."""
     from impact_dynamics.null_space import NullSpacePlanner
     from impact_dynamics.robots import ROBOTS, load_robot
 
     loaded = load_robot("panda")
-    planner = NullSpacePlanner.from_arm(
-        loaded.arm, ROBOTS["panda"].kd, nominal=loaded.description.nominal_q
+    kd, nominal = ROBOTS["panda"].kd, loaded.description.nominal_q
+    planner = NullSpacePlanner.from_arm(loaded.arm, kd, nominal=nominal)
+    longer = NullSpacePlanner.from_arm(
+        loaded.arm,
+        kd,
+        nominal=nominal,
+        starts=10 * planner.starts,
+        refine=10 * planner.refine,
+        polish=10 * planner.polish,
+        iterations=3 * planner.iterations,
+        seed=7,
     )
     point, normal = (0.5, 0.0, 0.2), (0.0, 0.0, 1.0)
-    planner.plan(point, normal)  # warm-up (imports, caches)
-    calls = 3 if quick else 10
-    times = []
-    optima = 0
-    for _ in range(calls):
-        start = time.process_time()
-        plan = planner.plan(point, normal)
-        times.append(time.process_time() - start)
-        optima = plan.local_optima
-    u = np.array([0.0, 0.0, -1.0])
-    q = planner._starts(planner.starts)
-    conditions = ImpactConditions(h1=1.0, wall_stiffness=1e5, approach_speed=0.1)
-    floors = []
-    for _ in range(calls):
-        start = time.process_time()
-        planner.score(q, u, "a_x", conditions)
-        floors.append(time.process_time() - start)
-    value = float(np.median(times)) * 1e3
+
+    def timed(search: NullSpacePlanner, calls: int) -> tuple[float, object]:
+        search.plan(point, normal)  # warm-up (imports, caches)
+        times = []
+        for _ in range(calls):
+            start = time.process_time()
+            plan = search.plan(point, normal)
+            times.append(time.process_time() - start)
+        return float(np.median(times)) * 1e3, plan
+
+    value, plan = timed(planner, 3 if quick else 10)
+    reference, plan_10x = timed(longer, 1 if quick else 3)
+    gap = 100.0 * (plan_10x.a_x - plan.a_x) / plan_10x.a_x
     return [
         row(
-            f"Panda planner call, CPU (a_x = {plan.a_x:.1f} 1/s, {optima} local optima)",
+            f"Panda planner call, CPU (a_x = {plan.a_x:.3f} 1/s, {gap:.4f} % below the 10x "
+            f"search's {plan_10x.a_x:.3f})",
             value,
             "ms",
-            f"one batched evaluation of its {planner.starts + 1} starts [ms]",
-            float(np.median(floors)) * 1e3,
-            "<= 200 ms",
-            value <= 200.0,
+            "the 10x longer search (10x starts/refine/polish, 3x iterations) [ms]",
+            reference,
+            "<= 150 ms",
+            value <= 150.0,
         )
     ]
 

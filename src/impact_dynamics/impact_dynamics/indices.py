@@ -22,6 +22,7 @@ from typing import Generic, TypeVar
 import numpy as np
 
 from . import paper
+from .batch_linalg import inverse_spd
 from .impact_1d import peak_penetration_batch
 from .operational import (
     SINGULAR_CONDITION,
@@ -29,9 +30,10 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
+from .task_batch import TaskBatch
 
-#: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) leaves M⁻¹ uninverted, its indices
-#: NaN: the planners' own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
+#: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) gives NaN indices: the planners'
+#: own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
 BATCH_SINGULAR_CONDITION = 1e15
 
 
@@ -236,24 +238,20 @@ def _planar_task_matrices(
 def _general_task_matrices(
     H: np.ndarray, J: np.ndarray, u: np.ndarray, kd: np.ndarray, h1: float
 ) -> tuple[np.ndarray, ...]:
-    """M⁻¹, M, K_T (N×m×m), a_x and cond(M⁻¹) (N) for any m, with a_x = h1 (H⁻¹Jᵀu)ᵀ K_D (J_H⁺u);
-    M and K_T of the samples with cond(M⁻¹) ≥ :data:`BATCH_SINGULAR_CONDITION` are left at I
-    (the caller masks them). Call under ``np.errstate(all="ignore")``."""
-    m = J.shape[1]
-    B = np.linalg.solve(H, np.swapaxes(J, 1, 2))  # H⁻¹ Jᵀ, N×n×m
-    M_inv = J @ B
-    M_inv = 0.5 * (M_inv + np.swapaxes(M_inv, 1, 2))
-    eig = np.linalg.eigvalsh(M_inv)  # ascending
-    condition = np.where(eig[:, 0] > 0.0, eig[:, -1] / eig[:, 0], np.inf)
-    ok = condition < BATCH_SINGULAR_CONDITION
-    safe = np.where(ok[:, None, None], M_inv, np.eye(m))
-    M = np.linalg.inv(safe)
-    Bu = B @ u  # H⁻¹ Jᵀ u, N×n
-    Pu = np.einsum("nim,nm->ni", B, M @ u)  # J_H⁺ u, N×n
-    a_x = h1 * np.einsum("ni,i,ni->n", Bu, kd, Pu)
-    JKJ = (J / kd[None, None, :]) @ np.swapaxes(J, 1, 2)
-    K_T = np.linalg.inv(np.where(ok[:, None, None], JKJ, np.eye(m)))
-    return M_inv, M, K_T, a_x, condition
+    """M⁻¹, M, K_T (N×m×m), a_x and cond(M⁻¹) (N) for any m, with a_x = h1 (H⁻¹Jᵀu)ᵀ K_D (J_H⁺u)
+    (:class:`.task_batch.TaskBatch`, batched along the last axis). M and K_T of the samples
+    that are not positive definite are NaN; the caller masks the samples with cond(M⁻¹) ≥
+    :data:`BATCH_SINGULAR_CONDITION`. Call under ``np.errstate(all="ignore")``."""
+    J_t = np.moveaxis(J, 0, -1)
+    task = TaskBatch(np.moveaxis(H, 0, -1), J_t, u, kd)
+    K_T = inverse_spd(np.einsum("ain,i,bin->abn", J_t, 1.0 / kd, J_t))
+    return (
+        np.moveaxis(task.M_inv, -1, 0),
+        np.moveaxis(task.M, -1, 0),
+        np.moveaxis(K_T, -1, 0),
+        h1 * task.a_x,
+        task.condition,
+    )
 
 
 def indices_batch(

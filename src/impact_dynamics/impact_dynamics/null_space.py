@@ -3,32 +3,31 @@
 For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
 has n − m dimensions (m = 3 for a spatial arm, 2 for a planar one; 4 for the Panda, 2 for the
 planar 4R). On it the planner maximises one criterion (paper Section 4.3, eqs. 33–37; the
-names of :data:`.plan_request.CRITERIA`, smaller-is-better ones negated):
+names of :data:`.plan_request.CRITERIA`, smaller-is-better ones negated). The landscape has
+many local optima, some in narrow basins (joints on their limits, ridges near singular
+configurations), so the search spends little on each of many starts and much on few:
 
 1. **many starts**: ``starts`` scrambled-Sobol configurations inside the limits, plus the
    arm's nominal configuration when given, are brought onto S(p) by damped least-squares
-   inverse kinematics, batched over the starts (joints that a step would take past a limit
-   are frozen for that step), and scored;
-2. **seeds**: the ``refine`` best of them at least :data:`SEED_SPACING` rad apart; a joint that
-   does not move the tip (its axis passes through it, as the Panda's joint 7) is searched over
-   its whole range on a grid first (:meth:`.NullSpaceSearch.free_joint_grid`);
-3. **ascent along the null space**: ``iterations`` projected-gradient steps (forward
-   differences, projected onto the null space of J and of the joints held at a limit;
-   Barzilai–Borwein step lengths; each step brought back onto S(p) by the inverse
-   kinematics and kept only when it improves);
-4. **polish**: the ``polish`` best distinct results are refined by sequential quadratic
-   programming (scipy's SLSQP: equality constraint tip(θ) = p with its analytic Jacobian, the
-   joint limits as bounds) to a local optimum;
+   inverse kinematics (:func:`.null_space_search.project`);
+2. **screening**: every start on S(p) takes :data:`SCREEN_ITERATIONS` quasi-Newton steps, the
+   ``refine`` best distinct ones ``iterations`` more (:class:`.ascent.QuasiNewton`, analytic
+   gradients: :mod:`.task_gradient`);
+3. **Newton**: the ``polish`` best take 2 × ``iterations`` Newton steps on the tangent space
+   (:class:`.ascent.Newton`), which also climb the narrow ridges;
+4. **second solutions and free joints**: each end point's flipped twin (a spherical shoulder's
+   second solution, :meth:`.NullSpaceSearch.flipped`) joins it, a joint that does not move the
+   tip (the Panda's joint 7) is searched over its range on a grid, and the best half take
+   2 × ``iterations`` more Newton steps;
 5. **distinct local optima**: the end points, merged when closer than
    :data:`DISTINCT_OPTIMUM` rad, are the local optima found; the best is the answer, its
    indices recomputed with the single-configuration functions
    (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
 
-This module is the orchestration (the settings, the steps above, the answer); the numerics of
-steps 1 and 3–4 are :mod:`.null_space_search`'s, the request check and the ``plan`` entry
-:mod:`.planner_base`'s. All configurations of the search are evaluated in batches by
-:class:`.serial_chain.SerialChain` (H and J in numpy) and :func:`.indices.indices_batch` (any m).
-The search is deterministic (fixed seed), pure and thread-safe (no Pinocchio ``data`` is shared).
+The numerics are :mod:`.null_space_search`'s, :mod:`.ascent`'s and :mod:`.criterion_batch`'s
+(batched H and J: :class:`.serial_chain.SerialChain`; indices: :class:`.task_batch.TaskBatch`),
+the request check and the ``plan`` entry :mod:`.planner_base`'s. The search is deterministic
+(fixed seed), pure and thread-safe (no Pinocchio ``data`` or cache is shared).
 """
 
 from __future__ import annotations
@@ -40,17 +39,19 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from .criterion_batch import signed_criterion, signed_criterion_and_gradient
 from .impact_plan import ImpactPlan, with_sweep
 from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from .null_space_search import (
     DISTINCT_OPTIMUM,
+    IK_ITERATIONS,
     TIP_TOLERANCE,
     NullSpaceSearch,
     diverse_best,
     project,
 )
 from .operational import SingularConfigurationError
-from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, criterion_score
+from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError
 from .planner_base import ContactPlanner, PlanRequest
 from .serial_chain import SerialChain
 from .task_indices import ImpactIndices, impact_indices
@@ -59,15 +60,15 @@ if TYPE_CHECKING:
     from .arm import ArmModel
 
 #: Random starts per call (plus the nominal configuration), brought onto the self-motion.
-DEFAULT_STARTS = 1024
-#: Best distinct starts refined by the ascent.
-DEFAULT_REFINE = 16
-#: Best distinct ascent results polished by sequential quadratic programming.
-DEFAULT_POLISH = 4
-#: Ascent iterations per call (an upper bound: converged starts stop earlier).
-DEFAULT_ITERATIONS = 10
-#: Seeds of the ascent are at least this far apart (Euclidean, joint space [rad]).
-SEED_SPACING = 0.5
+DEFAULT_STARTS = 512
+#: Best distinct starts kept after the screening.
+DEFAULT_REFINE = 96
+#: Best distinct results refined by Newton steps.
+DEFAULT_POLISH = 16
+#: Quasi-Newton steps of the ``refine`` best; Newton steps are twice as many.
+DEFAULT_ITERATIONS = 2
+#: Quasi-Newton steps of every start on the point.
+SCREEN_ITERATIONS = 2
 #: Distance kept from every joint limit [rad]: an impact moves the joints, and a configuration
 #: on a limit would leave it (the nodes refuse states outside the URDF limits).
 DEFAULT_LIMIT_MARGIN = 0.1
@@ -216,11 +217,29 @@ class NullSpacePlanner(ContactPlanner):
     def score(
         self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
     ) -> np.ndarray:
-        """The criterion of each configuration, larger is better; −inf where invalid."""
-        return criterion_score(*self.evaluate(q, u, conditions), criterion)
+        """The criterion of each configuration q (N×n) [rad], signed so that larger is better;
+        −inf where invalid (outside the limits, cond(J H⁻¹ Jᵀ) > ``max_condition``, or not
+        finite): :meth:`evaluate`'s values, computed for the criterion alone
+        (:func:`.criterion_batch.signed_criterion`)."""
+        limits = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        kd = np.asarray(self.kd)
+        return signed_criterion(
+            self.chain, q, u, kd, criterion, conditions, self.max_condition, limits
+        )
+
+    def value_and_gradient(
+        self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`score` of q (K×n) [rad] without the limit test, its analytic gradient (K×n)
+        [criterion unit/rad], J (K×m×n) [m/rad] and the tip (K×m) [m]
+        (:func:`.criterion_batch.signed_criterion_and_gradient`)."""
+        kd = np.asarray(self.kd)
+        return signed_criterion_and_gradient(
+            self.chain, q, u, kd, criterion, conditions, self.max_condition
+        )
 
     def project(
-        self, q: np.ndarray, point: np.ndarray, iterations: int = 40
+        self, q: np.ndarray, point: np.ndarray, iterations: int = IK_ITERATIONS
     ) -> tuple[np.ndarray, np.ndarray]:
         """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``
         inside the search's limits (:func:`.null_space_search.project`).
@@ -230,6 +249,15 @@ class NullSpacePlanner(ContactPlanner):
         """
         limits = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
         return project(self.chain, q, point, *limits, iterations)
+
+    def stages(self, seeds: int) -> list[tuple[int, int, str]]:
+        """The ascent's stages (rows kept, steps, method) from ``seeds`` starts on the point
+        (steps 2–3 of the module)."""
+        return [
+            (seeds, SCREEN_ITERATIONS, "quasi-newton"),
+            (self.refine, self.iterations, "quasi-newton"),
+            (self.polish, 2 * self.iterations, "newton"),
+        ]
 
     # --- search --------------------------------------------------------------------------
     def _search(
@@ -254,30 +282,28 @@ class NullSpacePlanner(ContactPlanner):
                 f"contact_point unreachable: no configuration inside the joint limits puts the "
                 f"tip on {point.tolist()} m (closest {float(np.min(err)):.4g} m off)"
             )
-        q = q[on_point]
-        f = self.score(q, u, criterion, conditions)
-        if not np.any(np.isfinite(f)):
-            raise PlanningError(
-                "no valid configuration reaches contact_point: every one found is singular"
-            )
-        q, f = q[np.isfinite(f)], f[np.isfinite(f)]
-        seeds = diverse_best(q, f, self.refine, SEED_SPACING)
         search = NullSpaceSearch(
             self.chain,
             point,
             np.asarray(self.lower_limits),
             np.asarray(self.upper_limits),
             score=lambda x: self.score(x, u, criterion, conditions),
+            gradient=lambda x: self.value_and_gradient(x, u, criterion, conditions),
         )
-        q, f = search.free_joint_grid(q[seeds], f[seeds])
-        q, f = search.ascend(q, f, self.iterations)
-        for i in diverse_best(q, f, self.polish):
-            q[i], f[i] = search.polish(q[i], f[i])
-        q, f = search.free_joint_grid(q, f)
-        order = np.argsort(-f)
+        q, f = search.ascend(q[on_point], self.stages(int(on_point.sum())))
+        if q.shape[0] == 0:
+            raise PlanningError(
+                "no valid configuration reaches contact_point: every one found is singular"
+            )
+        q = np.concatenate((q, search.flipped(q)))
+        q, f = search.free_joint_grid(q, search.score(q))
+        best = diverse_best(q, f, max(1, self.polish // 2))
+        q, f = search.ascend(q[best], [(best.size, 2 * self.iterations, "newton")])
         optima: list[LocalOptimum] = []
-        for i in order:
-            if all(np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima):
+        for i in np.argsort(-f, kind="stable"):
+            if np.isfinite(f[i]) and all(
+                np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima
+            ):
                 optima.append(LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])))
         plan = self._answer(
             optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
@@ -287,10 +313,13 @@ class NullSpacePlanner(ContactPlanner):
         return plan
 
     def _starts(self, count: int) -> np.ndarray:
+        """``count`` scrambled-Sobol configurations inside the limits [rad] (the first of the
+        next power of two, as scipy wants), after the nominal configuration when given."""
         lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
         from scipy.stats import qmc
 
-        unit = qmc.Sobol(lower.size, scramble=True, seed=self.seed).random(count)
+        sobol = qmc.Sobol(lower.size, scramble=True, seed=self.seed)
+        unit = sobol.random_base2(max(0, math.ceil(math.log2(max(count, 1)))))[:count]
         q = lower + unit * (upper - lower)
         if self.nominal is not None:
             q = np.vstack((np.asarray(self.nominal), q))

@@ -5,45 +5,53 @@ the criterion is a function ``score`` of configurations θ (N×n [rad] → N val
 better, −inf where invalid), maximised over S(p) = {θ : tip(θ) = p, θ within the joint limits}:
 
 - :func:`project`: damped least-squares inverse kinematics onto p, Jᵀ (J Jᵀ + λ² I)⁻¹ e per step
-  (:func:`dls_step`), joints that would leave their limits frozen for the step;
-- :meth:`NullSpaceSearch.tangent_gradient`: the forward-difference gradient projected onto the
-  null space of J and of the active joint limits;
-- :meth:`NullSpaceSearch.ascend`: projected-gradient ascent with Barzilai–Borwein steps, each
-  trial brought back onto S(p);
-- :meth:`NullSpaceSearch.polish`: sequential quadratic programming (scipy's SLSQP) with the
-  constraint tip(θ) = p and its analytic Jacobian;
+  (:func:`dls_step_t`), joints that would leave their limits frozen for the step;
+- :meth:`NullSpaceSearch.ascend`: the local ascents of :mod:`.ascent` (quasi-Newton for many
+  rows, Newton for few) in stages that keep fewer and fewer of the best distinct rows;
+- :meth:`NullSpaceSearch.flipped`: the second solutions of a spherical shoulder
+  (:attr:`.serial_chain.SerialChain.flips`), the same tip with other upper links;
 - :meth:`NullSpaceSearch.free_joint_grid`: a grid over each joint that does not move the tip;
 - :func:`diverse_best`: the best rows of a batch that are mutually apart in joint space.
 
-Pure and thread-safe: H, J and the tip come from :class:`.serial_chain.SerialChain` in numpy.
+Pure and thread-safe: H, J and the tip come from :class:`.serial_chain.SerialChain` in numpy,
+in blocks of at most :data:`BLOCK` configurations (temporaries of a few hundred kB stay in the
+allocator's heap and the CPU caches; larger ones cost page faults on every call).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from .ascent import Newton, QuasiNewton
+from .batch_linalg import solve_spd
 from .serial_chain import SerialChain
 
 #: Grid values of a joint that does not move the tip (:meth:`NullSpaceSearch.free_joint_grid`).
-FREE_JOINT_SAMPLES = 72
-#: Iteration limit of one polish.
-POLISH_ITERATIONS = 40
+FREE_JOINT_SAMPLES = 24
 #: Tip error [m] accepted as "on the contact point".
 TIP_TOLERANCE = 1e-9
 #: Damping λ² [m²] of the least-squares inverse kinematics.
 IK_DAMPING = 1e-8
 #: Largest joint step of one inverse-kinematics iteration [rad].
-IK_MAX_STEP = 0.5
-#: Forward-difference step along the null space [rad].
-GRADIENT_STEP = 1e-6
-#: First and smallest ascent step [rad].
-INITIAL_STEP = 0.2
-MIN_STEP = 1e-7
+IK_MAX_STEP = 2.0
+#: Inverse-kinematics iterations from a start, and back onto S(p) after an ascent step.
+IK_ITERATIONS = 12
+RETRACT_ITERATIONS = 3
 #: End points closer than this (Euclidean, joint space [rad]) are one local optimum.
 DISTINCT_OPTIMUM = 0.1
+#: Configurations per numpy pass.
+BLOCK = 256
+
+
+def in_blocks(function: Callable[[np.ndarray], np.ndarray], q: np.ndarray) -> np.ndarray:
+    """``function`` of the rows of q (N×n), evaluated :data:`BLOCK` rows at a time."""
+    if q.shape[0] <= BLOCK:
+        return function(q)
+    return np.concatenate([function(q[i : i + BLOCK]) for i in range(0, q.shape[0], BLOCK)])
 
 
 def project(
@@ -52,67 +60,109 @@ def project(
     point: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
-    iterations: int = 40,
+    iterations: int = IK_ITERATIONS,
+    final_check: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``.
 
     Joints that a step would take past a limit are frozen for that step (their Jacobian
-    column zeroed) and the step recomputed; the result is always inside the limits.
+    column zeroed) and the step recomputed; the result is always inside the limits. Rows
+    within TIP_TOLERANCE / 10 of the point stop.
 
     Args:
         chain: the arm; q: N×n start configurations [rad]; point: the tip's target (m) [m];
         lower, upper: joint limits [rad]; iterations: at most this many steps.
+        final_check: measure the tip error after the last step (else the rows that took it
+            report NaN: the caller measures it with its next evaluation).
 
     Returns:
         the configurations (N×n) [rad] and their tip errors |tip − p| (N) [m].
     """
+    point = np.asarray(point, dtype=float)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     q = np.clip(np.array(q, dtype=float), lower, upper)
-    eye = IK_DAMPING * np.eye(len(chain.task_axes))
-    err = np.full(q.shape[0], np.inf)
-    rows = np.arange(q.shape[0])  # the rows still moving: converged ones stop
-    for _ in range(iterations):
-        qa = q[rows]
-        tip, J = chain.tip_and_jacobian(qa)
-        e = point - tip
-        err[rows] = np.linalg.norm(e, axis=1)
-        active = err[rows] > 0.1 * TIP_TOLERANCE
-        rows, qa, J, e = rows[active], qa[active], J[active], e[active]
-        if rows.size == 0:
-            break
-        step = dls_step(J, e, eye)
-        out = ((qa + step) < lower) | ((qa + step) > upper)
-        if np.any(out):
-            step = np.where(
-                np.any(out, axis=1)[:, None], dls_step(J * ~out[:, None, :], e, eye), step
-            )
-        largest = np.max(np.abs(step), axis=1)
-        step *= np.minimum(1.0, IK_MAX_STEP / np.maximum(largest, 1e-300))[:, None]
-        q[rows] = np.clip(qa + step, lower, upper)
-    else:
-        if rows.size:
-            tip, _ = chain.tip_and_jacobian(q[rows])
-            err[rows] = np.linalg.norm(point - tip, axis=1)
+    err = np.empty(q.shape[0])
+    for i in range(0, q.shape[0], BLOCK):
+        block = slice(i, i + BLOCK)
+        q[block], err[block] = _project_block(
+            chain, q[block], point, lower, upper, iterations, final_check
+        )
     return q, err
 
 
+def _project_block(
+    chain: SerialChain,
+    q: np.ndarray,
+    point: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    iterations: int,
+    final_check: bool,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`project` of at most BLOCK rows, batched along the last axis."""
+    q_t = np.ascontiguousarray(q.T)  # n×K
+    lo, hi = lower[:, None], upper[:, None]
+    target = point[:, None]
+    err = np.full(q_t.shape[1], np.inf)
+    cols = np.arange(q_t.shape[1])  # the rows still moving: converged ones stop
+    for _ in range(iterations):
+        qa = q_t[:, cols]
+        tip, J = chain.tip_and_jacobian_t(qa)
+        e = target - tip
+        norm = np.sqrt(np.einsum("ak,ak->k", e, e))
+        err[cols] = norm
+        moving = norm > 0.1 * TIP_TOLERANCE
+        if not np.all(moving):
+            cols, qa, J, e = cols[moving], qa[:, moving], J[:, :, moving], e[:, moving]
+            if cols.size == 0:
+                break
+        step = dls_step_t(J, e)
+        out = ((qa + step) < lo) | ((qa + step) > hi)
+        blocked = np.any(out, axis=0)
+        if np.any(blocked):
+            frozen = J[:, :, blocked] * ~out[None, :, blocked]
+            step[:, blocked] = dls_step_t(frozen, e[:, blocked])
+        largest = np.max(np.abs(step), axis=0)
+        step *= np.minimum(1.0, IK_MAX_STEP / np.maximum(largest, 1e-300))
+        q_t[:, cols] = np.clip(qa + step, lo, hi)
+    else:
+        if cols.size and final_check:
+            tip, _ = chain.tip_and_jacobian_t(q_t[:, cols])
+            err[cols] = np.linalg.norm(target - tip, axis=0)
+        else:
+            err[cols] = np.nan
+    return q_t.T, err
+
+
+def dls_step_t(J: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Jᵀ (J Jᵀ + λ² I)⁻¹ e for J (m×n×K) [m/rad] and e (m×K) [m]: n×K [rad]."""
+    JJt = np.einsum("aik,bik->abk", J, J)
+    for a in range(JJt.shape[0]):
+        JJt[a, a] += IK_DAMPING
+    return np.einsum("aik,ak->ik", J, solve_spd(JJt, e))
+
+
 def diverse_best(q: np.ndarray, f: np.ndarray, count: int, spacing: float = 0.0) -> np.ndarray:
-    """Indices of up to ``count`` best rows of q, each farther than ``spacing`` (default
-    DISTINCT_OPTIMUM) [rad] from the ones picked before it (best first)."""
+    """Indices of up to ``count`` best rows of q with f finite, each farther than ``spacing``
+    (default DISTINCT_OPTIMUM) [rad] from the ones picked before it (best first)."""
     spacing = spacing or DISTINCT_OPTIMUM
+    order = np.argsort(-f, kind="stable")
+    order = order[np.isfinite(f[order])]
+    x = q[order]
+    square = np.einsum("kn,kn->k", x, x)
+    near = square[:, None] + square[None, :] - 2.0 * np.einsum("kn,jn->kj", x, x)
+    near = near <= spacing * spacing
+    if not np.any(np.triu(near, 1)):  # all apart: the best count
+        return order[:count]
+    alive = np.ones(order.size, dtype=bool)
     picked: list[int] = []
-    for i in np.argsort(-f):
-        if all(np.linalg.norm(q[i] - q[j]) > spacing for j in picked):
-            picked.append(int(i))
+    for i in range(order.size):
+        if alive[i]:
+            picked.append(i)
             if len(picked) == count:
                 break
-    return np.asarray(picked)
-
-
-def dls_step(J: np.ndarray, e: np.ndarray, damping: np.ndarray) -> np.ndarray:
-    """Jᵀ (J Jᵀ + λ² I)⁻¹ e for each row: N×n [rad]."""
-    JJt = J @ np.swapaxes(J, 1, 2) + damping
-    y = np.linalg.solve(JJt, e[..., None])[..., 0]
-    return np.einsum("nmi,nm->ni", J, y)
+            alive &= ~near[i]
+    return order[np.asarray(picked, dtype=int)]
 
 
 @dataclass(frozen=True)
@@ -125,6 +175,9 @@ class NullSpaceSearch:
         lower, upper: joint limits of the search [rad].
         score: the criterion of each row of a configuration batch, larger is better, −inf
             where invalid (the planner's :meth:`.NullSpacePlanner.score` for this request).
+        gradient: the same criterion (K), its joint-space gradient (K×n) [criterion unit/rad],
+            the tip Jacobian (K×m×n) [m/rad] and the tip (K×m) [m] of each row of a batch
+            (K×n) [rad].
     """
 
     chain: SerialChain
@@ -132,39 +185,38 @@ class NullSpaceSearch:
     lower: np.ndarray
     upper: np.ndarray
     score: Callable[[np.ndarray], np.ndarray]
+    gradient: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+    #: Tip error accepted on S(p) [m], and inverse-kinematics steps back onto it after a step.
+    tolerance: ClassVar[float] = TIP_TOLERANCE
+    retract_iterations: ClassVar[int] = RETRACT_ITERATIONS
 
-    def project(self, q: np.ndarray, iterations: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    def project(
+        self, q: np.ndarray, iterations: int = IK_ITERATIONS, final_check: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:func:`project` of the rows of q onto :attr:`point`."""
-        return project(self.chain, q, self.point, self.lower, self.upper, iterations)
+        return project(
+            self.chain, q, self.point, self.lower, self.upper, iterations, final_check
+        )
 
-    def tangent_gradient(
-        self, q: np.ndarray, f: np.ndarray, J: np.ndarray
-    ) -> np.ndarray:
-        """The criterion's gradient projected onto the feasible directions of the self-motion.
-
-        Forward differences along every joint (backwards at an upper limit) give the joint-space
-        gradient g; it is projected onto the null space of J and of the joints that sit on a
-        limit with g pushing them out of it (the active set), by the SVD of the stacked rows.
-
-        Returns:
-            K×n [criterion unit/rad]; zero where no feasible direction improves.
-        """
-        K, n = q.shape
-        lower, upper = self.lower, self.upper
-        h = np.where(q + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)  # K×n
-        probes = q[:, None, :] + np.eye(n)[None] * h[:, None, :]
-        fp = self.score(probes.reshape(-1, n)).reshape(K, n)
-        with np.errstate(invalid="ignore"):
-            g = (fp - f[:, None]) / h
-        g = np.where(np.isfinite(g), g, 0.0)
-        span = upper - lower
-        active = ((q >= upper - 1e-9 * span) & (g > 0)) | ((q <= lower + 1e-9 * span) & (g < 0))
-        A = np.concatenate((J, np.eye(n)[None] * active[:, :, None]), axis=1)  # K×(m+n)×n
-        _, sv, Vt = np.linalg.svd(A, full_matrices=True)
-        rank = np.sum(sv > 1e-9 * np.maximum(sv[:, :1], 1e-300), axis=1)  # K
-        null = np.arange(n)[None, :] >= rank[:, None]  # rows of Vt spanning the null space
-        coefficients = np.einsum("kin,kn->ki", Vt, g) * null
-        return np.einsum("ki,kin->kn", coefficients, Vt)
+    def flipped(self, q: np.ndarray) -> np.ndarray:
+        """The rows of q (on S(p)) with each of the chain's :attr:`.SerialChain.flips` applied:
+        (θᵢ ± π, −θᵢ₊₁, θᵢ₊₂ ± π), the shifts by π taken towards the middle of the range;
+        a row the flip takes past a limit is clipped into it and brought back onto S(p).
+        Only the rows on S(p) are returned (K'×n), distinct optima of their own."""
+        rows = []
+        middle = 0.5 * (self.lower + self.upper)
+        for i in self.chain.flips:
+            x = q.copy()
+            for j in (i, i + 2):
+                x[:, j] += np.where(x[:, j] < middle[j], np.pi, -np.pi)
+            x[:, i + 1] *= -1.0
+            rows.append(x)
+        if not rows:
+            return np.empty((0, q.shape[1]))
+        x = np.concatenate(rows)
+        inside = np.all((x >= self.lower) & (x <= self.upper), axis=1)
+        moved, err = self.project(x[~inside])
+        return np.concatenate((x[inside], moved[err <= self.tolerance]))
 
     def free_joint_grid(self, q: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Search each joint that does not move the tip over its whole range, on a grid.
@@ -182,13 +234,12 @@ class NullSpaceSearch:
         if not np.any(free):
             return q, f
         q, f = q.copy(), f.copy()
-        lower, upper = self.lower, self.upper
         for j in np.flatnonzero(np.any(free, axis=0)):
             rows = np.flatnonzero(free[:, j])
-            grid = np.linspace(lower[j], upper[j], FREE_JOINT_SAMPLES)
+            grid = np.linspace(self.lower[j], self.upper[j], FREE_JOINT_SAMPLES)
             trial = np.repeat(q[rows], grid.size, axis=0)
             trial[:, j] = np.tile(grid, rows.size)
-            scores = self.score(trial).reshape(rows.size, grid.size)
+            scores = in_blocks(self.score, trial).reshape(rows.size, grid.size)
             best = np.argmax(scores, axis=1)
             value = scores[np.arange(rows.size), best]
             better = value > f[rows]
@@ -196,84 +247,34 @@ class NullSpaceSearch:
             f[rows[better]] = value[better]
         return q, f
 
-    def polish(self, q: np.ndarray, f: float) -> tuple[np.ndarray, float]:
-        """Sequential quadratic programming (scipy's SLSQP) from q: max f s.t. tip(θ) = p, the
-        joint limits as bounds; the gradient by forward differences in one batch, the
-        constraint's Jacobian analytic. The result is kept only when it is on the point and
-        better than q."""
-        from scipy.optimize import minimize
-
-        n = q.size
-        lower, upper = self.lower, self.upper
-        eye = np.eye(n)
-
-        def objective(x: np.ndarray) -> tuple[float, np.ndarray]:
-            x = np.clip(x, lower, upper)
-            h = np.where(x + GRADIENT_STEP <= upper, GRADIENT_STEP, -GRADIENT_STEP)
-            values = self.score(np.vstack((x, x + eye * h)))
-            if not np.all(np.isfinite(values)):
-                return 1e30, np.zeros(n)
-            return -float(values[0]), -(values[1:] - values[0]) / h
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            return self.chain.tip_and_jacobian(x[None])[0][0] - self.point
-
-        def residual_jacobian(x: np.ndarray) -> np.ndarray:
-            return self.chain.tip_and_jacobian(x[None])[1][0]
-
-        result = minimize(
-            objective,
-            q,
-            jac=True,
-            method="SLSQP",
-            bounds=list(zip(lower, upper, strict=True)),
-            constraints=[{"type": "eq", "fun": residual, "jac": residual_jacobian}],
-            options={"maxiter": POLISH_ITERATIONS, "ftol": 1e-12},
-        )
-        x, err = self.project(np.clip(result.x, lower, upper)[None])
-        fx = self.score(x)[0]
-        if err[0] <= TIP_TOLERANCE and fx > f:
-            return x[0], float(fx)
-        return q, f
-
     def ascend(
-        self, q: np.ndarray, f: np.ndarray, iterations: int
+        self, q: np.ndarray, stages: Sequence[tuple[int, int, str]]
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Projected gradient ascent of every row of q inside the self-motion (see module).
+        """Local ascent of the rows of q (on S(p)) in stages (:mod:`.ascent`).
 
-        Steps are Barzilai–Borwein lengths α = |sᵀs / sᵀy| on the tangent gradient G (s, y the
-        last changes of θ and G), at most ``INITIAL_STEP`` rad, halved while a trial does not
-        improve; a start whose step falls below ``MIN_STEP`` has converged.
+        Each stage (count, iterations, method) first keeps the ``count`` best distinct rows
+        (:func:`diverse_best`), then runs up to ``iterations`` steps of ``method``
+        ("quasi-newton" or "newton") on those not converged.
+
+        Returns:
+            the rows kept by the last stage (best first) and their criterion.
         """
-        K = q.shape[0]
-        alpha = np.full(K, INITIAL_STEP)
-        prev_q = np.full_like(q, np.nan)
-        prev_G = np.full_like(q, np.nan)
-        done = np.zeros(K, dtype=bool)
-        for _ in range(iterations):
-            idx = np.flatnonzero(~done)
-            if idx.size == 0:
-                break
-            ql = q[idx]
-            _, J = self.chain.tip_and_jacobian(ql)
-            G = self.tangent_gradient(ql, f[idx], J)
-            norm = np.linalg.norm(G, axis=1)
-            s_vec, y_vec = ql - prev_q[idx], G - prev_G[idx]
-            sy = np.einsum("kn,kn->k", s_vec, y_vec)
-            ss = np.einsum("kn,kn->k", s_vec, s_vec)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                bb = np.abs(ss / sy)
-            a = np.where(np.isfinite(bb) & (bb > 0), bb, alpha[idx] / np.maximum(norm, 1e-300))
-            a = np.minimum(a, INITIAL_STEP / np.maximum(norm, 1e-300))  # |step| ≤ INITIAL_STEP
-            prev_q[idx], prev_G[idx] = ql, G
-            trial, err = self.project(ql + a[:, None] * G, iterations=10)
-            ft = self.score(trial)
-            better = (err <= TIP_TOLERANCE) & (ft > f[idx])
-            q[idx[better]] = trial[better]
-            f[idx[better]] = ft[better]
-            length = a * norm
-            alpha[idx] = np.where(better, length, 0.5 * length)
-            done[idx] = (norm <= 1e-12) | (~better & (0.5 * length < MIN_STEP))
-            # a refused trial: the next iteration starts from the same θ with half the length
-            prev_q[idx[~better]] = np.nan
-        return q, f
+        methods = {"quasi-newton": QuasiNewton, "newton": Newton}
+        state: QuasiNewton | Newton | None = None
+        for count, iterations, method in stages:
+            kind = methods[method]
+            if state is None:
+                state = kind.start(self, np.array(q, dtype=float))
+                state = state.keep(diverse_best(state.q, state.f, count))
+            else:
+                keep = diverse_best(state.q, state.f, count)
+                if isinstance(state, kind):
+                    state = state.keep(keep)
+                else:
+                    state = kind.start(self, state.q[keep])
+            for _ in range(iterations):
+                if not state.step(self):
+                    break
+        assert state is not None
+        order = np.argsort(-state.f, kind="stable")
+        return state.q[order], state.f[order]

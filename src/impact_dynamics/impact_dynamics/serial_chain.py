@@ -17,11 +17,17 @@ columns zⱼ; the inertia matrix is (eq. 1)
 
     H = Σᵢ mᵢ J_{c,i}ᵀ J_{c,i} + J_{ω,i}ᵀ (Rᵢ Iᵢ Rᵢᵀ) J_{ω,i}
 
-with Iᵢ the body's inertia about its centre of mass cᵢ = pᵢ + Rᵢ lᵢ (lever lᵢ).
+with Iᵢ the body's inertia about its centre of mass cᵢ = pᵢ + Rᵢ lᵢ (lever lᵢ). It is computed
+by composite bodies, O(n²) per configuration (:meth:`SerialChain.state_t`).
+
+The batch runs along the last axis internally (``*_t`` methods: every numpy call works on
+contiguous rows of N values, and a product with a constant 3×3 matrix is one BLAS call); the
+public methods take and return the batch first, as views.
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -36,6 +42,28 @@ _REVOLUTE_AXES = {
     "JointModelRY": (0.0, 1.0, 0.0),
     "JointModelRZ": (0.0, 0.0, 1.0),
 }
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """What :meth:`SerialChain.state_t` computes for N configurations (the batch last; world
+    axes and origin; all three rows, whatever the task axes).
+
+    Attributes:
+        z: joint axes zⱼ, 3×n×N; zp: zⱼ × pⱼ (pⱼ the joint origins), 3×n×N [m].
+        first: each body's first moment mᵢ cᵢ, 3×n×N [kg m].
+        inertia: each body's inertia about the origin, n×3×3×N [kg m²].
+        tip: tip position, 3×N [m]; J: its position Jacobian, 3×n×N [m/rad].
+        H: joint inertia, n×n×N [kg m²].
+    """
+
+    z: np.ndarray
+    zp: np.ndarray
+    first: np.ndarray
+    inertia: np.ndarray
+    tip: np.ndarray
+    J: np.ndarray
+    H: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -64,6 +92,55 @@ class SerialChain:
     tip_rotation: np.ndarray
     tip_translation: np.ndarray
     task_axes: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        """Constants of the batched passes, derived from the parameters."""
+        n = self.masses.size
+        sign = np.array([a[2] if a[0] == 0.0 and a[1] == 0.0 else 0.0 for a in self.axes])
+        placements = np.concatenate((self.rotations, self.translations[:, :, None]), axis=2)
+        suffix = np.triu(np.ones((n, n)))
+        derived = {
+            "_z_sign": sign,  # ±1 for a joint about ±z, 0 otherwise
+            "_placements": np.swapaxes(placements, 1, 2).copy(),  # [Rᵢ⁰ | tᵢ]ᵀ, n×4×3
+            "_suffix": suffix,  # Σ over i ≥ k
+            "_suffix_mass": suffix @ self.masses,  # Mₖ [kg]
+        }
+        for name, value in derived.items():
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_flips", self._find_flips())
+
+    def _find_flips(self) -> tuple[int, ...]:
+        """The first joints i of the triples (i, i+1, i+2) whose second solution
+        (θᵢ + π, −θᵢ₊₁, θᵢ₊₂ + π) leaves the frame of joint i+2, and so everything after it,
+        unchanged (three axes through one point, the middle one perpendicular to the others:
+        the ZYZ Euler angles' two solutions, e.g. the Panda's shoulder), checked numerically."""
+        n = self.masses.size
+        q = np.random.default_rng(0).uniform(-np.pi, np.pi, (n, 4))
+        R, p = self.frames_t(q, n)
+        flips = []
+        for i in range(min(n, self.tip_joint + 1) - 2):
+            flipped = q.copy()
+            flipped[i] += np.pi
+            flipped[i + 1] *= -1.0
+            flipped[i + 2] += np.pi
+            R2, p2 = self.frames_t(flipped, n)
+            if np.allclose(R2[i + 2 :], R[i + 2 :], atol=1e-9) and np.allclose(
+                p2[:, i + 2 :], p[:, i + 2 :], atol=1e-9
+            ):
+                flips.append(i)
+        return tuple(flips)
+
+    @property
+    def flips(self) -> tuple[int, ...]:
+        """The triples (i, i+1, i+2) with a second solution (θᵢ ± π, −θᵢ₊₁, θᵢ₊₂ ± π) that puts
+        every body from i+2 on where the first does (:meth:`_find_flips`), by i."""
+        return self._flips
+
+    @property
+    def suffix(self) -> np.ndarray:
+        """The n×n upper triangle of ones: (suffix @ x)[k] = Σ_{i≥k} x[i]."""
+        return self._suffix
 
     @property
     def n(self) -> int:
@@ -124,88 +201,142 @@ class SerialChain:
         )
 
     # --- kinematics ----------------------------------------------------------------------
-    def _frames(self, q: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """World rotations (N×count×3×3) and origins (N×count×3) of the first ``count`` joints."""
-        N = q.shape[0]
-        R = np.empty((N, count, 3, 3))
-        p = np.empty((N, count, 3))
-        R_prev = np.broadcast_to(np.eye(3), (N, 3, 3))
-        p_prev = np.zeros((N, 3))
-        for i in range(count):
-            p_i = p_prev + R_prev @ self.translations[i]
-            R_i = (R_prev @ self.rotations[i]) @ _axis_rotation(self.axes[i], q[:, i])
-            R[:, i], p[:, i] = R_i, p_i
-            R_prev, p_prev = R_i, p_i
-        return R, p
-
     def _check(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.ndim != 2 or q.shape[1] != self.n:
             raise ValueError(f"q must have shape (N, {self.n}), got {q.shape}")
         return q
 
+    def frames_t(self, q_t: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """World rotations (count×3×3×N) and origins (3×count×N) [m] of the first ``count``
+        joint frames, for configurations q_t (n×N) [rad]."""
+        N = q_t.shape[1]
+        R = np.empty((count, 3, 3, N))
+        p = np.empty((3, count, N))
+        c = np.cos(q_t[:count])
+        s = np.sin(q_t[:count])
+        # (sin, −sin) of the ±z joints, signed by the axis: A Rz(θ) = c A + s A [[0,-1],[1,0]]
+        swap = np.stack((s, -s), axis=1) * self._z_sign[:count, None, None]  # count×2×N
+        for i in range(count):
+            if i == 0:  # the parent frame is the world
+                A = np.broadcast_to(self.rotations[0][:, :, None], (3, 3, N))
+                p[:, 0] = self.translations[0][:, None]
+            else:
+                # [R_{i-1} R_i^0 | R_{i-1} t_i]: row a of R_{i-1} (3×N) times [R_i^0 | t_i]
+                At = self._placements[i] @ R[i - 1]  # 3×4×N
+                np.add(p[:, i - 1], At[:, 3], out=p[:, i])
+                A = At[:, :3]
+            if self._z_sign[i] != 0.0:  # about ±z, the common case: mix columns 0 and 1
+                np.multiply(A[:, :2], c[i], out=R[i, :, :2])
+                R[i, :, :2] += A[:, 1::-1] * swap[i]
+                R[i, :, 2] = A[:, 2]
+            else:  # Rodrigues: A Rot(a, θ) = A + sin θ A K + (1 − cos θ) A K²
+                x, y, z = self.axes[i]
+                K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+                R[i] = A + s[i] * (K.T @ A) + (1.0 - c[i]) * ((K @ K).T @ A)
+        return R, p
+
+    def _axes_t(self, R: np.ndarray) -> np.ndarray:
+        """World joint axes zᵢ = Rᵢ aᵢ (3×count×N) of the frames ``R`` (count×3×3×N)."""
+        count = R.shape[0]
+        sign = self._z_sign[:count]
+        if np.all(sign == 1.0):  # every axis +z: the third columns
+            return np.moveaxis(R[:, :, 2], 0, 1)
+        z = np.empty((3, count, R.shape[-1]))
+        for i in range(count):
+            z[:, i] = sign[i] * R[i, :, 2] if sign[i] != 0.0 else self.axes[i] @ R[i]
+        return z
+
+    def _tip_jacobian_t(
+        self, R: np.ndarray, p: np.ndarray, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Tip (m×N) [m] and position Jacobian (m×n×N) [m/rad] from the joint frames."""
+        t = self.tip_joint
+        tip = p[:, t] + self.tip_translation @ R[t]
+        J = np.zeros((3, self.n, tip.shape[-1]))
+        J[:, : t + 1] = _cross(z[:, : t + 1], tip[:, None, :] - p[:, : t + 1])
+        rows = list(self.task_axes)
+        return tip[rows], J[rows]
+
+    def tip_and_jacobian_t(self, q_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip position (m×N) [m] and position Jacobian J (m×n×N) [m/rad] in the task axes, for
+        configurations q_t (n×N) [rad] (the batch last)."""
+        R, p = self.frames_t(q_t, self.tip_joint + 1)
+        return self._tip_jacobian_t(R, p, self._axes_t(R))
+
+    def state_t(self, q_t: np.ndarray) -> ChainState:
+        """Joint axes, body inertias, tip, J and H at q_t (n×N) [rad] (:class:`ChainState`).
+
+        H by composite bodies: with Cₖ the bodies k…n−1, of mass Mₖ, first moment sₖ = Σ mᵢcᵢ
+        and inertia Jₖ about the world origin, a unit rate of joint k gives Cₖ the linear
+        momentum Lₖ = zₖ × (sₖ − Mₖ pₖ) and the angular momentum about the origin
+        aₖ = Jₖ zₖ − sₖ × (zₖ × pₖ); H_jk = zⱼ · aₖ + (pⱼ × zⱼ) · Lₖ for j ≤ k (H symmetric).
+        """
+        n = self.n
+        R, p = self.frames_t(q_t, n)
+        z = self._axes_t(R)
+        m = self.masses
+        com = p + np.einsum("kabn,kb->akn", R, self.levers)  # 3×n×N
+        # each body's inertia about the origin, world axes: Rᵢ Iᵢ Rᵢᵀ + mᵢ (|cᵢ|² I − cᵢ cᵢᵀ)
+        rotated = np.einsum("kabn,kbc->kacn", R, self.inertias)
+        inertia = np.einsum("kacn,kdcn->kadn", rotated, R)
+        first = m[None, :, None] * com  # mᵢ cᵢ
+        inertia -= np.einsum("akn,dkn->kadn", first, com)
+        square = np.einsum("akn,akn->kn", first, com)
+        for a in range(3):
+            inertia[:, a, a] += square
+        # suffix sums over the bodies k…n−1: a product with an upper triangle of ones (einsum,
+        # not BLAS: a large enough matrix product starts BLAS threads, whose spinning costs CPU)
+        composite = np.einsum("ik,kabn->iabn", self._suffix, inertia)
+        composite_first = np.einsum("ik,akn->ain", self._suffix, first)
+        zp = _cross(z, p)
+        linear = _cross(z, composite_first) - self._suffix_mass[None, :, None] * zp
+        angular = np.einsum("kabn,bkn->akn", composite, z) - _cross(composite_first, zp)
+        G = np.einsum("ajn,akn->jkn", z, angular) - np.einsum("ajn,akn->jkn", zp, linear)
+        t = self.tip_joint
+        tip = p[:, t] + self.tip_translation @ R[t]
+        J = np.zeros((3, n, tip.shape[-1]))
+        J[:, : t + 1] = _cross(z[:, : t + 1], tip[:, None, :] - p[:, : t + 1])
+        return ChainState(
+            z=z, zp=zp, first=first, inertia=inertia, tip=tip, J=J, H=G[_mirror(n)]
+        )
+
+    def dynamics_t(self, q_t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """H (n×n×N) [kg m²], tip (m×N) [m] and J (m×n×N) [m/rad] at q_t (n×N) [rad]
+        (:meth:`state_t`)."""
+        state = self.state_t(q_t)
+        rows = list(self.task_axes)
+        return state.H, state.tip[rows], state.J[rows]
+
     def tip_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip position (N×m) [m] and its position Jacobian J (N×m×n) [m/rad] in the task axes."""
-        q = self._check(q)
-        count = self.tip_joint + 1
-        R, p = self._frames(q, count)
-        tip = p[:, -1] + R[:, -1] @ self.tip_translation
-        J = np.zeros((q.shape[0], 3, self.n))
-        z = np.einsum("nkij,kj->nki", R, self.axes[:count])
-        J[:, :, :count] = np.swapaxes(_cross(z, tip[:, None, :] - p), 1, 2)
-        rows = list(self.task_axes)
-        return tip[:, rows], J[:, rows, :]
+        tip, J = self.tip_and_jacobian_t(self._check(q).T)
+        return tip.T, np.moveaxis(J, -1, 0)
 
     def tip_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World rotation (N×3×3) and position (N×3) [m] of the tip frame."""
-        q = self._check(q)
-        R, p = self._frames(q, self.tip_joint + 1)
-        return R[:, -1] @ self.tip_rotation, p[:, -1] + R[:, -1] @ self.tip_translation
+        t = self.tip_joint
+        R, p = self.frames_t(self._check(q).T, t + 1)
+        rotation = self.tip_rotation.T @ R[t]  # R_t R_tip, row by row
+        position = p[:, t] + self.tip_translation @ R[t]
+        return np.moveaxis(rotation, -1, 0), position.T
 
     def dynamics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """H (N×n×n) [kg m²], tip position (N×m) [m] and J (N×m×n) [m/rad] at q (N×n) [rad]."""
-        q = self._check(q)
-        N, n = q.shape
-        R, p = self._frames(q, n)
-        z = np.einsum("nkij,kj->nki", R, self.axes)  # world joint axes, N×n×3
-        H = np.zeros((N, n, n))
-        for i in range(n):
-            k = i + 1
-            com = p[:, i] + R[:, i] @ self.levers[i]
-            Jc = _cross(z[:, :k], com[:, None, :] - p[:, :k])  # N×k×3 (columns as rows)
-            inertia_world = R[:, i] @ self.inertias[i] @ np.swapaxes(R[:, i], 1, 2)
-            Zi = z[:, :k]
-            H[:, :k, :k] += self.masses[i] * (Jc @ np.swapaxes(Jc, 1, 2))
-            H[:, :k, :k] += Zi @ inertia_world @ np.swapaxes(Zi, 1, 2)
-        t = self.tip_joint
-        tip = p[:, t] + R[:, t] @ self.tip_translation
-        J = np.zeros((N, 3, n))
-        J[:, :, : t + 1] = np.swapaxes(_cross(z[:, : t + 1], tip[:, None, :] - p[:, : t + 1]), 1, 2)
-        rows = list(self.task_axes)
-        return H, tip[:, rows], J[:, rows, :]
+        H, tip, J = self.dynamics_t(self._check(q).T)
+        return np.moveaxis(H, -1, 0), tip.T, np.moveaxis(J, -1, 0)
+
+
+@functools.cache
+def _mirror(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The index pair (min(j, k), max(j, k)) over an n×n grid: mirrors an upper triangle."""
+    j, k = np.indices((n, n))
+    return np.minimum(j, k), np.maximum(j, k)
+
+
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (numpy's ``cross`` costs several times more at these sizes)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out[..., 0] = a1 * b2 - a2 * b1
-    out[..., 1] = a2 * b0 - a0 * b2
-    out[..., 2] = a0 * b1 - a1 * b0
-    return out
-
-
-def _axis_rotation(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rot(a, θ) for a unit axis a and angles θ (N) [rad]: N×3×3 (Rodrigues' formula)."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y, z = axis
-    if x == 0.0 and y == 0.0:  # about ±z, the common case
-        R = np.zeros((angle.size, 3, 3))
-        R[:, 0, 0] = R[:, 1, 1] = c
-        R[:, 0, 1] = -z * s
-        R[:, 1, 0] = z * s
-        R[:, 2, 2] = 1.0
-        return R
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + s[:, None, None] * K + (1.0 - c)[:, None, None] * (K @ K)
+    """a × b over the first axis (numpy's ``cross`` costs several times more at these sizes)."""
+    return a[_NEXT] * b[_AFTER] - a[_AFTER] * b[_NEXT]
