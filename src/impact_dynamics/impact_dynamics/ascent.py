@@ -2,7 +2,7 @@
 
 Both keep every row on S(p) (each step is brought back by the inverse kinematics of
 :mod:`.null_space_search`) and inside the joint limits, hold the joints whose limit is active
-(:func:`active_set`), limit a step to ``INITIAL_STEP`` rad and to the first limit it meets, and
+(:func:`active_set`), limit a step to ``MAX_STEP`` rad and to the first limit it meets, and
 keep a step when it raises the criterion f by at least ARMIJO of its predicted rise (else the
 next try is half as long); a row whose step falls below ``MIN_STEP`` rad has converged.
 
@@ -31,8 +31,10 @@ import numpy as np
 if TYPE_CHECKING:
     from .null_space_search import NullSpaceSearch
 
-#: Largest step [rad] (any joint) and smallest step before a row counts as converged.
+#: Length [rad] of a quasi-Newton row's first step (its largest joint change), the largest
+#: step of any joint, and the smallest before a row counts as converged.
 INITIAL_STEP = 0.2
+MAX_STEP = 0.4
 MIN_STEP = 1e-8
 #: Fraction of the predicted rise a step must achieve.
 ARMIJO = 1e-4
@@ -69,16 +71,40 @@ def active_set(
     return active
 
 
+def _outward(search: NullSpaceSearch, q: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Joints (K×n) on a limit that the step d (K×n) would take out of it."""
+    span = search.upper - search.lower
+    return ((q >= search.upper - 1e-9 * span) & (d > 0)) | (
+        (q <= search.lower + 1e-9 * span) & (d < 0)
+    )
+
+
+def _newton_direction(
+    Z: np.ndarray, B_inv: np.ndarray, gr: np.ndarray, active: np.ndarray
+) -> np.ndarray:
+    """Z y (K×n) with y = argmax grᵀy − ½ yᵀ B y subject to eᵢᵀ Z y = 0 for the active joints
+    i (the rows of C = Z on them, by the multipliers μ); B⁻¹ given (K×d×d)."""
+    n = Z.shape[1]
+    C = Z * active[:, :, None]  # K×n×d
+    CB = np.einsum("kid,kde->kie", C, B_inv)
+    S = np.einsum("kie,kje->kij", CB, C)
+    ridge = 1e-12 * np.einsum("kii->k", S) + 1e-300  # more held joints than dimensions
+    S = S + np.eye(n) * (~active[:, None, :] + ridge[:, None, None])
+    mu = np.linalg.solve(S, np.einsum("kie,ke->ki", CB, gr)[..., None])[..., 0]
+    y = np.einsum("kde,ke->kd", B_inv, gr - np.einsum("kid,ki->kd", C, mu))
+    return np.einsum("kid,kd->ki", Z, y) * ~active
+
+
 def _step_length(
     search: NullSpaceSearch, q: np.ndarray, d: np.ndarray, scale: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """α (K): ``scale`` of the step d (K×n), at most INITIAL_STEP [rad] on any joint and
-    stopping at the first limit; and the largest |dᵢ| (K)."""
+    """α (K): ``scale`` of the step d (K×n), at most MAX_STEP [rad] on any joint and stopping
+    at the first limit; and the largest |dᵢ| (K)."""
     room = np.where(d > 0, search.upper - q, np.where(d < 0, search.lower - q, np.inf))
     with np.errstate(divide="ignore", invalid="ignore"):
         to_limit = np.min(np.where(d != 0, room / d, np.inf), axis=1)
     largest = np.max(np.abs(d), axis=1)
-    alpha = scale * np.minimum(1.0, INITIAL_STEP / np.maximum(largest, 1e-300))
+    alpha = scale * np.minimum(1.0, MAX_STEP / np.maximum(largest, 1e-300))
     return np.minimum(alpha, np.maximum(to_limit, 0.0)), largest
 
 
@@ -107,11 +133,7 @@ class _Rows:
             ``evaluate(search, trials)`` (the trials first, their tips last).
         """
         q = self.q[idx]
-        span = search.upper - search.lower
-        out_of_box = ((q >= search.upper - 1e-9 * span) & (d > 0)) | (
-            (q <= search.lower + 1e-9 * span) & (d < 0)
-        )
-        d = np.where(out_of_box, 0.0, d)  # a joint on its limit stays there
+        d = np.where(_outward(search, q, d), 0.0, d)  # a joint on its limit stays there
         alpha, largest = _step_length(search, q, d, self.scale[idx])
         rise = alpha * np.einsum("ki,ki->k", self.g[idx], d)
         trial, _ = search.project(q + alpha[:, None] * d, search.retract_iterations, False)
@@ -250,13 +272,10 @@ class Newton(_Rows):
         w = np.maximum(np.abs(w), 1e-8 * np.max(np.abs(w), axis=1, keepdims=True) + 1e-300)
         B_inv = np.einsum("kij,kj,klj->kil", V, 1.0 / w, V)
         gr = np.einsum("kid,ki->kd", Z, g)
-        # held joints: eᵢᵀ Z y = 0 for i active (rows of C), by the multipliers μ
-        C = Z * active[:, :, None]  # K×n×d
-        CB = np.einsum("kid,kde->kie", C, B_inv)
-        S = np.einsum("kie,kje->kij", CB, C) + np.eye(q.shape[1]) * ~active[:, None, :]
-        mu = np.linalg.solve(S, np.einsum("kie,ke->ki", CB, gr)[..., None])[..., 0]
-        y = np.einsum("kde,ke->kd", B_inv, gr - np.einsum("kid,ki->kd", C, mu))
-        d = np.einsum("kid,kd->ki", Z, y) * ~active
+        d = _newton_direction(Z, B_inv, gr, active)
+        outward = _outward(search, q, d)
+        if np.any(outward):  # the step would leave a limit: hold that joint too
+            d = _newton_direction(Z, B_inv, gr, active | outward)
         better, stalled, (trial, ft, gt, Jt, Zt, Ht, _) = self._try(
             search, idx, d, self._evaluate
         )

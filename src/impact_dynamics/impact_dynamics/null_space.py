@@ -13,12 +13,11 @@ configurations), so the search spends little on each of many starts and much on 
 2. **screening**: every start on S(p) takes :data:`SCREEN_ITERATIONS` quasi-Newton steps, the
    ``refine`` best distinct ones ``iterations`` more (:class:`.ascent.QuasiNewton`, analytic
    gradients: :mod:`.task_gradient`);
-3. **Newton**: the ``polish`` best take 2 × ``iterations`` Newton steps on the tangent space
-   (:class:`.ascent.Newton`), which also climb the narrow ridges;
-4. **second solutions and free joints**: each end point's flipped twin (a spherical shoulder's
-   second solution, :meth:`.NullSpaceSearch.flipped`) joins it, a joint that does not move the
-   tip (the Panda's joint 7) is searched over its range on a grid, and the best half take
-   2 × ``iterations`` more Newton steps;
+3. **second solutions and free joints**: the ``polish`` best are joined by their flipped twins
+   (a spherical shoulder's second solution, :meth:`.NullSpaceSearch.flipped`), and a joint that
+   does not move the tip (the Panda's joint 7) is searched over its range on a grid;
+4. **Newton**: the ``polish`` best of those take 4 × ``iterations`` Newton steps on the
+   tangent space (:class:`.ascent.Newton`), which also climb the narrow ridges;
 5. **distinct local optima**: the end points, merged when closer than
    :data:`DISTINCT_OPTIMUM` rad, are the local optima found; the best is the answer, its
    indices recomputed with the single-configuration functions
@@ -63,9 +62,9 @@ if TYPE_CHECKING:
 DEFAULT_STARTS = 512
 #: Best distinct starts kept after the screening.
 DEFAULT_REFINE = 96
-#: Best distinct results refined by Newton steps.
+#: Best distinct screened rows (and their flipped twins) refined by Newton steps.
 DEFAULT_POLISH = 16
-#: Quasi-Newton steps of the ``refine`` best; Newton steps are twice as many.
+#: Quasi-Newton steps of the ``refine`` best; Newton steps are four times as many.
 DEFAULT_ITERATIONS = 2
 #: Quasi-Newton steps of every start on the point.
 SCREEN_ITERATIONS = 2
@@ -251,12 +250,11 @@ class NullSpacePlanner(ContactPlanner):
         return project(self.chain, q, point, *limits, iterations)
 
     def stages(self, seeds: int) -> list[tuple[int, int, str]]:
-        """The ascent's stages (rows kept, steps, method) from ``seeds`` starts on the point
-        (steps 2–3 of the module)."""
+        """The screening's stages (rows kept, steps, method) from ``seeds`` starts on the point
+        (step 2 of the module)."""
         return [
             (seeds, SCREEN_ITERATIONS, "quasi-newton"),
             (self.refine, self.iterations, "quasi-newton"),
-            (self.polish, 2 * self.iterations, "newton"),
         ]
 
     # --- search --------------------------------------------------------------------------
@@ -295,10 +293,11 @@ class NullSpacePlanner(ContactPlanner):
             raise PlanningError(
                 "no valid configuration reaches contact_point: every one found is singular"
             )
+        q = q[: self.polish]
         q = np.concatenate((q, search.flipped(q)))
         q, f = search.free_joint_grid(q, search.score(q))
-        best = diverse_best(q, f, max(1, self.polish // 2))
-        q, f = search.ascend(q[best], [(best.size, 2 * self.iterations, "newton")])
+        best = diverse_best(q, f, self.polish)
+        q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
         optima: list[LocalOptimum] = []
         for i in np.argsort(-f, kind="stable"):
             if np.isfinite(f[i]) and all(

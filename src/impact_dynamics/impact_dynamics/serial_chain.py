@@ -331,7 +331,10 @@ class SerialChain:
 def _mirror(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The index pair (min(j, k), max(j, k)) over an n×n grid: mirrors an upper triangle."""
     j, k = np.indices((n, n))
-    return np.minimum(j, k), np.maximum(j, k)
+    rows, cols = np.minimum(j, k), np.maximum(j, k)
+    rows.setflags(write=False)
+    cols.setflags(write=False)
+    return rows, cols
 
 
 _NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
