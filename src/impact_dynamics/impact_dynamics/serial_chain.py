@@ -109,6 +109,8 @@ class SerialChain:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_flips", self._find_flips())
+        along = np.cross(self.tip_translation, self.axes[self.tip_joint])
+        object.__setattr__(self, "_tip_on_axis", bool(np.all(np.abs(along) <= 1e-12)))
 
     def _find_flips(self) -> tuple[int, ...]:
         """The first joints i of the triples (i, i+1, i+2) whose second solution
@@ -207,9 +209,13 @@ class SerialChain:
             raise ValueError(f"q must have shape (N, {self.n}), got {q.shape}")
         return q
 
-    def frames_t(self, q_t: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    def frames_t(
+        self, q_t: np.ndarray, count: int, spin_last: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """World rotations (count×3×3×N) and origins (3×count×N) [m] of the first ``count``
-        joint frames, for configurations q_t (n×N) [rad]."""
+        joint frames, for configurations q_t (n×N) [rad]. Without ``spin_last`` the last
+        rotation leaves out its own joint's turn: right for every vector along that joint's
+        axis (its axis, a tip on it), and one numpy pass cheaper."""
         N = q_t.shape[1]
         R = np.empty((count, 3, 3, N))
         p = np.empty((3, count, N))
@@ -226,7 +232,9 @@ class SerialChain:
                 At = self._placements[i] @ R[i - 1]  # 3×4×N
                 np.add(p[:, i - 1], At[:, 3], out=p[:, i])
                 A = At[:, :3]
-            if self._z_sign[i] != 0.0:  # about ±z, the common case: mix columns 0 and 1
+            if i == count - 1 and not spin_last:
+                R[i] = A
+            elif self._z_sign[i] != 0.0:  # about ±z, the common case: mix columns 0 and 1
                 np.multiply(A[:, :2], c[i], out=R[i, :, :2])
                 R[i, :, :2] += A[:, 1::-1] * swap[i]
                 R[i, :, 2] = A[:, 2]
@@ -261,7 +269,7 @@ class SerialChain:
     def tip_and_jacobian_t(self, q_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tip position (m×N) [m] and position Jacobian J (m×n×N) [m/rad] in the task axes, for
         configurations q_t (n×N) [rad] (the batch last)."""
-        R, p = self.frames_t(q_t, self.tip_joint + 1)
+        R, p = self.frames_t(q_t, self.tip_joint + 1, spin_last=not self._tip_on_axis)
         return self._tip_jacobian_t(R, p, self._axes_t(R))
 
     def state_t(self, q_t: np.ndarray) -> ChainState:
