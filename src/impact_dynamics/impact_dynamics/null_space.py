@@ -1,32 +1,28 @@
 """The impact planner for any serial arm: the best configuration on the self-motion of a point.
 
 For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
-has n − m dimensions (m = 3 for a spatial arm, 2 for a planar one; 4 for the Panda, 2 for the
-planar 4R). On it the planner maximises one criterion (paper Section 4.3, eqs. 33–37; the
-names of :data:`.plan_request.CRITERIA`, smaller-is-better ones negated). The landscape has
-many local optima, some in narrow basins (joints on their limits, ridges near singular
-configurations), so the search spends little on each of many starts and much on few:
+has n − m dimensions (4 for the Panda, 2 for the planar 4R). On it the planner maximises one
+criterion of :data:`.plan_request.CRITERIA` (paper Section 4.3, eqs. 33–37; smaller-is-better
+ones negated). The landscape has many local optima, some in narrow basins (joints on their
+limits, ridges near singular configurations), so the search spends little on each of many
+starts and much on few:
 
-1. **many starts**: ``starts`` scrambled-Sobol configurations inside the limits, plus the
-   arm's nominal configuration when given, are brought onto S(p) by damped least-squares
-   inverse kinematics (:func:`.null_space_search.project`);
-2. **screening**: every start on S(p) takes :data:`SCREEN_ITERATIONS` quasi-Newton steps, the
-   ``refine`` best distinct ones ``iterations`` more (:class:`.ascent.QuasiNewton`, analytic
-   gradients: :mod:`.task_gradient`);
-3. **second solutions and free joints**: the ``polish`` best are joined by their flipped twins
-   (a spherical shoulder's second solution, :meth:`.NullSpaceSearch.flipped`), and a joint that
-   does not move the tip (the Panda's joint 7) is searched over its range on a grid;
-4. **Newton**: the ``polish`` best of those take 4 × ``iterations`` Newton steps on the
-   tangent space (:class:`.ascent.Newton`), which also climb the narrow ridges;
-5. **distinct local optima**: the end points, merged when closer than
-   :data:`DISTINCT_OPTIMUM` rad, are the local optima found; the best is the answer, its
-   indices recomputed with the single-configuration functions
-   (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
+1. ``starts`` scrambled-Sobol configurations (and the nominal one) are brought onto S(p) by
+   damped least-squares inverse kinematics (:func:`.null_space_search.project`);
+2. screening: each takes :data:`SCREEN_ITERATIONS` quasi-Newton steps, the ``refine`` best
+   ``iterations`` more (:class:`.ascent.QuasiNewton`, analytic gradients of
+   :mod:`.task_gradient`);
+3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
+   and a grid over any joint that does not move the tip (the Panda's joint 7), take
+   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`);
+4. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
+   the best is the answer, its indices recomputed by :func:`.task_indices.impact_indices` on
+   Pinocchio's H and J.
 
-The numerics are :mod:`.null_space_search`'s, :mod:`.ascent`'s and :mod:`.criterion_batch`'s
-(batched H and J: :class:`.serial_chain.SerialChain`; indices: :class:`.task_batch.TaskBatch`),
-the request check and the ``plan`` entry :mod:`.planner_base`'s. The search is deterministic
-(fixed seed), pure and thread-safe (no Pinocchio ``data`` or cache is shared).
+Numerics: :mod:`.null_space_search`, :mod:`.ascent`, :mod:`.criterion_batch` (batched H, J:
+:class:`.serial_chain.SerialChain`; indices: :class:`.task_batch.TaskBatch`); the request and
+``plan``: :mod:`.planner_base`. Deterministic (fixed seed), pure and thread-safe (no Pinocchio
+``data`` or cache is shared).
 """
 
 from __future__ import annotations
@@ -298,12 +294,8 @@ class NullSpacePlanner(ContactPlanner):
         q, f = search.free_joint_grid(q, search.score(q))
         best = diverse_best(q, f, self.polish)
         q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
-        optima: list[LocalOptimum] = []
-        for i in np.argsort(-f, kind="stable"):
-            if np.isfinite(f[i]) and all(
-                np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima
-            ):
-                optima.append(LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])))
+        distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
+        optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
         plan = self._answer(
             optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
         )
