@@ -32,8 +32,16 @@ and radians. Modules:
 - :mod:`.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
 - :mod:`.null_space`: the impact planner for any serial arm (many-start search of the
   self-motion along the null space);
-- :mod:`.null_space_search`: its local search numerics (inverse kinematics, projected ascent,
-  SQP polish).
+- :mod:`.null_space_search`: its local search numerics (inverse kinematics, the steppers'
+  driver, the free-joint grid, shoulder flips);
+- :mod:`.ascent`: its steppers (batched quasi-Newton screening, tangent-space Newton polish);
+- :mod:`.criterion_batch`: a planner criterion and its analytic gradient for many
+  configurations; :mod:`.task_batch` and :mod:`.task_gradient` their task-space matrices and
+  derivatives; :mod:`.batch_linalg`: small batched Cholesky solves and inverses;
+- :mod:`.link_frames`: every URDF joint's parent → child transform (/tf, /tf_static);
+- :mod:`.planner_choice`: the one planner entry, chosen by the self-motion's dimension;
+- :mod:`.contact_configuration`: inverse kinematics onto a contact point, and the neighbours
+  of a configuration along the null space.
 """
 
 from . import paper

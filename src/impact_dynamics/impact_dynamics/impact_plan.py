@@ -1,7 +1,7 @@
 """A planner's answer: the chosen configuration, its impact indices and the optional sweep.
 
 Both impact planners (:mod:`.self_motion`, :mod:`.null_space`) answer with an
-:class:`ImpactPlan` (the n-joint planner with its subclass :class:`.null_space.NullSpacePlan`):
+:class:`ImpactPlan` (the n-joint planner with its subclass :class:`NullSpacePlan`):
 the joint angles q [rad] and net-only approach rates dq = J_H⁺ (v₀ u) [rad/s] (eq. 30), the
 indices of eqs. 15 and 33–37 there, and the 1-D model's prediction (eq. 35). With a sweep they
 add the samples they searched (:class:`SelfMotionSweep`, for the paper's Figures 7 and 8), built
@@ -143,3 +143,37 @@ def linear_outcome(
     speed = conditions.approach_speed
     linear = model.simulate(approach_speed=speed) if speed > 0 else None
     return linear, stable_h1_limit(model, tolerance=1e-5)
+
+
+@dataclass(frozen=True)
+class LocalOptimum:
+    """One distinct local optimum found: its configuration [rad] and criterion value."""
+
+    q: np.ndarray
+    value: float
+
+
+@dataclass(frozen=True)
+class NullSpacePlan(ImpactPlan):
+    """The n-joint planner's answer: a :class:`.impact_plan.ImpactPlan` (with the linear
+    model's impact and the stability limit at q) with what the many-start search found.
+
+    Attributes:
+        q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
+        branch: 0 (no elbow branch for a general arm).
+        link_angle: planar arm: absolute angle of the last link Σθᵢ [rad]; spatial: 0.
+        wall_angle: planar: angle from u to the last link in (−π, π]; spatial: the angle
+            between the tip frame's z axis and u, in [0, π] [rad].
+        criterion, criterion_value: the criterion optimised and its value at q.
+        a_x, c_x, effective_mass, effective_mass_locked, k_x_over_m_x: the indices at q.
+        prediction, peak_force: the 1-D model's answer (eq. 35) and K_e × its peak [N].
+        sweep: the local optima (one sample each) when requested, else None.
+        local_optima: how many distinct local optima the search ended on.
+        optima: those optima, best first.
+        starts: starts that reached the contact point.
+        tip_error: |tip(q) − p| [m] (Pinocchio's forward kinematics).
+    """
+
+    optima: tuple[LocalOptimum, ...] = ()
+    starts: int = 0
+    tip_error: float = 0.0

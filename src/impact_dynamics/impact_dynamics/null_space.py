@@ -1,34 +1,28 @@
 """The impact planner for any serial arm: the best configuration on the self-motion of a point.
 
 For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
-has n − m dimensions (m = 3 for a spatial arm, 2 for a planar one; 4 for the Panda, 2 for the
-planar 4R). On it the planner maximises one criterion (paper Section 4.3, eqs. 33–37; the
-names of :data:`.plan_request.CRITERIA`, smaller-is-better ones negated):
+has n − m dimensions (4 for the Panda, 2 for the planar 4R). On it the planner maximises one
+criterion of :data:`.plan_request.CRITERIA` (paper Section 4.3, eqs. 33–37; smaller-is-better
+ones negated). The landscape has many local optima, some in narrow basins (joints on their
+limits, ridges near singular configurations), so the search spends little on each of many
+starts and much on few:
 
-1. **many starts**: ``starts`` scrambled-Sobol configurations inside the limits, plus the
-   arm's nominal configuration when given, are brought onto S(p) by damped least-squares
-   inverse kinematics, batched over the starts (joints that a step would take past a limit
-   are frozen for that step), and scored;
-2. **seeds**: the ``refine`` best of them at least :data:`SEED_SPACING` rad apart; a joint that
-   does not move the tip (its axis passes through it, as the Panda's joint 7) is searched over
-   its whole range on a grid first (:meth:`.NullSpaceSearch.free_joint_grid`);
-3. **ascent along the null space**: ``iterations`` projected-gradient steps (forward
-   differences, projected onto the null space of J and of the joints held at a limit;
-   Barzilai–Borwein step lengths; each step brought back onto S(p) by the inverse
-   kinematics and kept only when it improves);
-4. **polish**: the ``polish`` best distinct results are refined by sequential quadratic
-   programming (scipy's SLSQP: equality constraint tip(θ) = p with its analytic Jacobian, the
-   joint limits as bounds) to a local optimum;
-5. **distinct local optima**: the end points, merged when closer than
-   :data:`DISTINCT_OPTIMUM` rad, are the local optima found; the best is the answer, its
-   indices recomputed with the single-configuration functions
-   (:func:`.task_indices.impact_indices`) on Pinocchio's H and J.
+1. ``starts`` scrambled-Sobol configurations (and the nominal one) are brought onto S(p) by
+   damped least-squares inverse kinematics (:func:`.null_space_search.project`);
+2. screening: each takes :data:`SCREEN_ITERATIONS` quasi-Newton steps, the ``refine`` best
+   ``iterations`` more (:class:`.ascent.QuasiNewton`, analytic gradients of
+   :mod:`.task_gradient`);
+3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
+   and a grid over any joint that does not move the tip (the Panda's joint 7), take
+   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`);
+4. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
+   the best is the answer, its indices recomputed by :func:`.task_indices.impact_indices` on
+   Pinocchio's H and J.
 
-This module is the orchestration (the settings, the steps above, the answer); the numerics of
-steps 1 and 3–4 are :mod:`.null_space_search`'s, the request check and the ``plan`` entry
-:mod:`.planner_base`'s. All configurations of the search are evaluated in batches by
-:class:`.serial_chain.SerialChain` (H and J in numpy) and :func:`.indices.indices_batch` (any m).
-The search is deterministic (fixed seed), pure and thread-safe (no Pinocchio ``data`` is shared).
+Numerics: :mod:`.null_space_search`, :mod:`.ascent`, :mod:`.criterion_batch` (batched H, J:
+:class:`.serial_chain.SerialChain`; indices: :class:`.task_batch.TaskBatch`); the request and
+``plan``: :mod:`.planner_base`. Deterministic (fixed seed), pure and thread-safe (no Pinocchio
+``data`` or cache is shared).
 """
 
 from __future__ import annotations
@@ -40,10 +34,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .impact_plan import ImpactPlan, linear_outcome, with_sweep
+from .contact_configuration import LIMIT_MARGIN, search_limits
+from .criterion_batch import signed_criterion, signed_criterion_and_gradient
+from .impact_plan import LocalOptimum, NullSpacePlan, linear_outcome, with_sweep
 from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from .null_space_search import (
     DISTINCT_OPTIMUM,
+    IK_ITERATIONS,
     TIP_TOLERANCE,
     NullSpaceSearch,
     diverse_best,
@@ -55,7 +52,6 @@ from .plan_request import (
     PLANNING_MAX_CONDITION,
     PlanningError,
     check_sampled_settings,
-    criterion_score,
 )
 from .planner_base import ContactPlanner, PlanRequest
 from .serial_chain import SerialChain
@@ -65,52 +61,17 @@ if TYPE_CHECKING:
     from .arm import ArmModel
 
 #: Random starts per call (plus the nominal configuration), brought onto the self-motion.
-DEFAULT_STARTS = 1024
-#: Best distinct starts refined by the ascent.
-DEFAULT_REFINE = 16
-#: Best distinct ascent results polished by sequential quadratic programming.
-DEFAULT_POLISH = 4
-#: Ascent iterations per call (an upper bound: converged starts stop earlier).
-DEFAULT_ITERATIONS = 10
-#: Seeds of the ascent are at least this far apart (Euclidean, joint space [rad]).
-SEED_SPACING = 0.5
-#: Distance kept from every joint limit [rad]: an impact moves the joints, and a configuration
-#: on a limit would leave it (the nodes refuse states outside the URDF limits).
-DEFAULT_LIMIT_MARGIN = 0.1
-
-
-@dataclass(frozen=True)
-class LocalOptimum:
-    """One distinct local optimum found: its configuration [rad] and criterion value."""
-
-    q: np.ndarray
-    value: float
-
-
-@dataclass(frozen=True)
-class NullSpacePlan(ImpactPlan):
-    """The n-joint planner's answer: a :class:`.impact_plan.ImpactPlan` (with the linear
-    model's impact and the stability limit at q) with what the many-start search found.
-
-    Attributes:
-        q: joint angles [rad]; dq: net-only approach rates J_H⁺ (v₀ u) [rad/s].
-        branch: 0 (no elbow branch for a general arm).
-        link_angle: planar arm: absolute angle of the last link Σθᵢ [rad]; spatial: 0.
-        wall_angle: planar: angle from u to the last link in (−π, π]; spatial: the angle
-            between the tip frame's z axis and u, in [0, π] [rad].
-        criterion, criterion_value: the criterion optimised and its value at q.
-        a_x, c_x, effective_mass, effective_mass_locked, k_x_over_m_x: the indices at q.
-        prediction, peak_force: the 1-D model's answer (eq. 35) and K_e × its peak [N].
-        sweep: the local optima (one sample each) when requested, else None.
-        local_optima: how many distinct local optima the search ended on.
-        optima: those optima, best first.
-        starts: starts that reached the contact point.
-        tip_error: |tip(q) − p| [m] (Pinocchio's forward kinematics).
-    """
-
-    optima: tuple[LocalOptimum, ...] = ()
-    starts: int = 0
-    tip_error: float = 0.0
+DEFAULT_STARTS = 512
+#: Best distinct starts kept after the screening.
+DEFAULT_REFINE = 96
+#: Best distinct screened rows (and their flipped twins) refined by Newton steps.
+DEFAULT_POLISH = 16
+#: Quasi-Newton steps of the ``refine`` best; Newton steps are four times as many.
+DEFAULT_ITERATIONS = 2
+#: Quasi-Newton steps of every start on the point.
+SCREEN_ITERATIONS = 2
+#: Distance kept from every joint limit [rad] (:data:`.contact_configuration.LIMIT_MARGIN`).
+DEFAULT_LIMIT_MARGIN = LIMIT_MARGIN
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -172,12 +133,7 @@ class NullSpacePlanner(ContactPlanner):
         if min(starts, refine, polish, iterations) < 1:
             raise ValueError("starts, refine, polish and iterations must be >= 1")
         cls._check_max_condition(max_condition)
-        if not (math.isfinite(limit_margin) and limit_margin >= 0.0):
-            raise ValueError(f"limit_margin must be >= 0, got {limit_margin}")
-        lower = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -math.pi)
-        upper = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, math.pi)
-        margin = np.minimum(limit_margin, 0.25 * (upper - lower))
-        lower, upper = lower + margin, upper - margin
+        lower, upper = search_limits(arm, limit_margin)
         nom = None
         if nominal is not None:
             nom = tuple(float(v) for v in np.clip(np.asarray(nominal, dtype=float), lower, upper))
@@ -222,11 +178,29 @@ class NullSpacePlanner(ContactPlanner):
     def score(
         self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
     ) -> np.ndarray:
-        """The criterion of each configuration, larger is better; −inf where invalid."""
-        return criterion_score(*self.evaluate(q, u, conditions), criterion)
+        """The criterion of each configuration q (N×n) [rad], signed so that larger is better;
+        −inf where invalid (outside the limits, cond(J H⁻¹ Jᵀ) > ``max_condition``, or not
+        finite): :meth:`evaluate`'s values, computed for the criterion alone
+        (:func:`.criterion_batch.signed_criterion`)."""
+        limits = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
+        kd = np.asarray(self.kd)
+        return signed_criterion(
+            self.chain, q, u, kd, criterion, conditions, self.max_condition, limits
+        )
+
+    def value_and_gradient(
+        self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`score` of q (K×n) [rad] without the limit test, its analytic gradient (K×n)
+        [criterion unit/rad], J (K×m×n) [m/rad] and the tip (K×m) [m]
+        (:func:`.criterion_batch.signed_criterion_and_gradient`)."""
+        kd = np.asarray(self.kd)
+        return signed_criterion_and_gradient(
+            self.chain, q, u, kd, criterion, conditions, self.max_condition
+        )
 
     def project(
-        self, q: np.ndarray, point: np.ndarray, iterations: int = 40
+        self, q: np.ndarray, point: np.ndarray, iterations: int = IK_ITERATIONS
     ) -> tuple[np.ndarray, np.ndarray]:
         """Damped least-squares inverse kinematics of every row of q (N×n) onto ``point``
         inside the search's limits (:func:`.null_space_search.project`).
@@ -236,6 +210,14 @@ class NullSpacePlanner(ContactPlanner):
         """
         limits = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
         return project(self.chain, q, point, *limits, iterations)
+
+    def stages(self, seeds: int) -> list[tuple[int, int, str]]:
+        """The screening's stages (rows kept, steps, method) from ``seeds`` starts on the point
+        (step 2 of the module)."""
+        return [
+            (seeds, SCREEN_ITERATIONS, "quasi-newton"),
+            (self.refine, self.iterations, "quasi-newton"),
+        ]
 
     # --- search --------------------------------------------------------------------------
     def _search(
@@ -271,32 +253,27 @@ class NullSpacePlanner(ContactPlanner):
                 f"contact_point unreachable: no configuration inside the joint limits puts the "
                 f"tip on {point.tolist()} m (closest {float(np.min(err)):.4g} m off)"
             )
-        q = q[on_point]
-        f = self.score(q, u, criterion, conditions)
-        if not np.any(np.isfinite(f)):
-            raise PlanningError(
-                "no valid configuration reaches contact_point: every one found is singular"
-            )
-        q, f = q[np.isfinite(f)], f[np.isfinite(f)]
-        samples = q.copy()
-        seeds = diverse_best(q, f, self.refine, SEED_SPACING)
+        samples = q[on_point]  # the sweep's samples of the self-motion (the valid ones kept)
         search = NullSpaceSearch(
             self.chain,
             point,
             np.asarray(self.lower_limits),
             np.asarray(self.upper_limits),
             score=lambda x: self.score(x, u, criterion, conditions),
+            gradient=lambda x: self.value_and_gradient(x, u, criterion, conditions),
         )
-        q, f = search.free_joint_grid(q[seeds], f[seeds])
-        q, f = search.ascend(q, f, self.iterations)
-        for i in diverse_best(q, f, self.polish):
-            q[i], f[i] = search.polish(q[i], f[i])
-        q, f = search.free_joint_grid(q, f)
-        order = np.argsort(-f)
-        optima: list[LocalOptimum] = []
-        for i in order:
-            if all(np.linalg.norm(q[i] - o.q) > DISTINCT_OPTIMUM for o in optima):
-                optima.append(LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])))
+        q, f = search.ascend(q[on_point], self.stages(int(on_point.sum())))
+        if q.shape[0] == 0:
+            raise PlanningError(
+                "no valid configuration reaches contact_point: every one found is singular"
+            )
+        q = q[: self.polish]
+        q = np.concatenate((q, search.flipped(q)))
+        q, f = search.free_joint_grid(q, search.score(q))
+        best = diverse_best(q, f, self.polish)
+        q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
+        distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
+        optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
         plan = self._answer(
             optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
         )
@@ -314,10 +291,13 @@ class NullSpacePlanner(ContactPlanner):
         return plan
 
     def _starts(self, count: int) -> np.ndarray:
+        """``count`` scrambled-Sobol configurations inside the limits [rad] (the first of the
+        next power of two, as scipy wants), after the nominal configuration when given."""
         lower, upper = np.asarray(self.lower_limits), np.asarray(self.upper_limits)
         from scipy.stats import qmc
 
-        unit = qmc.Sobol(lower.size, scramble=True, seed=self.seed).random(count)
+        sobol = qmc.Sobol(lower.size, scramble=True, seed=self.seed)
+        unit = sobol.random_base2(max(0, math.ceil(math.log2(max(count, 1)))))[:count]
         q = lower + unit * (upper - lower)
         if self.nominal is not None:
             q = np.vstack((np.asarray(self.nominal), q))
