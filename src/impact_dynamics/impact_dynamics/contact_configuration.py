@@ -79,10 +79,11 @@ def null_space_basis(J: np.ndarray, tolerance: float = 1e-10) -> np.ndarray:
 
 
 def self_motion_neighbours(
-    arm: ArmModel, q: np.ndarray, point: np.ndarray, step: float
+    arm: ArmModel, q: np.ndarray, point: np.ndarray, step: float, *, margin: float = LIMIT_MARGIN
 ) -> list[tuple[int, int, np.ndarray]]:
     """The configurations of the self-motion of ``point`` a ``step`` [rad] from q along ± each
-    null-space direction of J(q), brought back onto the point (inside the URDF's limits).
+    null-space direction of J(q), brought back onto the point (inside the planners' limits:
+    the URDF's less ``margin``, :func:`search_limits`).
 
     Returns:
         (direction index k ≥ 1, sign ±1, configuration) for each neighbour the inverse
@@ -90,8 +91,7 @@ def self_motion_neighbours(
     """
     q = np.asarray(q, dtype=float)
     basis = null_space_basis(arm.jacobian(q))
-    lower = np.where(np.isfinite(arm.lower_limits), arm.lower_limits, -math.pi)
-    upper = np.where(np.isfinite(arm.upper_limits), arm.upper_limits, math.pi)
+    lower, upper = search_limits(arm, margin)
     starts = [(k + 1, sign, q + sign * step * basis[:, k]) for k in range(basis.shape[1])
               for sign in (-1, 1)]  # fmt: skip
     if not starts:

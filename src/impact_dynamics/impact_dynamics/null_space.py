@@ -38,6 +38,7 @@ from .contact_configuration import LIMIT_MARGIN, search_limits
 from .criterion_batch import signed_criterion, signed_criterion_and_gradient
 from .impact_plan import LocalOptimum, NullSpacePlan, linear_outcome, with_sweep
 from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
+from .linear_refinement import refine_on_linear_model
 from .null_space_search import (
     DISTINCT_OPTIMUM,
     IK_ITERATIONS,
@@ -47,12 +48,7 @@ from .null_space_search import (
     project,
 )
 from .operational import SingularConfigurationError
-from .plan_request import (
-    CRITERIA,
-    PLANNING_MAX_CONDITION,
-    PlanningError,
-    check_sampled_settings,
-)
+from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, check_sampled_settings
 from .planner_base import ContactPlanner, PlanRequest
 from .serial_chain import SerialChain
 from .task_indices import ImpactIndices, impact_indices
@@ -274,6 +270,13 @@ class NullSpacePlanner(ContactPlanner):
         q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
         distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
         optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
+        if criterion == "peak_penetration":  # ranked by eq. 35: the linear model's least near it
+            limits, kd = (np.asarray(self.lower_limits), np.asarray(self.upper_limits)), self.kd
+            sampled = {"h2": h2, "control_period": control_period}
+            q_best, peak = refine_on_linear_model(
+                self.chain, optima[0].q, point, limits, u, np.asarray(kd), conditions, **sampled
+            )
+            optima[0] = LocalOptimum(q_best, peak)
         plan = self._answer(
             optima[0].q, point, u, criterion, conditions, optima, int(on_point.sum())
         )
@@ -285,7 +288,9 @@ class NullSpacePlanner(ContactPlanner):
             h2=h2,
             control_period=control_period,
         )
+        value = linear.peak_penetration if linear and criterion == "peak_penetration" else None
         plan = replace(plan, linear=linear, stability=stability)
+        plan = replace(plan, criterion_value=value) if value is not None else plan
         if return_sweep:
             plan = self._with_sweep(plan, samples, optima, u, conditions)
         return plan
