@@ -10,6 +10,7 @@ have no cycle.
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,3 +114,15 @@ def test_the_maths_package_imports_no_ros() -> None:
         assert not names & {"rclpy", "rosidl_runtime_py", "sensor_msgs", "impact_interfaces"}, (
             path.name
         )
+
+
+def test_the_layout_page_names_every_module() -> None:
+    """docs/layout.md (the README's map) names every module of every package."""
+    text = (ROOT / "docs" / "layout.md").read_text()
+    words = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", text))
+    missing = [
+        name
+        for name, path in _modules().items()
+        if path.name != "__init__.py" and name.rpartition(".")[2] not in words
+    ]
+    assert missing == []

@@ -273,7 +273,7 @@ LINEAR_TOLERANCE = 0.005
 #: and above which it did not.
 STABLE_GROWTH = 0.1
 UNSTABLE_GROWTH = 0.5
-#: How close the planner's least-penetration answer and its sweep's best must come.
+#: How much more than its sweep's best the planner's least-penetration answer may penetrate.
 PLANNER_TOLERANCE = 0.001
 
 
@@ -359,8 +359,10 @@ def linear_model_claims(
         sweep = results.get(FIG78, [])
         sweep_best = min(sweep, key=lambda r: r.metrics.peak_penetration) if sweep else None
         gap = x / best.metrics.peak_penetration - 1.0
+        # no worse than the best sample of its own sweep (a searched sweep is ranked by eq. 35,
+        # so the refined answer may be far better than any of its samples)
         held = bool(
-            abs(gap) < PLANNER_TOLERANCE
+            gap < PLANNER_TOLERANCE
             and all(x <= r.metrics.peak_penetration for r in rivals)
             and (sweep_best is None or x <= sweep_best.metrics.peak_penetration)
         )
