@@ -168,7 +168,11 @@ def test_controller_killed_mid_impact_then_restarted(observer_factory, tmp_path)
             ),
             TIMEOUT,
         ), "simulator stopped publishing"
-        assert observer.last_contact().timeout_steps > timeouts + 200, "it never timed out"
+        # the steps go on without commands: the timeouts grow (waited for: the observer's
+        # contact reports may lag its joint states on a loaded machine)
+        assert wait_for(
+            lambda: observer.last_contact().timeout_steps > timeouts + 200, TIMEOUT
+        ), f"it never timed out ({observer.last_contact().timeout_steps} vs {timeouts})"
         # read once the observer has taken every command the killed controller sent
         last_command = max(stamp_ns(c) for c in observer.copy(observer.commands))
         # every command, the state-timeout one included, is stamped with a state's stamp (the
