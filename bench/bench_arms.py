@@ -24,7 +24,7 @@ def bench_panda_law(quick: bool) -> list[dict]:
     import pinocchio as pin
 
     from impact_control.law import ImpactControlLaw
-    from impact_dynamics.robots import ROBOTS, load_robot
+    from impact_dynamics.model.robots import ROBOTS, load_robot
 
     arm = load_robot("panda").arm
     law = ImpactControlLaw(arm, kd=ROBOTS["panda"].kd, torque_limit=arm.effort_limits.tolist())
@@ -57,8 +57,8 @@ def bench_panda_planner(quick: bool) -> list[dict]:
     """The default planner call (CPU time, p50 after a warm-up call) beside the 10× longer
     search of the same planner (10× starts, refined and polished rows, 3× iterations, another
     seed) in the same run; the label gives the a_x gap between them."""
-    from impact_dynamics.null_space import NullSpacePlanner
-    from impact_dynamics.robots import ROBOTS, load_robot
+    from impact_dynamics.model.robots import ROBOTS, load_robot
+    from impact_dynamics.planning.null_space import NullSpacePlanner
 
     loaded = load_robot("panda")
     kd, nominal = ROBOTS["panda"].kd, loaded.description.nominal_q

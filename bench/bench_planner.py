@@ -114,7 +114,7 @@ def _service_latencies(quick: bool) -> dict[str, list[float]]:
 def run(quick: bool = False) -> list[dict]:
     """Measure; return rows {figure, value, unit, floor, floor_value, target, met}."""
     from impact_dynamics import ArmModel
-    from impact_dynamics.self_motion import SelfMotionPlanner
+    from impact_dynamics.planning.self_motion import SelfMotionPlanner
 
     planner = SelfMotionPlanner.from_arm(ArmModel(), KD)
     accuracy = planner.tolerance

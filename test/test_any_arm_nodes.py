@@ -23,8 +23,8 @@ from std_msgs.msg import Float64MultiArray
 from impact_common.params import ParameterConfigError
 from impact_common.testing import RecordingNode, Spinner, wait_for
 from impact_control.controller_node import ImpactControllerNode
-from impact_dynamics.null_space import NullSpacePlanner
-from impact_dynamics.robots import ROBOTS, load_robot
+from impact_dynamics.model.robots import ROBOTS, load_robot
+from impact_dynamics.planning.null_space import NullSpacePlanner
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import SERVICE_NAME, ImpactPlannerNode

@@ -2,7 +2,7 @@
 
 Each file lists every parameter of its node with the default the table declares, so a user's
 copy of it starts from exactly what the node does without it; the paper's numbers themselves
-(K_D, the test configuration, the wall, K_e, v₀) have one home, :mod:`impact_dynamics.paper`.
+(K_D, the test configuration, the wall, K_e, v₀) have one home, :mod:`impact_dynamics.model.paper`.
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ from impact_dynamics import (
     operational_inertia,
     split_net_null,
 )
-from impact_dynamics.closed_form_2d import damping_cycle_2d
-from impact_dynamics.saturation import saturate_net_first
+from impact_dynamics.law.closed_form_2d import damping_cycle_2d
+from impact_dynamics.law.saturation import saturate_net_first
 
 KD = (200.0, 150.0, 100.0)
 PAPER_Q = np.radians([60.0, -60.0, -60.0])

@@ -276,8 +276,8 @@ def test_bad_start_parameters_raise(ros_context, overrides: dict) -> None:
 def test_stability_limit_is_reported_and_h1_beyond_it_warned(rig_factory) -> None:
     """h1 beyond the sampled loop's limit is taken (a warning, not a refusal) and the state
     reports the limit and a margin below 1; the limit is the pure function's."""
-    from impact_dynamics.sampled_impact import SampledImpactModel
-    from impact_dynamics.sampled_stability import stable_h1_limit
+    from impact_dynamics.linear.sampled_impact import SampledImpactModel
+    from impact_dynamics.linear.sampled_stability import stable_h1_limit
 
     controller, rig = rig_factory(activation="always")
     rig.send_state()

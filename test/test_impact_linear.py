@@ -14,9 +14,9 @@ import pytest
 
 from impact_control.law import ImpactControlLaw
 from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
-from impact_dynamics.damping import scaled_damping_torque
-from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.sampled_stability import stable_h1_limit
+from impact_dynamics.law.damping import scaled_damping_torque
+from impact_dynamics.linear.sampled_impact import SampledImpactModel
+from impact_dynamics.linear.sampled_stability import stable_h1_limit
 from impact_sim.accuracy import reference_controlled_impact
 from impact_sim.contact import Wall
 from impact_sim.reset import net_motion_velocity

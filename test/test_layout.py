@@ -85,7 +85,7 @@ def test_the_cycle_finder_finds_a_circle() -> None:
 
 def test_no_import_circles() -> None:
     modules = _modules()
-    assert len(modules) > 50 and "impact_dynamics.sampled_impact" in modules
+    assert len(modules) > 50 and "impact_dynamics.linear.sampled_impact" in modules
     # a package imports its own modules from __init__; its modules importing the package
     # itself is not a circle of the design, so package nodes are left out
     packages = set(PACKAGES)
@@ -94,7 +94,8 @@ def test_no_import_circles() -> None:
         for name, path in modules.items()
         if name not in packages
     }
-    assert "impact_dynamics.sampled_simulation" in graph["impact_dynamics.sampled_impact"]
+    stepping = graph["impact_dynamics.linear.sampled_impact"]
+    assert "impact_dynamics.linear.sampled_simulation" in stepping
     assert _cycles(graph) == []
 
 

@@ -31,8 +31,8 @@ from visualization_msgs.msg import Marker
 from impact_common.testing import domain_env
 from impact_common.tf_consumer import TfTree
 from impact_dynamics import ArmModel
-from impact_dynamics.arm import default_urdf_path
-from impact_dynamics.robots import load_robot
+from impact_dynamics.model.arm import default_urdf_path
+from impact_dynamics.model.robots import load_robot
 
 TOPICS = {
     "/joint_states",

@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 from impact_common.params import ParameterConfigError
 from impact_common.testing import wait_for
 from impact_dynamics import ArmModel
-from impact_dynamics.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.self_motion import SelfMotionPlanner
 from impact_interfaces.srv import PlanImpact
 from impact_planner.planner_node import SERVICE_NAME, ImpactPlannerNode
 

@@ -21,7 +21,7 @@ from impact_common.processes import NodeProcess, executable_path
 from impact_common.spin import EXIT_BAD_PARAMETERS
 from impact_common.testing import wait_for
 from impact_dynamics import ArmModel
-from impact_dynamics.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.self_motion import SelfMotionPlanner
 from impact_interfaces.srv import PlanImpact
 
 TIMEOUT = 60.0

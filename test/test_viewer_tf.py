@@ -25,7 +25,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from impact_common.testing import Spinner, wait_for
 from impact_common.tf_consumer import TfTree
-from impact_dynamics.robots import ROBOTS
+from impact_dynamics.model.robots import ROBOTS
 from impact_interfaces.msg import ContactState
 from impact_sim.simulator_node import SimulatorNode
 from tf2_msgs.msg import TFMessage

@@ -26,7 +26,7 @@ from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
 from impact_common.tf_consumer import TfTree
 from impact_control.controller_params import PARAMETERS as CONTROLLER_PARAMETERS
-from impact_dynamics.arm import default_urdf_path
+from impact_dynamics.model.arm import default_urdf_path
 from impact_interfaces.msg import ContactState
 from tf2_msgs.msg import TFMessage
 

@@ -29,7 +29,7 @@ from PIL import Image
 from impact_bringup.impact_run import ImpactRun
 from impact_bringup.job_config import JobConfig
 from impact_dynamics import ArmModel
-from impact_dynamics.robots import load_robot
+from impact_dynamics.model.robots import load_robot
 
 MM = 1e3
 #: Most frames of one GIF; the states are subsampled evenly to stay below it.

@@ -2,7 +2,7 @@
 
 Each impact's ``error_budget`` (from :meth:`ExperimentRunner.linear_prediction`) holds the
 change of the predicted peak, relative to the simulated one, as the sampled linear model's
-effects are switched off one after the other (:class:`impact_dynamics.sampled_impact.
+effects are switched off one after the other (:class:`impact_dynamics.linear.sampled_impact.
 ErrorBudget`): ``hold`` (held torque → continuous law), ``null_motion`` (→ h2 = 0),
 ``sliding`` (→ eq. 35), and ``nonlinear`` (the simulation vs the linear model). They add up to
 ``total``, the 1-D model's error. This module tabulates and summarises them.

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from impact_bringup.experiments import EXPERIMENTS, JobConfig
-from impact_dynamics.robots import DEFAULT_ROBOT, load_robot, robot_names
+from impact_dynamics.model.robots import DEFAULT_ROBOT, load_robot, robot_names
 
 #: Exit status for options the job refuses before starting anything (as argparse does).
 EXIT_USAGE = 2

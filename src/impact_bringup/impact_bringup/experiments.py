@@ -33,7 +33,7 @@ from impact_bringup.impact_run import ImpactRun, SkippedImpact
 from impact_bringup.job_config import JobConfig
 from impact_bringup.registry import REGISTRY, Experiment, experiment
 from impact_bringup.runner import ExperimentRunner
-from impact_dynamics.contact_configuration import self_motion_neighbours
+from impact_dynamics.planning.contact_configuration import self_motion_neighbours
 
 #: The experiments' names: the keys of their runs in the results and in summary.json.
 FIG4, FIG5, FIG6, FIG78, PLANNER, STABILITY = (

@@ -39,9 +39,9 @@ from impact_bringup.recording import McapRecorder
 from impact_bringup.scene_recording import SCENE_TOPICS
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
-from impact_dynamics.plan_request import PlanningError
-from impact_dynamics.planner_choice import impact_planner
-from impact_dynamics.robots import load_robot
+from impact_dynamics.model.robots import load_robot
+from impact_dynamics.planning.plan_request import PlanningError
+from impact_dynamics.planning.planner_choice import impact_planner
 
 #: The file a run folder keeps until its run has finished.
 INCOMPLETE = "INCOMPLETE"

@@ -1,7 +1,7 @@
 """The main job's parameters (:class:`JobConfig`), for the paper's arm or any other.
 
 Every arm takes the same experiments; what differs is its data, read from its
-:class:`impact_dynamics.robots.RobotDescription` by :meth:`JobConfig.for_robot`: the wall, K_D
+:class:`impact_dynamics.model.robots.RobotDescription` by :meth:`JobConfig.for_robot`: the wall, K_D
 and the test posture (the paper's test configuration for ``paper_3r``, the nominal one of
 another arm), brought onto the contact point by inverse kinematics for the baseline.
 """
@@ -14,7 +14,7 @@ from typing import Any
 
 from impact_bringup.registry import REGISTRY
 from impact_dynamics import paper
-from impact_dynamics.robots import DEFAULT_ROBOT, ROBOTS
+from impact_dynamics.model.robots import DEFAULT_ROBOT, ROBOTS
 
 
 @dataclass
@@ -49,13 +49,13 @@ class JobConfig:
     #: the planner's least-penetration answer is compared with its neighbours on the
     #: self-motion, this far [rad] along ± each null-space direction
     planner_neighbour_step: float = math.radians(0.5)
-    #: the arm (impact_dynamics.robots)
+    #: the arm (impact_dynamics.model.robots)
     robot: str = DEFAULT_ROBOT
 
     @classmethod
     def for_robot(cls, robot: str = DEFAULT_ROBOT, **values: Any) -> JobConfig:
         """The job for the arm ``robot``: its wall, K_D and test posture (its
-        :class:`~impact_dynamics.robots.RobotDescription`), then ``values`` (None: the
+        :class:`~impact_dynamics.model.robots.RobotDescription`), then ``values`` (None: the
         default)."""
         desc = ROBOTS[robot]
         config = cls(

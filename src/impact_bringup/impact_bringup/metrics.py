@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from impact_dynamics.hermite import hermite_root
+from impact_dynamics.linear.hermite import hermite_root
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@
 it checks that a configuration can give an impact on the job's wall, resets the simulator there
 with the net-only approach, records the window (MCAP + CSV), measures it on the simulator's
 exact within-step peaks and predicts it twice: by the paper's 1-D model (eq. 35) and by the
-sampled linear model of :mod:`impact_dynamics.sampled_impact`, whose effects switched off one
+sampled linear model of :mod:`impact_dynamics.linear.sampled_impact`, whose effects switched off one
 by one split the 1-D model's error into its causes.
 """
 
@@ -26,12 +26,12 @@ from impact_bringup.metrics import impact_metrics
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_scene
 from impact_dynamics import ArmModel, ImpactConditions, predict_impact, unit_direction
-from impact_dynamics.contact_configuration import onto_contact_point
-from impact_dynamics.error_budget import error_budget
-from impact_dynamics.indices import configuration_indices
-from impact_dynamics.robots import load_robot
-from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.sampled_stability import StabilityLimit, stable_h1_limit
+from impact_dynamics.linear.error_budget import error_budget
+from impact_dynamics.linear.sampled_impact import SampledImpactModel
+from impact_dynamics.linear.sampled_stability import StabilityLimit, stable_h1_limit
+from impact_dynamics.measures.indices import configuration_indices
+from impact_dynamics.model.robots import load_robot
+from impact_dynamics.planning.contact_configuration import onto_contact_point
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.contact import Wall
 from impact_sim.reset import validate_reset
@@ -169,7 +169,7 @@ class ExperimentRunner:
     ) -> tuple[dict[str, Any], dict[str, float]]:
         """The linear model's prediction at q and the 1-D model's error split into causes
         (each relative to ``simulated_peak``; see
-        :class:`~impact_dynamics.error_budget.ErrorBudget`)."""
+        :class:`~impact_dynamics.linear.error_budget.ErrorBudget`)."""
         try:
             model = self.linear_model(q, h1, h2)
             impact = model.simulate(approach_speed=self.config.approach_speed)

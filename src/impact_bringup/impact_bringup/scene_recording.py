@@ -20,7 +20,7 @@ from rclpy.serialization import serialize_message
 from impact_bringup.client import ImpactWindow
 from impact_bringup.recording import McapRecorder
 from impact_dynamics import ArmModel
-from impact_dynamics.link_frames import LinkFrames
+from impact_dynamics.model.link_frames import LinkFrames
 from impact_sim.scene import SceneStyle, impact_scene, world_vector
 from impact_sim.scene_msgs import MarkerArrayBuilder
 from impact_sim.tf_msgs import TfMessageBuilder

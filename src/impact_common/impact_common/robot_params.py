@@ -2,7 +2,7 @@
 
 A node first declares :data:`ROBOT_PARAMETERS` (``robot``, ``urdf_path``, ``tip_frame``, and
 its own extras such as ``gravity``), loads the arm with
-:func:`impact_dynamics.robots.load_robot`, and then declares its remaining parameters with the
+:func:`impact_dynamics.model.robots.load_robot`, and then declares its remaining parameters with the
 arm's sizes and defaults (:func:`for_arm`): joint-sized lists (``kd``, ``torque_limit``,
 ``initial_position_deg``) get n values, task-sized ones (``wall_point``, ``wall_normal``,
 ``default_normal``) m, and their defaults come from the robot's description. For the paper's
@@ -17,7 +17,7 @@ from typing import Any
 
 from rclpy.node import Node
 
-from impact_dynamics.robots import DEFAULT_ROBOT, LoadedRobot, load_robot, robot_names
+from impact_dynamics.model.robots import DEFAULT_ROBOT, LoadedRobot, load_robot, robot_names
 
 from .params import Check, ParameterConfigError, ParamSpec, declare_parameters, one_of
 

@@ -33,7 +33,7 @@ from impact_common.params import (
 )
 from impact_common.robot_params import for_arm
 from impact_dynamics import paper
-from impact_dynamics.robots import LoadedRobot
+from impact_dynamics.model.robots import LoadedRobot
 
 from .law import ACTIVATIONS, DEFAULT_NORMAL
 

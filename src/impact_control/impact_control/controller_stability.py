@@ -3,8 +3,9 @@ configuration, for the ``impact_controller`` node (no rclpy).
 
 The torque is held for a control period T, and beyond some h1 the 1 kHz loop is unstable: the
 spectral radius of the one-period map of the linear impact model
-(:class:`impact_dynamics.sampled_impact.SampledImpactModel`, eqs. 16–20 held over T) reaches 1
-(:func:`impact_dynamics.sampled_stability.stable_h1_limit`; h1 ≈ 32.6 at the paper's
+(:class:`impact_dynamics.linear.sampled_impact.SampledImpactModel`, eqs. 16–20 held over T)
+reaches 1
+(:func:`impact_dynamics.linear.sampled_stability.stable_h1_limit`; h1 ≈ 32.6 at the paper's
 configuration). The node computes that limit at the last state's configuration every second and
 on every gain change, publishes it with the margin h1_limit / h1 in
 ``/impact_controller/state``, and **warns** (it does not refuse) when h1 is beyond it: the limit
@@ -21,8 +22,8 @@ import math
 import numpy as np
 
 from impact_dynamics import ArmModel
-from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.sampled_stability import stable_h1_limit
+from impact_dynamics.linear.sampled_impact import SampledImpactModel
+from impact_dynamics.linear.sampled_stability import stable_h1_limit
 
 from .law import ImpactControlLaw
 

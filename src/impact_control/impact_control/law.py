@@ -6,13 +6,13 @@ One call of :meth:`ImpactControlLaw.compute` is one 1 kHz control cycle:
    ``computeFrameJacobian`` (H itself is never needed: every quantity uses H⁻¹);
 2. τ_D = −K_D θ̇ (eq. 16), split into net and null parts with J_H⁺ (eq. 17) and scaled by h1, h2
    (eqs. 18–20), with a damped pseudoinverse near a singularity
-   (:func:`impact_dynamics.closed_form_2d.damping_cycle_2d`);
+   (:func:`impact_dynamics.law.closed_form_2d.damping_cycle_2d`);
 3. saturation that scales the null part down before the net part
-   (:func:`impact_dynamics.saturation.saturate_net_first`);
+   (:func:`impact_dynamics.law.saturation.saturate_net_first`);
 4. diagnostics: a_x and the effective masses along the impact direction u = −n.
 
 A spatial arm (three task axes, e.g. the Panda) takes the same law with the 3-D position
-Jacobian of the tip and a 3-D normal (:func:`impact_dynamics.damping_nd.damping_cycle`); a
+Jacobian of the tip and a 3-D normal (:func:`impact_dynamics.law.damping_nd.damping_cycle`); a
 planar arm keeps the closed form on two axes. When the arm model has gravity, the command also
 carries the gravity torque G(θ) (compensation); the damping torque is then saturated within
 what the limits leave beside |G|.
@@ -32,10 +32,10 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.closed_form_2d import DampingCycle, damping_cycle_2d
-from impact_dynamics.damping_nd import damping_cycle
-from impact_dynamics.operational import SINGULAR_CONDITION
-from impact_dynamics.saturation import SaturatedTorque, saturate_net_first
+from impact_dynamics.law.closed_form_2d import DampingCycle, damping_cycle_2d
+from impact_dynamics.law.damping_nd import damping_cycle
+from impact_dynamics.law.operational import SINGULAR_CONDITION
+from impact_dynamics.law.saturation import SaturatedTorque, saturate_net_first
 
 #: The wall normal assumed before any contact was seen: a wall facing −x (paper Figure 3).
 DEFAULT_NORMAL: tuple[float, float] = paper.WALL_NORMAL

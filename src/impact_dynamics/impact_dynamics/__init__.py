@@ -1,63 +1,63 @@
 """Mathematics of "Exploiting Redundancy to Reduce Impact Force" (Gertz, Kim, Khosla) on Pinocchio.
 
 No ROS import anywhere in this package. All functions take and return numpy arrays in SI units
-and radians. Modules:
+and radians. Five subpackages, one concept each: ``model`` (the arm), ``law`` (control,
+Section 3), ``measures`` (the indices and eq. 35), ``linear`` (the sampled linear model and
+stability), ``planning`` (Section 4). Modules:
 
-- :mod:`.paper`: the paper's constants (Table 1's K_D, the test configuration, the wall);
-- :mod:`.arm`: the URDF arm (H, Cθ̇, J, J̇, tip position, forward dynamics);
-- :mod:`.operational`: task-space mass M and the inertia-weighted pseudoinverse J_H⁺ (eqs. 6–8, 15);
-- :mod:`.damping`: the damping torque and its net/null split (eqs. 16–20);
-- :mod:`.closed_form_2d`: the same damping law for a 2-D task written out on floats (1 kHz loop);
-- :mod:`.saturation`: actuator saturation that gives up null torque before net torque;
-- :mod:`.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37), at one configuration and batched
-  (2×2 closed forms or any task dimension);
-- :mod:`.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35), also batched;
-- :mod:`.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle, batched;
-- :mod:`.planar_chain`: H, J and the tip of a planar revolute chain in closed form, batched;
-- :mod:`.planar_tip`: the planar 3R tip and wall-normal Jacobian on floats (the simulator's);
-- :mod:`.plan_request`: a planning request's criteria, accepted ranges and check;
-- :mod:`.impact_plan`: a planner's answer (:class:`ImpactPlan`) and its sweep;
-- :mod:`.planner_base`: the one ``plan`` entry both planners share, and their settings;
-- :mod:`.self_motion`: the paper arm's planner: a grid search over the self-motion of a point;
-- :mod:`.sampled_impact`: the sampled linear impact model (joint space, the controller's torque
-  held over each control period, exact by the matrix exponential);
-- :mod:`.sampled_simulation`: its time stepping (contact, peak and separation found between
+- :mod:`.model.paper`: the paper's constants (Table 1's K_D, the test configuration, the wall);
+- :mod:`.model.arm`: the URDF arm (H, Cθ̇, J, J̇, tip position, forward dynamics);
+- :mod:`.law.operational`: task-space mass M and the inertia-weighted pseudoinverse J_H⁺ (eqs. 6–8,
+  15);
+- :mod:`.law.damping`: the damping torque and its net/null split (eqs. 16–20);
+- :mod:`.law.closed_form_2d`: the same damping law for a 2-D task written out on floats (1 kHz
+  loop);
+- :mod:`.law.saturation`: actuator saturation that gives up null torque before net torque;
+- :mod:`.measures.indices`: A, a_x, c_x, K_T, k_x/m_x (eqs. 33–37), at one configuration and
+  batched (2×2 closed forms or any task dimension);
+- :mod:`.measures.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35), also
+  batched;
+- :mod:`.model.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle,
+  batched;
+- :mod:`.model.planar_chain`: H, J and the tip of a planar revolute chain in closed form, batched;
+- :mod:`.model.planar_tip`: the planar 3R tip and wall-normal Jacobian on floats (the simulator's);
+- :mod:`.planning.plan_request`: a planning request's criteria, accepted ranges and check;
+- :mod:`.planning.impact_plan`: a planner's answer (:class:`ImpactPlan`) and its sweep;
+- :mod:`.planning.planner_base`: the one ``plan`` entry both planners share, and their settings;
+- :mod:`.planning.self_motion`: the paper arm's planner: a grid search over the self-motion of a
+  point;
+- :mod:`.linear.sampled_impact`: the sampled linear impact model (joint space, the controller's
+  torque held over each control period, exact by the matrix exponential);
+- :mod:`.linear.sampled_simulation`: its time stepping (contact, peak and separation found between
   periods), also batched;
-- :mod:`.sampled_stability`: the stability limit on h1 of the sampled loop;
-- :mod:`.error_budget`: the 1-D model's error split into its causes by the linear model;
-- :mod:`.hermite`: cubic Hermite peaks and zero crossings between samples of a value and rate;
-- :mod:`.robots`: the arms known by name (``paper_3r``, ``planar_4r``, ``panda``) and loading;
-- :mod:`.serial_chain`: H and J of any revolute chain, batched over configurations;
-- :mod:`.task_indices`: the indices of eqs. 15, 33–37 at one configuration, 2-D or 3-D task;
-- :mod:`.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
-- :mod:`.null_space`: the impact planner for any serial arm (many-start search of the
+- :mod:`.linear.sampled_stability`: the stability limit on h1 of the sampled loop;
+- :mod:`.linear.error_budget`: the 1-D model's error split into its causes by the linear model;
+- :mod:`.linear.hermite`: cubic Hermite peaks and zero crossings between samples of a value and
+  rate;
+- :mod:`.model.robots`: the arms known by name (``paper_3r``, ``planar_4r``, ``panda``) and
+  loading;
+- :mod:`.model.serial_chain`: H and J of any revolute chain, batched over configurations;
+- :mod:`.measures.task_indices`: the indices of eqs. 15, 33–37 at one configuration, 2-D or 3-D
+  task;
+- :mod:`.law.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
+- :mod:`.planning.null_space`: the impact planner for any serial arm (many-start search of the
   self-motion along the null space);
-- :mod:`.null_space_search`: its local search numerics (inverse kinematics, the steppers'
+- :mod:`.planning.null_space_search`: its local search numerics (inverse kinematics, the steppers'
   driver, the free-joint grid, shoulder flips);
-- :mod:`.ascent`: its steppers (batched quasi-Newton screening, tangent-space Newton polish);
-- :mod:`.criterion_batch`: a planner criterion and its analytic gradient for many
-  configurations; :mod:`.task_batch` and :mod:`.task_gradient` their task-space matrices and
-  derivatives; :mod:`.batch_linalg`: small batched Cholesky solves and inverses;
-- :mod:`.link_frames`: every URDF joint's parent → child transform (/tf, /tf_static);
-- :mod:`.planner_choice`: the one planner entry, chosen by the self-motion's dimension;
-- :mod:`.contact_configuration`: inverse kinematics onto a contact point, and the neighbours
-  of a configuration along the null space.
+- :mod:`.planning.ascent`: its steppers (batched quasi-Newton screening, tangent-space Newton
+  polish);
+- :mod:`.planning.criterion_batch`: a planner criterion and its analytic gradient for many
+  configurations; :mod:`.planning.task_batch` and :mod:`.planning.task_gradient` their task-space
+  matrices and derivatives; :mod:`.planning.batch_linalg`: small batched Cholesky solves and
+  inverses;
+- :mod:`.model.link_frames`: every URDF joint's parent → child transform (/tf, /tf_static);
+- :mod:`.planning.planner_choice`: the one planner entry, chosen by the self-motion's dimension;
+- :mod:`.planning.contact_configuration`: inverse kinematics onto a contact point, and the
+  neighbours of a configuration along the null space.
 """
 
-from . import paper
-from .arm import ArmModel, Kinematics, default_urdf_path
-from .damping import TorqueSplit, damping_torque, scaled_damping_torque, split_net_null
-from .impact_1d import ImpactPrediction, predict_impact
-from .indices import (
-    ImpactConditions,
-    cartesian_damping,
-    damping_map,
-    damping_to_mass_ratio,
-    effective_damping,
-    effective_stiffness_ratio,
-    task_space_damping,
-)
-from .operational import (
+from .law.damping import TorqueSplit, damping_torque, scaled_damping_torque, split_net_null
+from .law.operational import (
     OperationalInertia,
     SingularConfigurationError,
     effective_mass_free,
@@ -66,7 +66,19 @@ from .operational import (
     operational_inertia,
     unit_direction,
 )
-from .planar_ik import Planar3R, UnreachableError, planar_3r_from_arm, wrap_angle
+from .measures.impact_1d import ImpactPrediction, predict_impact
+from .measures.indices import (
+    ImpactConditions,
+    cartesian_damping,
+    damping_map,
+    damping_to_mass_ratio,
+    effective_damping,
+    effective_stiffness_ratio,
+    task_space_damping,
+)
+from .model import paper
+from .model.arm import ArmModel, Kinematics, default_urdf_path
+from .model.planar_ik import Planar3R, UnreachableError, planar_3r_from_arm, wrap_angle
 
 __all__ = [
     "ArmModel",

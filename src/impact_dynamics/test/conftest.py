@@ -1,7 +1,8 @@
 """Fixtures of the impact_dynamics tests: the paper's arm, and the reference indices.
 
 ``reference`` gives the indices of eqs. 15 and 33–37 at one configuration computed from the
-single-matrix functions (:mod:`impact_dynamics.operational`, :mod:`impact_dynamics.indices`):
+single-matrix functions (:mod:`impact_dynamics.law.operational`,
+:mod:`impact_dynamics.measures.indices`):
 the independent values the batch closed forms and the planners' searches are checked against.
 """
 
@@ -27,7 +28,7 @@ from impact_dynamics import (
     operational_inertia,
     paper,
 )
-from impact_dynamics.operational import SINGULAR_CONDITION
+from impact_dynamics.law.operational import SINGULAR_CONDITION
 
 
 @dataclass(frozen=True)

@@ -29,16 +29,16 @@ from impact_dynamics import (
     predict_impact,
     split_net_null,
 )
-from impact_dynamics.closed_form_2d import damping_cycle_2d
-from impact_dynamics.damping_nd import damping_cycle
-from impact_dynamics.indices import indices_batch
-from impact_dynamics.null_space import NullSpacePlanner
-from impact_dynamics.plan_request import CRITERIA, PlanningError, check_request
-from impact_dynamics.planar_chain import PlanarChainDynamics
-from impact_dynamics.robots import ROBOTS, detect_task_axes, load_robot
-from impact_dynamics.self_motion import SelfMotionPlanner
-from impact_dynamics.serial_chain import SerialChain
-from impact_dynamics.task_indices import impact_indices
+from impact_dynamics.law.closed_form_2d import damping_cycle_2d
+from impact_dynamics.law.damping_nd import damping_cycle
+from impact_dynamics.measures.indices import indices_batch
+from impact_dynamics.measures.task_indices import impact_indices
+from impact_dynamics.model.planar_chain import PlanarChainDynamics
+from impact_dynamics.model.robots import ROBOTS, detect_task_axes, load_robot
+from impact_dynamics.model.serial_chain import SerialChain
+from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.plan_request import CRITERIA, PlanningError, check_request
+from impact_dynamics.planning.self_motion import SelfMotionPlanner
 
 KE = 1e5
 V0 = 0.1
@@ -369,7 +369,7 @@ def test_paper_arm_planner_is_unchanged(robots: dict) -> None:
 
 
 def test_closed_form_3x3_inverse_and_condition_match_numpy() -> None:
-    from impact_dynamics.damping_nd import _inverse_sym3
+    from impact_dynamics.law.damping_nd import _inverse_sym3
 
     rng = np.random.default_rng(12)
     for scale in (1.0, 1e-3, 1e-6, 1e-9):

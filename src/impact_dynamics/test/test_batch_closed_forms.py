@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from impact_dynamics import ArmModel, ImpactConditions, Planar3R, paper, predict_impact
-from impact_dynamics.impact_1d import peak_penetration_batch
-from impact_dynamics.indices import configuration_indices, indices_batch
-from impact_dynamics.planar_chain import PlanarChainDynamics
+from impact_dynamics.measures.impact_1d import peak_penetration_batch
+from impact_dynamics.measures.indices import configuration_indices, indices_batch
+from impact_dynamics.model.planar_chain import PlanarChainDynamics
 
 KD = np.asarray(paper.KD)
 KE = paper.WALL_STIFFNESS

@@ -20,7 +20,7 @@ from impact_dynamics import (
     split_net_null,
     task_space_damping,
 )
-from impact_dynamics.operational import SINGULAR_CONDITION, damping_lambda2
+from impact_dynamics.law.operational import SINGULAR_CONDITION, damping_lambda2
 
 KD = np.array([200.0, 150.0, 100.0])
 PAPER_Q = np.deg2rad([60.0, -60.0, -60.0])

@@ -15,8 +15,8 @@ import pinocchio as pin
 import pytest
 
 from impact_common.tf_consumer import quaternion_matrix
-from impact_dynamics.link_frames import LinkFrames
-from impact_dynamics.robots import ROBOTS, load_robot
+from impact_dynamics.model.link_frames import LinkFrames
+from impact_dynamics.model.robots import ROBOTS, load_robot
 
 
 def _rpy(r: float, p: float, y: float) -> np.ndarray:

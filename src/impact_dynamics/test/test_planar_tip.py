@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from impact_dynamics import ArmModel, default_urdf_path
-from impact_dynamics.planar_tip import PlanarTip3R
+from impact_dynamics.model.planar_tip import PlanarTip3R
 
 
 @pytest.fixture(scope="module")

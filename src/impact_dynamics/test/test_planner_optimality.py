@@ -18,11 +18,11 @@ import pytest
 from scipy.optimize import minimize
 
 from impact_dynamics import ArmModel, ImpactConditions
-from impact_dynamics.null_space import NullSpacePlanner
-from impact_dynamics.operational import SingularConfigurationError
-from impact_dynamics.plan_request import CRITERIA
-from impact_dynamics.robots import load_robot
-from impact_dynamics.task_indices import impact_indices
+from impact_dynamics.law.operational import SingularConfigurationError
+from impact_dynamics.measures.task_indices import impact_indices
+from impact_dynamics.model.robots import load_robot
+from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.plan_request import CRITERIA
 
 #: Relative gap allowed between the default search and the reference.
 GAP = 1e-3

@@ -18,17 +18,17 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
-from impact_dynamics.error_budget import error_budget
-from impact_dynamics.hermite import (
+from impact_dynamics.linear.error_budget import error_budget
+from impact_dynamics.linear.hermite import (
     hermite_peak,
     hermite_peak_batch,
     hermite_rate,
     hermite_root,
     hermite_value,
 )
-from impact_dynamics.sampled_impact import SampledImpactModel, damping_gain
-from impact_dynamics.sampled_simulation import peak_penetration_sampled_batch
-from impact_dynamics.sampled_stability import stable_h1_limit
+from impact_dynamics.linear.sampled_impact import SampledImpactModel, damping_gain
+from impact_dynamics.linear.sampled_simulation import peak_penetration_sampled_batch
+from impact_dynamics.linear.sampled_stability import stable_h1_limit
 
 PAPER_Q = np.radians([60.0, -60.0, -60.0])
 KD = (200.0, 150.0, 100.0)
@@ -273,7 +273,7 @@ def test_stability_limit_brackets_the_unit_radius(arm: ArmModel) -> None:
 
 
 def test_damping_gain_is_the_controller_law(arm: ArmModel) -> None:
-    from impact_dynamics.damping import scaled_damping_torque
+    from impact_dynamics.law.damping import scaled_damping_torque
 
     kin = arm.kinematics(PAPER_Q)
     op = operational_inertia(kin.J, kin.H_inv)

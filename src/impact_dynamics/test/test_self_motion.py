@@ -1,4 +1,4 @@
-"""Tests of the impact planner's search (impact_dynamics.self_motion), no ROS.
+"""Tests of the impact planner's search (impact_dynamics.planning.self_motion), no ROS.
 
 The batch closed forms are checked against Pinocchio and the single-configuration functions;
 the search is checked against brute-force grids evaluated by those independent functions.
@@ -23,9 +23,9 @@ from impact_dynamics import (
     paper,
     predict_impact,
 )
-from impact_dynamics.plan_request import CRITERIA, PlanningError
-from impact_dynamics.sampled_impact import SampledImpactModel
-from impact_dynamics.self_motion import SelfMotionPlanner
+from impact_dynamics.linear.sampled_impact import SampledImpactModel
+from impact_dynamics.planning.plan_request import CRITERIA, PlanningError
+from impact_dynamics.planning.self_motion import SelfMotionPlanner
 
 KD = np.asarray(paper.KD)
 KE = paper.WALL_STIFFNESS

@@ -4,7 +4,8 @@ The paper's impact planner (Section 4): for a wall (outward normal n, contact po
 the configuration on the self-motion of p that is best for the requested criterion, with the
 net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`, the 1-D and the
 sampled linear model's predictions and the stability limit of the sampled loop there. The
-search is :func:`impact_dynamics.planner_choice.impact_planner`'s, chosen by the dimension of
+search is :func:`impact_dynamics.planning.planner_choice.impact_planner`'s, chosen by the
+dimension of
 the self-motion (traced for the paper's arm, searched from many starts for the planar 4R, the
 Panda and other arms, whose answer also says how many distinct local optima it found:
 ``local_optima``); this module only declares parameters and converts messages.
@@ -44,13 +45,13 @@ from impact_common.params import (
 from impact_common.robot_params import declare_robot, for_arm
 from impact_common.spin import run_node
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.impact_plan import ImpactPlan
-from impact_dynamics.null_space import DEFAULT_STARTS
-from impact_dynamics.plan_request import PLANNING_MAX_CONDITION, PlanningError
-from impact_dynamics.planner_base import ContactPlanner
-from impact_dynamics.planner_choice import impact_planner
-from impact_dynamics.robots import LoadedRobot
-from impact_dynamics.self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE
+from impact_dynamics.model.robots import LoadedRobot
+from impact_dynamics.planning.impact_plan import ImpactPlan
+from impact_dynamics.planning.null_space import DEFAULT_STARTS
+from impact_dynamics.planning.plan_request import PLANNING_MAX_CONDITION, PlanningError
+from impact_dynamics.planning.planner_base import ContactPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
+from impact_dynamics.planning.self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE
 from impact_interfaces.srv import PlanImpact
 
 SERVICE_NAME = "/plan_impact"

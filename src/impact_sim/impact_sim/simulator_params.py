@@ -21,7 +21,7 @@ from impact_common.hot_loop import EXECUTOR_PARAMETER
 from impact_common.params import ParamSpec, between, finite, length, non_negative, one_of, positive
 from impact_common.robot_params import declare_robot, for_arm
 from impact_dynamics import ArmModel, paper
-from impact_dynamics.robots import LoadedRobot
+from impact_dynamics.model.robots import LoadedRobot
 
 from .contact import CONTACT_MODELS, Wall
 from .stepper import Stepper, substeps_per_period

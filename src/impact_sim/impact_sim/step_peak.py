@@ -4,9 +4,9 @@ A step of the simulator (:class:`impact_sim.stepper.Stepper`, one 1 ms publish p
 the penetration x [m] and its rate ẋ [m/s] at every substep h [s]. The peak within the step is
 the largest sample or, between the two substeps where ẋ turns from positive to non-positive,
 the maximum of the cubic Hermite through their x and ẋ
-(:func:`impact_dynamics.hermite.hermite_peak`; error ≈ (ωh)⁴/384 of the peak for a contact
+(:func:`impact_dynamics.linear.hermite.hermite_peak`; error ≈ (ωh)⁴/384 of the peak for a contact
 oscillation ω at substep h, about 1e-7 here). Contact onset and separation inside the step are
-the Hermite's zero crossings (:func:`impact_dynamics.hermite.hermite_root`). A 1 ms sample
+the Hermite's zero crossings (:func:`impact_dynamics.linear.hermite.hermite_root`). A 1 ms sample
 misses the top of a pulse that lasts a few milliseconds; this does not. Plain floats: it runs
 once per step at 1 kHz. No ROS import here.
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from impact_dynamics.hermite import hermite_peak, hermite_root
+from impact_dynamics.linear.hermite import hermite_peak, hermite_root
 
 from .contact import Wall
 

@@ -14,7 +14,7 @@ which :mod:`impact_sim.step_peak` finds the largest penetration and force *withi
 
 Two implementations of the same RK4 period: for a planar 3R chain (the paper's arm) the stage
 arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
-:class:`impact_dynamics.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
+:class:`impact_dynamics.model.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
 reused argument arrays; on vectors of three, every numpy operation costs more than its
 arithmetic (bench/README.md, "Why the simulator's RK4 runs on floats"). Any other arm uses
 the numpy version (:meth:`Stepper.acceleration` with RK4 on arrays), which is also the
@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel
-from impact_dynamics.planar_tip import PlanarTip3R
+from impact_dynamics.model.planar_tip import PlanarTip3R
 
 from .contact import Wall
 from .step_peak import StepPeak, peak_of_samples

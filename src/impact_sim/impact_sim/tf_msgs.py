@@ -1,4 +1,5 @@
-"""``tf2_msgs/TFMessage`` from :class:`impact_dynamics.link_frames.LinkFrames` (messages, no rclpy).
+"""``tf2_msgs/TFMessage`` from :class:`impact_dynamics.model.link_frames.LinkFrames` (messages,
+no rclpy).
 
 Shared by the simulator (live ``/tf`` and ``/tf_static``) and the main job (the recording).
 :class:`TfMessageBuilder` keeps one ``TransformStamped`` per moving joint, names filled once,
@@ -11,7 +12,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 
-from impact_dynamics.link_frames import FrameTransform, LinkFrames
+from impact_dynamics.model.link_frames import FrameTransform, LinkFrames
 from tf2_msgs.msg import TFMessage
 
 

@@ -3,7 +3,7 @@
 ``/robot_description`` (std_msgs/String, the URDF) is published once, transient local as
 robot_state_publisher does, and so is ``/tf_static`` (tf2_msgs/TFMessage: the URDF's fixed
 joints, parent → child). ``/tf`` (the moving joints' transforms at the published state,
-:class:`impact_dynamics.link_frames.LinkFrames`, stamped with its sim time) comes from a
+:class:`impact_dynamics.model.link_frames.LinkFrames`, stamped with its sim time) comes from a
 wall-clock timer at ``tf_rate`` [Hz] (0: off), ``/impact_sim/markers``
 (visualization_msgs/MarkerArray, frame ``world``: :func:`impact_sim.scene.impact_scene`, lengths
 [m], the force arrow ``marker_force_scale`` [m/N]) from one at ``marker_rate`` [Hz] (0: off);
@@ -32,7 +32,7 @@ from visualization_msgs.msg import MarkerArray
 
 from impact_common.guard import CallbackGuard
 from impact_dynamics import ArmModel
-from impact_dynamics.link_frames import LinkFrames
+from impact_dynamics.model.link_frames import LinkFrames
 from tf2_msgs.msg import TFMessage
 
 from .scene import SceneStyle, impact_scene, world_vector

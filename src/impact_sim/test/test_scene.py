@@ -10,7 +10,7 @@ from builtin_interfaces.msg import Time
 from visualization_msgs.msg import Marker
 
 from impact_dynamics import ArmModel
-from impact_dynamics.robots import ROBOTS, load_robot
+from impact_dynamics.model.robots import ROBOTS, load_robot
 from impact_sim.scene import SceneStyle, impact_scene, world_vector, x_to_quaternion
 from impact_sim.scene_msgs import MarkerArrayBuilder, to_marker_array
 

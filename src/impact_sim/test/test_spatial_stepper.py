@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from impact_dynamics.null_space import NullSpacePlanner
-from impact_dynamics.robots import ROBOTS, load_robot
+from impact_dynamics.model.robots import ROBOTS, load_robot
+from impact_dynamics.planning.null_space import NullSpacePlanner
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall
 from impact_sim.reset import net_motion_velocity, validate_reset

@@ -21,16 +21,16 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
-from . import paper
-from .batch_linalg import inverse_spd
-from .impact_1d import peak_penetration_batch
-from .operational import (
+from ..law.operational import (
     SINGULAR_CONDITION,
     OperationalInertia,
     operational_inertia,
     unit_direction,
 )
-from .task_batch import TaskBatch
+from ..model import paper
+from ..planning.batch_linalg import inverse_spd
+from ..planning.task_batch import TaskBatch
+from .impact_1d import peak_penetration_batch
 
 #: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) gives NaN indices: the planners'
 #: own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.

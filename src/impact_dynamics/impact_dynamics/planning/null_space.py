@@ -34,10 +34,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..law.operational import SingularConfigurationError
+from ..measures.indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
+from ..measures.task_indices import ImpactIndices, impact_indices
+from ..model.serial_chain import SerialChain
 from .contact_configuration import LIMIT_MARGIN, search_limits
 from .criterion_batch import signed_criterion, signed_criterion_and_gradient
 from .impact_plan import LocalOptimum, NullSpacePlan, linear_outcome, with_sweep
-from .indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from .linear_refinement import refine_on_linear_model
 from .null_space_search import (
     DISTINCT_OPTIMUM,
@@ -47,14 +50,11 @@ from .null_space_search import (
     diverse_best,
     project,
 )
-from .operational import SingularConfigurationError
 from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, check_sampled_settings
 from .planner_base import ContactPlanner, PlanRequest
-from .serial_chain import SerialChain
-from .task_indices import ImpactIndices, impact_indices
 
 if TYPE_CHECKING:
-    from .arm import ArmModel
+    from ..model.arm import ArmModel
 
 #: Random starts per call (plus the nominal configuration), brought onto the self-motion.
 DEFAULT_STARTS = 512

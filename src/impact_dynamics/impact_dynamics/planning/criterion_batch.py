@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .indices import ImpactConditions
+from ..measures.indices import ImpactConditions
+from ..model.serial_chain import ChainState, SerialChain
 from .null_space_search import in_blocks
 from .plan_request import CRITERIA
-from .serial_chain import ChainState, SerialChain
 from .task_batch import TaskBatch
 from .task_gradient import criterion_gradient
 

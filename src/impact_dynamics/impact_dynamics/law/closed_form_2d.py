@@ -1,9 +1,10 @@
 """The damping law of Section 3.4 for a 2-D task in closed form, on plain Python floats.
 
-The same quantities as :func:`~impact_dynamics.operational.operational_inertia`,
-:func:`~impact_dynamics.damping.scaled_damping_torque`,
-:func:`~impact_dynamics.indices.damping_map` / :func:`~impact_dynamics.indices.effective_damping`
-and :func:`~impact_dynamics.operational.effective_mass_free` / ``_locked``, written out for
+The same quantities as :func:`~impact_dynamics.law.operational.operational_inertia`,
+:func:`~impact_dynamics.law.damping.scaled_damping_torque`,
+:func:`~impact_dynamics.measures.indices.damping_map` /
+:func:`~impact_dynamics.measures.indices.effective_damping`
+and :func:`~impact_dynamics.law.operational.effective_mass_free` / ``_locked``, written out for
 m = 2 task rows and n joints so one control cycle costs a few microseconds: at these sizes each
 numpy call costs more than the arithmetic it does. Those numpy functions remain the reference;
 the tests check this module against them.

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .impact_1d import predict_impact
-from .operational import operational_inertia
+from ..law.operational import operational_inertia
+from ..measures.impact_1d import predict_impact
 from .sampled_impact import SampledImpactModel
 
 

@@ -15,11 +15,11 @@ from typing import TypeVar
 
 import numpy as np
 
-from .impact_1d import ImpactPrediction
-from .indices import ImpactConditions, IndicesBatch
-from .sampled_impact import SampledImpactModel
-from .sampled_simulation import LinearImpact
-from .sampled_stability import StabilityLimit, stable_h1_limit
+from ..linear.sampled_impact import SampledImpactModel
+from ..linear.sampled_simulation import LinearImpact
+from ..linear.sampled_stability import StabilityLimit, stable_h1_limit
+from ..measures.impact_1d import ImpactPrediction
+from ..measures.indices import ImpactConditions, IndicesBatch
 
 
 @dataclass(frozen=True)

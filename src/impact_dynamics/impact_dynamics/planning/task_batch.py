@@ -23,8 +23,8 @@ from functools import cached_property
 
 import numpy as np
 
+from ..measures.impact_1d import peak_penetration_batch
 from .batch_linalg import cholesky, condition_spd, inverse_spd, solve_lower, solve_spd
-from .impact_1d import peak_penetration_batch
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from typing import Any, Self
 
 import numpy as np
 
-from . import paper
+from ..measures.indices import ImpactConditions
+from ..model import paper
 from .impact_plan import ImpactPlan
-from .indices import ImpactConditions
 from .plan_request import DEFAULT_CRITERION, PLANNING_MAX_CONDITION, check_request
 
 

@@ -4,7 +4,7 @@ The simulator evaluates the tip at every RK4 stage of every substep to decide wh
 pushes; written out for three revolute z joints on Python floats this costs less than the two
 Pinocchio calls (``forwardKinematics``, ``updateFramePlacement``) and numpy indexing it replaces
 (bench/README.md, "Why the simulator's RK4 runs on floats").
-:class:`~impact_dynamics.arm.ArmModel` (Pinocchio) remains the reference; the tests check this
+:class:`~impact_dynamics.model.arm.ArmModel` (Pinocchio) remains the reference; the tests check this
 module against it.
 
 With absolute link angles α₁ = θ₁, α₂ = θ₁ + θ₂, α₃ = θ₁ + θ₂ + θ₃ and link lengths l₁, l₂, l₃

@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..linear.sampled_simulation import peak_penetration_sampled_batch
+from ..measures.indices import ImpactConditions
+from ..model.serial_chain import SerialChain
 from .contact_configuration import null_space_basis
-from .indices import ImpactConditions
 from .null_space_search import TIP_TOLERANCE, project
-from .sampled_simulation import peak_penetration_sampled_batch
-from .serial_chain import SerialChain
 
 #: First step of the pattern search and the step at which it stops [rad].
 INITIAL_STEP = 0.05

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from .indices import IndicesBatch
+from ..measures.indices import IndicesBatch
 
 #: criterion name → +1 when larger is better, −1 when smaller is better.
 CRITERIA: dict[str, int] = {

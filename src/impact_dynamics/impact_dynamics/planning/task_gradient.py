@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .impact_1d import peak_penetration_batch
-from .serial_chain import ChainState, SerialChain
+from ..measures.impact_1d import peak_penetration_batch
+from ..model.serial_chain import ChainState, SerialChain
 from .task_batch import TaskBatch
 
 #: Relative step of the central differences of the peak penetration in a_x and c_x.

@@ -26,9 +26,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..model.serial_chain import SerialChain
 from .ascent import Newton, QuasiNewton
 from .batch_linalg import solve_spd
-from .serial_chain import SerialChain
 
 #: Grid values of a joint that does not move the tip (:meth:`NullSpaceSearch.free_joint_grid`).
 FREE_JOINT_SAMPLES = 24

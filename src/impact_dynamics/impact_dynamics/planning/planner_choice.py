@@ -27,7 +27,7 @@ from .planner_base import ContactPlanner
 from .self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE, SelfMotionPlanner
 
 if TYPE_CHECKING:
-    from .arm import ArmModel
+    from ..model.arm import ArmModel
 
 
 def self_motion_dimension(arm: ArmModel) -> int:

@@ -39,29 +39,29 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .impact_1d import predict_impact
-from .impact_plan import ImpactPlan, linear_outcome, with_sweep
-from .indices import (
+from ..law.operational import SingularConfigurationError
+from ..linear.sampled_simulation import peak_penetration_sampled_batch
+from ..measures.impact_1d import predict_impact
+from ..measures.indices import (
     PAPER_CONDITIONS,
     ImpactConditions,
     IndicesBatch,
     configuration_indices,
     indices_batch,
 )
-from .operational import SingularConfigurationError
+from ..model.planar_chain import PlanarChainDynamics
+from ..model.planar_ik import Planar3R, UnreachableError, wrap_angle
+from .impact_plan import ImpactPlan, linear_outcome, with_sweep
 from .plan_request import (
     PLANNING_MAX_CONDITION,
     PlanningError,
     check_sampled_settings,
     criterion_score,
 )
-from .planar_chain import PlanarChainDynamics
-from .planar_ik import Planar3R, UnreachableError, wrap_angle
 from .planner_base import ContactPlanner, PlanRequest
-from .sampled_simulation import peak_penetration_sampled_batch
 
 if TYPE_CHECKING:
-    from .arm import ArmModel
+    from ..model.arm import ArmModel
 
 #: Default number of grid samples per branch over a full turn of φ.
 DEFAULT_SAMPLES = 720

@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..model.serial_chain import SerialChain
 from .null_space_search import TIP_TOLERANCE, project
-from .serial_chain import SerialChain
 
 if TYPE_CHECKING:
-    from .arm import ArmModel
+    from ..model.arm import ArmModel
 
 #: Distance kept from every joint limit [rad] (at most a quarter of a joint's range): an impact
 #: moves the joints, and a configuration on a limit would leave it.

@@ -22,6 +22,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..law.operational import (
+    SINGULAR_CONDITION,
+    effective_mass_free,
+    effective_mass_locked,
+    operational_inertia,
+    unit_direction,
+)
 from .impact_1d import ImpactPrediction, predict_impact
 from .indices import (
     PAPER_CONDITIONS,
@@ -32,13 +39,6 @@ from .indices import (
     damping_to_mass_ratio,
     effective_damping,
     effective_stiffness_ratio,
-)
-from .operational import (
-    SINGULAR_CONDITION,
-    effective_mass_free,
-    effective_mass_locked,
-    operational_inertia,
-    unit_direction,
 )
 
 

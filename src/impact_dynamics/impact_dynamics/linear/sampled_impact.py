@@ -50,7 +50,7 @@ from typing import TypedDict, Unpack
 import numpy as np
 from scipy.linalg import expm
 
-from .operational import operational_inertia, unit_direction
+from ..law.operational import operational_inertia, unit_direction
 from .sampled_simulation import LinearImpact, SimulationOptions, simulate_impact
 
 #: Spectral radius above which the sampled loop counts as unstable.
@@ -189,7 +189,7 @@ class SampledImpactModel:
         kd: Sequence[float],
         **gains: Unpack[ModelGains],
     ) -> SampledImpactModel:
-        """The model at configuration q [rad] of an :class:`~impact_dynamics.arm.ArmModel`;
+        """The model at configuration q [rad] of an :class:`~impact_dynamics.model.arm.ArmModel`;
         ``gains`` (h1, h2, wall_stiffness, period, all required) as for :meth:`from_matrices`.
         """
         kin = arm.kinematics(np.asarray(q, dtype=float))  # type: ignore[attr-defined]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from .operational import operational_inertia
+from ..law.operational import operational_inertia
 from .sampled_impact import UNSTABLE_RADIUS, SampledImpactModel
 
 

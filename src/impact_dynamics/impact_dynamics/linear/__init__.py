@@ -1,0 +1,3 @@
+"""The sampled linear impact model: the held 1 kHz law at the contact configuration, its time
+stepping, the stability limit on h1, the 1-D model's error budget, Hermite peaks.
+"""
