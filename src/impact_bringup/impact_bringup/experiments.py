@@ -103,7 +103,7 @@ def fig6(runner: ExperimentRunner) -> list[ImpactRun]:
         for h1 in runner.config.h1_values
     ]
     # extended up to the stability limit of the sampled loop (not beyond: see `stability`)
-    limit = runner.stability_limit(h2=h2).h1_limit
+    limit = runner.predict.stability_limit(runner.baseline(), h2).h1_limit
     for fraction in runner.config.fig6_limit_fractions if math.isfinite(limit) else ():
         h1 = round(fraction * limit, 2)
         runs.append(
@@ -232,12 +232,12 @@ def _planner_check(runner: ExperimentRunner) -> list[ImpactRun | None]:
 def stability(runner: ExperimentRunner) -> list[ImpactRun]:
     """One impact beyond the h1 limit of the sampled loop at the baseline configuration:
     the loop is unstable there (the joint rates grow until the torque saturates)."""
-    limit = runner.stability_limit(h2=runner.config.fig6_h2)
+    limit = runner.predict.stability_limit(runner.baseline(), runner.config.fig6_h2)
     if not math.isfinite(limit.h1_limit):
         runner.total -= 1
         return []
     h1 = round(runner.config.beyond_limit_fraction * limit.h1_limit, 2)
-    model = runner.linear_model(runner.baseline(), limit.h1_limit, runner.config.fig6_h2)
+    model = runner.predict.linear_model(runner.baseline(), limit.h1_limit, runner.config.fig6_h2)
     radius = {  # the limit is where the held loop's spectral radius in contact crosses 1
         f"radius_{side}": model.with_gains(h1=factor * limit.h1_limit).spectral_radius()
         for side, factor in (("below", 0.999), ("above", 1.001))

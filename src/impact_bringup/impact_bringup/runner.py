@@ -23,13 +23,10 @@ from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.impact_run import ImpactRun, SkippedImpact, csv_header, window_rows
 from impact_bringup.job_config import JobConfig
 from impact_bringup.metrics import impact_metrics
+from impact_bringup.prediction import ImpactPredictor
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_scene
-from impact_dynamics import ArmModel, ImpactConditions, predict_impact, unit_direction
-from impact_dynamics.linear.error_budget import error_budget
-from impact_dynamics.linear.sampled_impact import SampledImpactModel
-from impact_dynamics.linear.sampled_stability import StabilityLimit, stable_h1_limit
-from impact_dynamics.measures.indices import configuration_indices
+from impact_dynamics import ArmModel, unit_direction
 from impact_dynamics.model.robots import load_robot
 from impact_dynamics.planning.contact_configuration import onto_contact_point
 from impact_interfaces.srv import PlanImpact, ResetSimulation
@@ -77,6 +74,8 @@ class ExperimentRunner:
             normal=tuple(self.normal),
             stiffness=config.wall_stiffness,
         )
+        #: the impact's predictions (indices, 1-D and linear models, the stability limit)
+        self.predict = ImpactPredictor(self.arm, self.normal, config)
         self.baseline_posture = np.asarray(config.test_q, dtype=float)
         try:  # the posture's inverse kinematics onto the contact point (itself when on it)
             self._baseline = onto_contact_point(
@@ -117,103 +116,6 @@ class ExperimentRunner:
         self.skipped.append(SkippedImpact(name, experiment, [float(v) for v in q], reason))
         self.done += 1
         self.progress(self.done, self.total, f"{name} (skipped)")
-
-    # --- prediction ---------------------------------------------------------------------
-    def indices(self, q: np.ndarray, h1: float) -> tuple[dict[str, float], dict[str, float]]:
-        """Indices at q along u = −n and eq. 35's prediction (Pinocchio H and J)."""
-        k = self.arm.kinematics(q)
-        cfg = self.config
-        conditions = ImpactConditions(h1, cfg.wall_stiffness, cfg.approach_speed)
-        indices = configuration_indices(k.H, k.J, -self.normal, cfg.kd, conditions).as_dict()
-        try:
-            predicted = self.one_d_prediction(max(indices["a_x"], 0.0), indices["c_x"])
-        except ValueError as exc:
-            predicted = {"error": str(exc)}
-        return indices, predicted
-
-    def one_d_prediction(self, a_x: float, c_x: float) -> dict[str, Any]:
-        """Eq. 35's impact at the job's approach speed and wall stiffness, from a_x [1/s] and
-        c_x [1/s²]: peak penetration [m], time to peak and separation time [s] (None when the
-        tip never leaves), peak force [N] and the regime.
-
-        Raises:
-            ValueError: the model refuses a_x or c_x (:func:`impact_dynamics.predict_impact`).
-        """
-        pred = predict_impact(a_x, c_x, self.config.approach_speed)
-        return {
-            "peak_penetration": pred.peak_penetration,
-            "time_to_peak": pred.time_to_peak,
-            "separation_time": pred.separation_time
-            if math.isfinite(pred.separation_time)
-            else None,
-            "peak_force": pred.peak_force(self.config.wall_stiffness),
-            "regime": pred.regime,
-        }
-
-    def linear_model(self, q: np.ndarray, h1: float, h2: float) -> SampledImpactModel:
-        """The sampled linear impact model at q for the job's wall, K_D and control period."""
-        cfg = self.config
-        return SampledImpactModel.from_arm(
-            self.arm,
-            q,
-            -self.normal,
-            cfg.kd,
-            h1=h1,
-            h2=h2,
-            wall_stiffness=cfg.wall_stiffness,
-            period=cfg.control_period,
-        )
-
-    def linear_prediction(
-        self, q: np.ndarray, h1: float, h2: float, simulated_peak: float
-    ) -> tuple[dict[str, Any], dict[str, float]]:
-        """The linear model's prediction at q and the 1-D model's error split into causes
-        (each relative to ``simulated_peak``; see
-        :class:`~impact_dynamics.linear.error_budget.ErrorBudget`)."""
-        try:
-            model = self.linear_model(q, h1, h2)
-            impact = model.simulate(approach_speed=self.config.approach_speed)
-            budget = error_budget(model, self.config.approach_speed)
-        except ValueError as exc:
-            return {"error": str(exc)}, {}
-        predicted = {
-            k: impact.as_dict()[k]
-            for k in (
-                "peak_penetration",
-                "time_of_peak",
-                "peak_force",
-                "contact_duration",
-                "separation_velocity",
-                "restitution",
-            )
-        }
-        causes = budget.causes(simulated_peak)
-        causes["total"] = budget.one_d / simulated_peak - 1.0
-        return predicted, causes
-
-    def stability_limit(self, q: np.ndarray | None = None, h2: float = 1.0) -> StabilityLimit:
-        """The h1 limit of the sampled loop at q (the baseline configuration by default)."""
-        return stable_h1_limit(self.linear_model(self.baseline() if q is None else q, 1.0, h2))
-
-    def beyond_limit(self, q: np.ndarray, h1: float, h2: float) -> str | None:
-        """Why h1 cannot be run at q: beyond the stability limit of the sampled loop there
-        (the held loop's spectral radius in contact ≥ 1); None when it is inside."""
-        try:
-            limit = self.stability_limit(q, h2).h1_limit
-        except ValueError:  # a singular configuration: no limit to state (why_not decides)
-            return None
-        if h1 < limit:
-            return None
-        period = f"{self.config.control_period * 1e3:g} ms"
-        if limit <= 1e-3:  # unstable for any h1: the null damping alone
-            return (
-                f"the sampled {period} loop is unstable here at h2 = {h2:g} for every h1 "
-                "(the null damping alone is beyond its limit)"
-            )
-        return (
-            f"h1 = {h1:g} is beyond the stability limit {limit:.4g} of the sampled {period} "
-            "loop at this configuration"
-        )
 
     # --- one impact ---------------------------------------------------------------------
     def reset_request(self, q: np.ndarray) -> ResetSimulation.Request:
@@ -276,7 +178,7 @@ class ExperimentRunner:
         cfg = self.config
         reason = self.why_not(np.asarray(q, dtype=float))
         if reason is None and not unstable:
-            reason = self.beyond_limit(np.asarray(q, dtype=float), h1, h2)
+            reason = self.predict.beyond_limit(np.asarray(q, dtype=float), h1, h2)
         if reason is not None:
             self.skip(name, experiment, q, reason)
             return None
@@ -341,8 +243,8 @@ class ExperimentRunner:
         rows = window_rows(window, self.arm.n, self.arm.task_axes)
         csv_path = self.csv_dir / f"{name}.csv"
         write_csv(csv_path, self.csv_header, rows)
-        indices, predicted = self.indices(np.asarray(q, dtype=float), h1)
-        linear, budget = self.linear_prediction(
+        indices, predicted = self.predict.indices(np.asarray(q, dtype=float), h1)
+        linear, budget = self.predict.linear_prediction(
             np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
         )
         run = ImpactRun(
