@@ -142,6 +142,7 @@ class ImpactControlLaw:
         self._data = arm.data
         self._frame = arm.tip_frame_id
         self._rows = arm.task_axes
+        self._row_index = list(arm.task_axes)  # for numpy row selection, built once
         limits = arm.effort_limits if torque_limit is None else torque_limit
         self.kd: tuple[float, ...] = ()
         self.h1 = self.h2 = 0.0
@@ -235,7 +236,7 @@ class ImpactControlLaw:
         H_inv[lower] = H_inv.T[lower]
         J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
         cycle = damping_cycle(
-            J6[list(self._rows)],
+            J6[self._row_index],
             H_inv,
             np.asarray(self.kd),
             np.asarray(dq, dtype=float),
