@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import random
 import threading
+import time
 from functools import partial
 from pathlib import Path
 
@@ -173,7 +174,17 @@ def test_controller_killed_mid_impact_then_restarted(observer_factory, tmp_path)
         assert wait_for(
             lambda: observer.last_contact().timeout_steps > timeouts + 200, TIMEOUT
         ), f"it never timed out ({observer.last_contact().timeout_steps} vs {timeouts})"
-        # read once the observer has taken every command the killed controller sent
+        # read once the observer has taken every command the killed controller sent: none new
+        # for half a second (on a loaded machine its last ones reach the observer late)
+        seen = [observer.count(observer.commands), time.monotonic()]
+
+        def quiet() -> bool:
+            count = observer.count(observer.commands)
+            if count != seen[0]:
+                seen[:] = [count, time.monotonic()]
+            return time.monotonic() - seen[1] > 0.5
+
+        assert wait_for(quiet, TIMEOUT), "the killed controller's commands kept arriving"
         last_command = max(stamp_ns(c) for c in observer.copy(observer.commands))
         # every command, the state-timeout one included, is stamped with a state's stamp (the
         # state itself may reach the observer after its answer)
