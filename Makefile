@@ -7,8 +7,8 @@ run:    ## the main job: plan, impact, record, reproduce the paper's figures (in
 docs:   ## the main job, then refresh the committed docs/ (results.md, figures, the GIF)
 	@scripts/in-env python -m impact_bringup.main --docs docs $(ARGS)
 
-test:   ## the whole test suite
-	@scripts/in-env python -m pytest $(PYTEST_ARGS)
+test:   ## the whole test suite (parallel phase, then the timing-sensitive tests alone)
+	@scripts/in-env python scripts/run_tests.py $(PYTEST_ARGS)
 
 bench:  ## the benchmark suite (prints a table, writes bench-results/*.json)
 	@scripts/in-env python bench/run.py $(ARGS)

@@ -13,7 +13,19 @@ from collections.abc import Callable, Iterator
 
 import pytest
 
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random().randint(1, 100)))
+# Under pytest-xdist each worker has a band of domains of its own (1..116 and 117..232 for two
+# workers; Fast DDS takes 0..232): a child job's domain_env(offset) stays inside its worker's
+# band, so two workers never share a domain.
+_worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+if _worker.startswith("gw"):
+    _count = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+    _size = 232 // _count
+    os.environ["IMPACT_DOMAIN_BAND"] = f"{1 + int(_worker[2:]) * _size}:{_size}"
+_band_start, _band_size = (int(v) for v in os.environ.get("IMPACT_DOMAIN_BAND", "1:100").split(":"))
+# a user's ROS_DOMAIN_ID is kept; one picked here (and inherited by the workers) is picked anew
+if "ROS_DOMAIN_ID" not in os.environ or os.environ.get("IMPACT_DOMAIN_PICKED") == "1":
+    os.environ["ROS_DOMAIN_ID"] = str(_band_start + random.Random().randrange(_band_size))
+    os.environ["IMPACT_DOMAIN_PICKED"] = "1"
 
 # Property tests draw the same examples on every run (CI included): a failure repeats.
 # HYPOTHESIS_PROFILE=random draws afresh (with the example database off as well).
@@ -160,3 +172,14 @@ def foxglove_read() -> Callable[..., tuple[list, dict]]:
         return messages, summary["counts"]
 
     return read
+
+
+# Module fixtures that run something long (a job, a lockstep rig, a reference impact): under
+# pytest-xdist (--dist loadgroup) the tests that share one stay on one worker, so it runs once.
+SHARED_MODULE_FIXTURES = {"reduced_run", "loop", "reference"}
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if SHARED_MODULE_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

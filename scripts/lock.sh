@@ -19,7 +19,7 @@ TOP=(
   colcon-core colcon-ros colcon-cmake colcon-python-setup-py colcon-bash colcon-package-selection
   colcon-parallel-executor colcon-package-information colcon-output
   pin numpy scipy matplotlib pillow mcap mcap-ros2-support
-  pytest ruff hypothesis pyinstrument py-spy
+  pytest pytest-xdist ruff hypothesis pyinstrument py-spy
 )
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT

@@ -26,6 +26,10 @@ from impact_control.law import ImpactControlLaw
 from impact_dynamics import ArmModel
 from impact_interfaces.msg import ImpactControllerState
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 NAMES = ["joint1", "joint2", "joint3"]
 Q = np.radians([60.0, -60.0, -60.0])
 DQ = np.array([0.05, -0.1, 0.2])

@@ -22,6 +22,10 @@ from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
 from impact_interfaces.msg import ContactState, ImpactControllerState
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 DURATION = 2.5  # [s] wall time of the closed loop
 
 

@@ -32,6 +32,10 @@ from impact_interfaces.msg import ImpactControllerState
 from impact_interfaces.srv import ResetSimulation
 from impact_sim.simulator_node import SimulatorNode
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 NAMES = ["joint1", "joint2", "joint3"]
 LIMIT = math.pi
 SETTINGS = settings(

@@ -30,6 +30,10 @@ from pathlib import Path
 
 import pytest
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 60.0
 PROBE_SECONDS = 3.0  # [s] wall time the probe records the closed loop
 PINGS = 1000  # state -> command round trips measured by the probe in the simulator's place

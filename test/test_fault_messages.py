@@ -27,6 +27,10 @@ from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_sim.simulator_node import SimulatorNode
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 30.0
 NAMES = ["joint1", "joint2", "joint3"]
 Q = np.radians([60.0, -60.0, -60.0])

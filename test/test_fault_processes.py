@@ -30,6 +30,10 @@ from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_sim.simulator_node import SimulatorNode
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 60.0
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 PICK_UP_CYCLES = 2000  # states between the restarted controller's first command and its torque:

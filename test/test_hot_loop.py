@@ -35,6 +35,10 @@ from impact_common.hot_loop import EXECUTOR_PARAMETER, HotLoop, executor_for, ta
 from impact_common.params import ParameterConfigError, declare_parameters
 from impact_common.testing import Spinner, wait_for
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 20.0
 FALLBACK = (
     "the installed rclpy changed private API that impact_common.hot_loop uses; run the nodes "

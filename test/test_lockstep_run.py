@@ -22,6 +22,10 @@ from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation, RunSimulation
 from impact_sim.simulator_node import SimulatorNode
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 20.0
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -57,7 +61,9 @@ def rig(ros_context):
 def test_paused_until_asked_then_runs_exactly_what_was_asked(rig) -> None:
     sim, controller, contacts, run, _reset = rig
     assert wait_for(lambda: controller.commands_sent >= 1, TIMEOUT)  # the start state answered
-    time.sleep(0.5)
+    # left alone for 0.3 s, well inside the controller's 0.5 s state timeout (its zero-torque
+    # timeout answer would be a second command, and is not what this checks)
+    time.sleep(0.3)
     assert sim.stepper.steps == 0 and controller.commands_sent == 1  # left alone: idle
     answer = run(RunSimulation.Request(steps=25))
     assert answer.success, answer.message

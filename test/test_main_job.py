@@ -339,6 +339,9 @@ def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
     proc = subprocess.Popen(
         _job(tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40)),
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(12),
+        # a Ctrl-C reaches the job even when this test runs in a background shell job, whose
+        # children inherit SIGINT ignored (Python then installs no KeyboardInterrupt handler)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
     seen = []
     deadline = time.monotonic() + 180

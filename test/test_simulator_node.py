@@ -27,6 +27,10 @@ from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation
 from impact_sim.simulator_node import SimulatorNode
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 PAPER_Q = np.radians([60.0, -60.0, -60.0])
 NAMES = ["joint1", "joint2", "joint3"]
 TIMEOUT = 30.0  # [s] generous: the machine is shared

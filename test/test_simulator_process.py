@@ -19,6 +19,10 @@ from impact_common.spin import EXIT_BAD_PARAMETERS
 from impact_common.testing import Spinner, wait_for
 from impact_interfaces.msg import ContactState
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 PARAMS_FILE = Path(get_package_share_directory("impact_sim"), "config", "simulator.yaml")
 TIMEOUT = 60.0
 

@@ -30,6 +30,10 @@ from impact_interfaces.msg import ContactState
 from impact_sim.simulator_node import SimulatorNode
 from tf2_msgs.msg import TFMessage
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 30.0
 TF_RATE = 40.0
 LATCHED = QoSProfile(
@@ -114,9 +118,13 @@ def test_live_tf_composes_to_the_contact_tip(robot, ros_context):
     # only from the viewer timer: at most tf_rate per wall second, whatever the step rate
     assert published <= TF_RATE * (elapsed + 0.5) + 2
 
-    (latched,) = static
-    static_pairs = {(t.header.frame_id, t.child_frame_id) for t in latched.transforms}
-    assert static_pairs == {pair for pair, kind in joints.items() if kind == "fixed"}
+    fixed = {pair for pair, kind in joints.items() if kind == "fixed"}
+    # this simulator's latched message, once; on a loaded machine the previous case's
+    # (another robot's, its participant not yet gone) can reach the new listener as well
+    mine = [m for m in static if {(t.header.frame_id, t.child_frame_id) for t in m.transforms}
+            == fixed]  # fmt: skip
+    (latched,) = mine
+    assert len(static) - len(mine) <= 1, [[t.child_frame_id for t in m.transforms] for m in static]
     checked, tips = 0, set()
     for message in tf:
         pairs = [(t.header.frame_id, t.child_frame_id) for t in message.transforms]

@@ -30,6 +30,10 @@ from impact_dynamics.model.arm import default_urdf_path
 from impact_interfaces.msg import ContactState
 from tf2_msgs.msg import TFMessage
 
+# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
+# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
+pytestmark = pytest.mark.serial
+
 TIMEOUT = 60.0
 
 

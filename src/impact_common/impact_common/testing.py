@@ -16,17 +16,20 @@ __all__ = ["RecordingNode", "Spinner", "domain_env", "joint_state", "wait_for"]
 
 
 def domain_env(offset: int) -> dict[str, str]:
-    """``os.environ`` with ``ROS_DOMAIN_ID`` moved by ``offset`` (1..99) from the current one.
+    """``os.environ`` with ``ROS_DOMAIN_ID`` moved by ``offset`` (1..99) from the current one,
+    wrapping within the session's band of domains (``IMPACT_DOMAIN_BAND`` = ``start:size``,
+    default 1..100; the test conftest gives each pytest-xdist worker a band of its own).
 
     For a child job that must discover only its own nodes: no node left from another test of
     the session (same domain) can answer its service calls or publish on its topics.
     """
     import os
 
-    if not 1 <= offset <= 99:
-        raise ValueError(f"offset must be in 1..99, got {offset}")
-    base = int(os.environ.get("ROS_DOMAIN_ID", "0"))
-    return {**os.environ, "ROS_DOMAIN_ID": str((base + offset) % 100 + (base + offset >= 100))}
+    start, size = (int(v) for v in os.environ.get("IMPACT_DOMAIN_BAND", "1:100").split(":"))
+    if not 1 <= offset < min(size, 100):
+        raise ValueError(f"offset must be in 1..{min(size, 100) - 1}, got {offset}")
+    base = int(os.environ.get("ROS_DOMAIN_ID", str(start)))
+    return {**os.environ, "ROS_DOMAIN_ID": str(start + (base - start + offset) % size)}
 
 
 def joint_state(

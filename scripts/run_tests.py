@@ -1,0 +1,78 @@
+"""The suite's test command (`make test`): the tests in two phases, one closing line for both.
+
+1. Every test not marked ``serial`` on pytest-xdist workers, one per core (at most
+   ``IMPACT_TEST_WORKERS``, default 2), ``--dist loadgroup``: the tests of one
+   ``xdist_group`` (those sharing an expensive module fixture, such as the main job's run)
+   stay on one worker. Each worker has DDS domains of its own (the root ``conftest.py``).
+2. The ``serial`` tests (wall-clock timing: realtime rates, timeouts, a loaded machine of
+   their own) alone, after the parallel phase, so nothing else runs beside them.
+
+With arguments (``make test PYTEST_ARGS="test/test_x.py -k y"``), pytest runs them as given, in
+one process. Exit status: non-zero when a phase failed (a phase that selects no test is fine).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+
+COUNT = re.compile(r"(\d+) (passed|failed|skipped|errors?|xfailed|xpassed)\b")
+NO_TESTS_COLLECTED = 5
+
+
+def _workers() -> int:
+    wanted = int(os.environ.get("IMPACT_TEST_WORKERS", "2"))
+    return max(1, min(wanted, os.cpu_count() or 1))
+
+
+def _phase(args: list[str]) -> tuple[int, dict[str, int]]:
+    """Run pytest with ``args``, its output passed through; its exit code and its counts."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pytest", *args], stdout=subprocess.PIPE, text=True, bufsize=1
+    )
+    last = ""
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        sys.stdout.write(line)
+        sys.stdout.flush()
+        if COUNT.search(line):
+            last = line
+    code = proc.wait()
+    counts: dict[str, int] = {}
+    for number, word in COUNT.findall(last):
+        word = "errors" if word.startswith("error") else word
+        counts[word] = counts.get(word, 0) + int(number)
+    return (0 if code == NO_TESTS_COLLECTED else code), counts
+
+
+def main(argv: list[str]) -> int:
+    if argv:
+        return subprocess.call([sys.executable, "-m", "pytest", *argv])
+    start = time.monotonic()
+    workers = _workers()
+    parallel = ["-n", str(workers), "--dist", "loadgroup"] if workers > 1 else []
+    phases = [
+        (f"parallel phase ({workers} workers)", [*parallel, "-q", "-m", "not serial"]),
+        ("serial phase", ["-q", "-m", "serial"]),
+    ]
+    status, total = 0, {}
+    for title, args in phases:
+        print(f"=== {title}: pytest {' '.join(args)}", flush=True)
+        code, counts = _phase(args)
+        status = status or code
+        for word, number in counts.items():
+            total[word] = total.get(word, 0) + number
+    failed = total.get("failed", 0) + total.get("errors", 0)
+    line = f"{total.get('passed', 0)} passed, {failed} failed"
+    if total.get("skipped"):
+        line += f", {total['skipped']} skipped"
+    print(f"=== both phases in {time.monotonic() - start:.0f} s ===")
+    print(f"total: {line}")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
