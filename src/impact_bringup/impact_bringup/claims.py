@@ -287,8 +287,8 @@ def linear_model_claims(
     predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
-    # the model has no torque limits: impacts whose torque saturated are outside it
-    every = [r for r in predicted if not r.extra.get("saturated_steps")]
+    # the model saturates its held torque as the controller does: every impact is judged
+    every = predicted
     saturated = [r for r in predicted if r.extra.get("saturated_steps")]
 
     def error(run: ImpactRun) -> float:
@@ -297,21 +297,21 @@ def linear_model_claims(
     if every:
         errors = np.array([error(r) for r in every])
         worst = int(np.argmax(np.abs(errors)))
-        outside = (
-            f"; outside the model, {len(saturated)} impact(s) whose torque saturated: worst "
+        beside = (
+            f"; of them {len(saturated)} impact(s) whose torque saturated: worst "
             f"{max((error(r) for r in saturated), key=abs) * 100:+.3f} %"
             if saturated
             else ""
         )
         out.append(
             claim(
-                "The sampled linear model (joint space at the contact configuration, the "
-                "torque held over each 1 ms period) predicts the simulated peak penetration "
-                f"within {LINEAR_TOLERANCE * 100:g} % (this suite)",
+                "The sampled linear model (linearised at every 1 ms period along its path, the "
+                "torque held over each period and saturated as by the controller) predicts the "
+                f"simulated peak penetration within {LINEAR_TOLERANCE * 100:g} % (this suite)",
                 bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
                 f"prediction/simulation − 1 over {len(every)} impacts: median "
                 f"{np.median(errors) * 100:+.3f} %, worst {errors[worst] * 100:+.3f} % at "
-                f"{every[worst].name}" + outside,
+                f"{every[worst].name}" + beside,
                 median_error=float(np.median(errors)),
                 worst_error=float(errors[worst]),
                 worst_at=every[worst].name,

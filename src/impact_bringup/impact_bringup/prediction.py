@@ -1,5 +1,6 @@
 """What the main job predicts for an impact before it runs, for any arm: the indices and the
-paper's 1-D model (eq. 35), the sampled linear model with the 1-D model's error split into
+paper's 1-D model (eq. 35), the sampled linear model (linearised at every period along its
+path, the controller's torque saturation included) with the 1-D model's error split into
 causes, and the stability limit of the sampled loop (which decides whether an h1 is run).
 """
 
@@ -13,6 +14,7 @@ import numpy as np
 from impact_bringup.job_config import JobConfig
 from impact_dynamics import ArmModel, ImpactConditions, predict_impact
 from impact_dynamics.linear.error_budget import error_budget
+from impact_dynamics.linear.path_impact import PathImpactModel
 from impact_dynamics.linear.sampled_impact import SampledImpactModel
 from impact_dynamics.linear.sampled_stability import StabilityLimit, stable_h1_limit
 from impact_dynamics.measures.indices import configuration_indices
@@ -75,20 +77,38 @@ class ImpactPredictor:
             period=cfg.control_period,
         )
 
+    def path_model(self, q: np.ndarray, h1: float, h2: float) -> PathImpactModel:
+        """The sampled model linearised at every period along its path from q, with the torque
+        limits the job gives the controller (the arm's effort limits, see ``impact_bringup.job``).
+        """
+        cfg = self.config
+        return PathImpactModel.create(
+            self.arm,
+            q,
+            -self.normal,
+            cfg.kd,
+            h1=h1,
+            h2=h2,
+            wall_stiffness=cfg.wall_stiffness,
+            period=cfg.control_period,
+            torque_limit=self.arm.effort_limits.tolist(),
+        )
+
     def linear_prediction(
         self, q: np.ndarray, h1: float, h2: float, simulated_peak: float
     ) -> tuple[dict[str, Any], dict[str, float]]:
-        """The linear model's prediction at q and the 1-D model's error split into causes
-        (each relative to ``simulated_peak``; see
+        """The linear model's prediction at q (:meth:`path_model`: linearised at every period,
+        the held torque saturated as by the controller) and the 1-D model's error split into
+        causes by the model linearised once at q (each relative to ``simulated_peak``; see
         :class:`~impact_dynamics.linear.error_budget.ErrorBudget`)."""
         try:
-            model = self.linear_model(q, h1, h2)
-            impact = model.simulate(approach_speed=self.config.approach_speed)
-            budget = error_budget(model, self.config.approach_speed)
+            path = self.path_model(q, h1, h2).simulate(approach_speed=self.config.approach_speed)
+            budget = error_budget(self.linear_model(q, h1, h2), self.config.approach_speed)
         except ValueError as exc:
             return {"error": str(exc)}, {}
-        predicted = {
-            k: impact.as_dict()[k]
+        impact = path.impact.as_dict()
+        predicted: dict[str, Any] = {
+            k: impact[k]
             for k in (
                 "peak_penetration",
                 "time_of_peak",
@@ -98,6 +118,8 @@ class ImpactPredictor:
                 "restitution",
             )
         }
+        predicted["saturated_periods"] = path.saturated_periods
+        predicted["frozen_peak_penetration"] = budget.linear
         causes = budget.causes(simulated_peak)
         causes["total"] = budget.one_d / simulated_peak - 1.0
         return predicted, causes

@@ -204,6 +204,36 @@ class PathImpactModel:
         return _simulate(self, dq0, approach_speed, horizon, substeps)
 
 
+@dataclass(frozen=True)
+class _Period:
+    """One held period of the path model: G_k free and in contact, c = uᵀ J(θ_k) [m/rad],
+    x_k [m], the substep h [s] and n; z = (δθ, θ̇, 1) as in the module docstring."""
+
+    generators: dict[bool, np.ndarray]
+    c: np.ndarray
+    x_k: float
+    h: float
+    n: int
+
+    def observe(self, z: np.ndarray) -> tuple[float, float]:
+        """x [m] and ẋ [m/s] at z."""
+        n = self.n
+        return self.x_k + float(self.c @ z[:n]), float(self.c @ z[n : 2 * n])
+
+    def advance(self, z: np.ndarray, inside: bool, sigma: float) -> np.ndarray:
+        """z after σ [s], in contact (``inside``) or free: expm(G σ) z."""
+        return expm(self.generators[inside] * sigma) @ z
+
+    def find(self, z: np.ndarray, inside: bool, which: int) -> float:
+        """σ ∈ (0, h] [s] where x (``which`` 0) or ẋ (1) crosses zero from z."""
+        return brentq(
+            lambda sigma: self.observe(self.advance(z, inside, sigma))[which],
+            0.0,
+            self.h,
+            xtol=1e-16,
+        )
+
+
 def _simulate(
     model: PathImpactModel,
     dq0: np.ndarray | None,
@@ -226,25 +256,15 @@ def _simulate(
     for _ in range(math.ceil(horizon / T)):
         tau, cut = model.held_command(q, dq)
         saturated += cut
-        generators, c, x_k = model.period_generators(q, dq, tau)
-
-        def observe(z: np.ndarray, c: np.ndarray = c, x_k: float = x_k) -> tuple[float, float]:
-            return x_k + float(c @ z[:n]), float(c @ z[n : 2 * n])
-
-        def advance(z: np.ndarray, inside: bool, sigma: float) -> np.ndarray:
-            return expm(generators[inside] * sigma) @ z
-
-        def find(z: np.ndarray, inside: bool, which: int) -> float:
-            """σ ∈ (0, h] where x (which 0) or ẋ (which 1) crosses zero."""
-            return brentq(lambda s: observe(advance(z, inside, s))[which], 0.0, h, xtol=1e-16)
-
+        period = _Period(*model.period_generators(q, dq, tau), h, n)
+        observe, advance, find = period.observe, period.advance, period.find
         if t == 0.0:
-            x0, v0 = x_k, float(c @ dq)
+            x0, v0 = period.x_k, float(period.c @ dq)
             if x0 >= 0.0 and not v0 > 0.0:
                 raise ValueError("the tip is on the wall but not moving into it (x' <= 0)")
             if x0 >= 0.0:
                 contact, contact_start, speed_in, peak, t_peak = True, 0.0, v0, x0, 0.0
-        steps = {s: expm(generators[s] * h) for s in (False, True)}
+        steps = {inside: expm(period.generators[inside] * h) for inside in (False, True)}
         z = np.zeros(2 * n + 1)
         z[n : 2 * n] = dq
         z[2 * n] = 1.0
