@@ -15,6 +15,8 @@ import pytest
 from impact_control.law import ImpactControlLaw
 from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
 from impact_dynamics.law.damping import scaled_damping_torque
+from impact_dynamics.law.saturation import saturate_net_first
+from impact_dynamics.linear.path_impact import PathImpactModel
 from impact_dynamics.linear.sampled_impact import SampledImpactModel
 from impact_dynamics.linear.sampled_stability import stable_h1_limit
 from impact_sim.accuracy import reference_controlled_impact
@@ -168,3 +170,94 @@ def test_stability_limit_is_where_the_simulated_loop_turns_unstable(arm: ArmMode
     # the full nonlinear simulation with the real law agrees on both sides of the limit
     assert _speed_growth(arm, 0.95 * min(limit.h1_limit, limit.h1_limit_free)) < 0.5
     assert _speed_growth(arm, 1.05 * max(limit.h1_limit, limit.h1_limit_free)) > 10.0
+
+
+# --- the Panda: the model linearised at every period, with the controller's saturation ------
+#: A configuration of the Panda's self-motion sweep on the table (the job's fig78_s04), where
+#: the model linearised once at the contact configuration misses by 0.66 %: the curvature of
+#: x(θ), the Coriolis torque and the change of H and J during contact, of one order and
+#: partly cancelling.
+PANDA_SWEEP_Q = np.array(
+    [1.4547057668046457, 0.031244554483667284, -1.4194522713665247, -2.4761503865796572,
+     -0.42544518135123643, 2.601063984258113, 1.846168600829877]
+)  # fmt: skip
+PANDA_U = np.array([0.0, 0.0, -1.0])  # down into the table (wall normal +z)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    from impact_dynamics.model.robots import ROBOTS, load_robot
+
+    return load_robot("panda").arm, tuple(ROBOTS["panda"].kd)
+
+
+def _panda_reference(arm: ArmModel, kd: tuple, q: np.ndarray, h1: float, limits) -> tuple:
+    """The wall through the tip at q, and the DOP853 reference impact under the law of the
+    numpy reference functions, saturated net-first to ``limits``."""
+    wall = Wall(tuple(arm.tip_position(q)), (0.0, 0.0, 1.0))
+
+    def torque(qk: np.ndarray, dqk: np.ndarray) -> np.ndarray:
+        kin = arm.kinematics(qk)
+        op = operational_inertia(kin.J, kin.H_inv)
+        split = scaled_damping_torque(np.asarray(kd), dqk, kin.J, op.J_H_pinv, h1, 1.0)
+        return np.array(saturate_net_first(split.net, split.null, limits).command)
+
+    dq0 = net_motion_velocity(arm, q, 0.1, wall)
+    reference = reference_controlled_impact(
+        arm, wall, q, dq0, torque, period=PERIOD, t_end=0.03, rtol=1e-10, atol=1e-13
+    )
+    return wall, reference
+
+
+def _panda_models(arm: ArmModel, kd: tuple, q: np.ndarray, h1: float, limits) -> tuple:
+    gains = {"h1": h1, "h2": 1.0, "wall_stiffness": 1e5, "period": PERIOD}
+    path = PathImpactModel.create(arm, q, PANDA_U, kd, torque_limit=limits, **gains)
+    frozen = SampledImpactModel.from_arm(arm, q, PANDA_U, kd, **gains)
+    return path.simulate(approach_speed=0.1), frozen.simulate(approach_speed=0.1)
+
+
+def test_path_model_matches_dop853_at_a_panda_sweep_configuration(panda) -> None:
+    arm, kd = panda
+    limits = tuple(arm.effort_limits)
+    _, reference = _panda_reference(arm, kd, PANDA_SWEEP_Q, 1.0, limits)
+    path, frozen = _panda_models(arm, kd, PANDA_SWEEP_Q, 1.0, limits)
+    assert path.saturated_periods == 0
+    # linearised once the model misses by more than the claimed 0.5 % here ...
+    assert abs(frozen.peak_penetration / reference.peak_penetration - 1.0) > 5e-3
+    # ... linearised again at every period it is a hundred times closer
+    assert path.impact.peak_penetration == pytest.approx(reference.peak_penetration, rel=5e-4)
+    assert path.impact.time_of_peak == pytest.approx(reference.time_of_peak, abs=2e-5)
+
+
+def test_path_model_carries_the_controllers_saturation(panda) -> None:
+    """At h1 = 20 the Panda's 12 N m wrist limits cut the held torque at the first sample
+    (the job's baseline: the ready pose brought onto the table's contact point)."""
+    from impact_dynamics.model.robots import ROBOTS
+    from impact_dynamics.planning.contact_configuration import onto_contact_point
+
+    arm, kd = panda
+    desc = ROBOTS["panda"]
+    q = onto_contact_point(arm, np.asarray(desc.nominal_q), np.asarray(desc.wall_point))
+    limits = tuple(arm.effort_limits)
+    _, reference = _panda_reference(arm, kd, q, 20.0, limits)
+    path, frozen = _panda_models(arm, kd, q, 20.0, limits)
+    assert path.saturated_periods >= 1
+    # without the limits the model would damp harder than the arm can: too little penetration
+    assert frozen.peak_penetration / reference.peak_penetration - 1.0 < -5e-3
+    assert path.impact.peak_penetration == pytest.approx(reference.peak_penetration, rel=5e-4)
+    unlimited = PathImpactModel.create(
+        arm, q, PANDA_U, kd, h1=20.0, h2=1.0, wall_stiffness=1e5, period=PERIOD
+    ).simulate(approach_speed=0.1)
+    assert unlimited.saturated_periods == 0
+    assert unlimited.impact.peak_penetration == pytest.approx(frozen.peak_penetration, rel=2e-3)
+
+
+@pytest.mark.parametrize("h1", [1.0, 20.0])
+def test_path_model_matches_the_stepper_on_the_paper_arm(arm: ArmModel, h1: float) -> None:
+    q = _sweep_configuration(arm)
+    path = PathImpactModel.create(
+        arm, q, U, KD, h1=h1, h2=1.0, wall_stiffness=WALL.stiffness, period=PERIOD
+    ).simulate(approach_speed=0.1)
+    simulated = _stepper_impact(q, h1, 1.0)
+    assert path.impact.peak_penetration == pytest.approx(simulated["peak"], rel=1e-4)
+    assert path.impact.time_of_peak == pytest.approx(simulated["time"], abs=5e-6)
