@@ -287,9 +287,11 @@ def linear_model_claims(
     predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
-    # the model saturates its held torque as the controller does: every impact is judged
-    every = predicted
-    saturated = [r for r in predicted if r.extra.get("saturated_steps")]
+    # judged: every impact inside the stability limit (saturated too: the model saturates as
+    # the controller does); beyond it the loop grows after the first contact: reported beside
+    beyond = [r for r in predicted if r.h1 > r.extra.get("h1_limit", math.inf)]
+    every = [r for r in predicted if r not in beyond]
+    saturated = [r for r in every if r.extra.get("saturated_steps")]
 
     def error(run: ImpactRun) -> float:
         return run.predicted_linear["peak_penetration"] / run.metrics.peak_penetration - 1.0
@@ -297,12 +299,12 @@ def linear_model_claims(
     if every:
         errors = np.array([error(r) for r in every])
         worst = int(np.argmax(np.abs(errors)))
-        beside = (
-            f"; of them {len(saturated)} impact(s) whose torque saturated: worst "
-            f"{max((error(r) for r in saturated), key=abs) * 100:+.3f} %"
-            if saturated
-            else ""
-        )
+        beside = [
+            f"{len(saturated)} saturated: worst {max(map(error, saturated), key=abs):+.3%}"
+        ] if saturated else []
+        beside += [
+            f"beyond the stability limit {r.name}: {error(r):+.3%}" for r in beyond
+        ]
         out.append(
             claim(
                 "The sampled linear model (linearised at every 1 ms period along its path, the "
@@ -311,7 +313,7 @@ def linear_model_claims(
                 bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
                 f"prediction/simulation − 1 over {len(every)} impacts: median "
                 f"{np.median(errors) * 100:+.3f} %, worst {errors[worst] * 100:+.3f} % at "
-                f"{every[worst].name}" + beside,
+                f"{every[worst].name}" + "".join(f"; {b}" for b in beside),
                 median_error=float(np.median(errors)),
                 worst_error=float(errors[worst]),
                 worst_at=every[worst].name,
