@@ -287,8 +287,7 @@ def linear_model_claims(
     predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
-    # judged: every impact inside the stability limit (saturated too: the model saturates as
-    # the controller does); beyond it the loop grows after the first contact: reported beside
+    # judged inside the stability limit (beyond, the loop grows after the first contact)
     beyond = [r for r in predicted if r.h1 > r.extra.get("h1_limit", math.inf)]
     every = [r for r in predicted if r not in beyond]
     saturated = [r for r in every if r.extra.get("saturated_steps")]
@@ -299,9 +298,8 @@ def linear_model_claims(
     if every:
         errors = np.array([error(r) for r in every])
         worst = int(np.argmax(np.abs(errors)))
-        beside = [
-            f"{len(saturated)} saturated: worst {max(map(error, saturated), key=abs):+.3%}"
-        ] if saturated else []
+        top = max(map(error, saturated), key=abs, default=0.0)
+        beside = [f"{len(saturated)} saturated: worst {top:+.3%}"] if saturated else []
         beside += [
             f"beyond the stability limit {r.name}: {error(r):+.3%}" for r in beyond
         ]
