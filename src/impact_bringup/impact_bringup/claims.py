@@ -287,9 +287,10 @@ def linear_model_claims(
     predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
-    # the model has no torque limits: impacts whose torque saturated are outside it
-    every = [r for r in predicted if not r.extra.get("saturated_steps")]
-    saturated = [r for r in predicted if r.extra.get("saturated_steps")]
+    # judged inside the stability limit (beyond, the loop grows after the first contact)
+    beyond = [r for r in predicted if r.h1 > r.extra.get("h1_limit", math.inf)]
+    every = [r for r in predicted if r not in beyond]
+    saturated = [r for r in every if r.extra.get("saturated_steps")]
 
     def error(run: ImpactRun) -> float:
         return run.predicted_linear["peak_penetration"] / run.metrics.peak_penetration - 1.0
@@ -297,21 +298,20 @@ def linear_model_claims(
     if every:
         errors = np.array([error(r) for r in every])
         worst = int(np.argmax(np.abs(errors)))
-        outside = (
-            f"; outside the model, {len(saturated)} impact(s) whose torque saturated: worst "
-            f"{max((error(r) for r in saturated), key=abs) * 100:+.3f} %"
-            if saturated
-            else ""
-        )
+        top = max(map(error, saturated), key=abs, default=0.0)
+        beside = [f"{len(saturated)} saturated: worst {top:+.3%}"] if saturated else []
+        beside += [
+            f"beyond the stability limit {r.name}: {error(r):+.3%}" for r in beyond
+        ]
         out.append(
             claim(
-                "The sampled linear model (joint space at the contact configuration, the "
-                "torque held over each 1 ms period) predicts the simulated peak penetration "
-                f"within {LINEAR_TOLERANCE * 100:g} % (this suite)",
+                "The sampled linear model (linearised at every 1 ms period along its path, the "
+                "torque held over each period and saturated as by the controller) predicts the "
+                f"simulated peak penetration within {LINEAR_TOLERANCE * 100:g} % (this suite)",
                 bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
                 f"prediction/simulation − 1 over {len(every)} impacts: median "
                 f"{np.median(errors) * 100:+.3f} %, worst {errors[worst] * 100:+.3f} % at "
-                f"{every[worst].name}" + outside,
+                f"{every[worst].name}" + "".join(f"; {b}" for b in beside),
                 median_error=float(np.median(errors)),
                 worst_error=float(errors[worst]),
                 worst_at=every[worst].name,
