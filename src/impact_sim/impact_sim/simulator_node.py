@@ -271,13 +271,15 @@ class SimulatorNode(ViewerTopics, Node):
         contact.stalls = lockstep.stalls
         contact.paused = self._mode == "lockstep" and lockstep.paused(s.steps)
         self._msg_clock.clock = stamp
-        # The joint state goes last: a controller answering it has already been sent the wrench
-        # of the same instant, so its contact gate sees this step's force, not the previous one
-        # (this ordering is what makes lockstep runs repeat exactly).
-        self._pub_clock.publish(self._msg_clock)
+        # The wrench goes first and the joint state right after it: a controller answering the
+        # state has already been sent the wrench of the same instant, so its contact gate sees
+        # this step's force, not the previous one (this ordering is what makes lockstep runs
+        # repeat exactly). The contact report and the clock follow the state: in lockstep the
+        # controller computes its answer while they are sent, not after.
         self._pub_wrench.publish(wrench)
-        self._pub_contact.publish(contact)
         self._pub_joints.publish(joints)
+        self._pub_contact.publish(contact)
+        self._pub_clock.publish(self._msg_clock)
         self.steps_published += 1
 
     # --- stepping ------------------------------------------------------------------------
