@@ -34,6 +34,7 @@ from pathlib import Path
 
 from bench_common import row, table
 from system_children import bare_main, echo_main, observer_main
+from system_lean import lean_ctrl_main, lean_sim_main
 from system_measure import (
     idle_lockstep_pair,
     in_process_lockstep,
@@ -45,6 +46,12 @@ from system_measure import (
 from system_procs import isolate, remap, self_process
 
 
+def _cpu_per_step(loop: dict) -> str:
+    """'simulator / controller' CPU per step [us] of a :func:`node_loop` result."""
+    per_step = 1e4 / max(loop["steps_per_s"], 1e-9)  # % core -> us per step
+    return f"{loop['cpu_sim_pct'] * per_step:.0f} / {loop['cpu_ctrl_pct'] * per_step:.0f}"
+
+
 def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list[dict]:
     """The lockstep rows: across processes (unobserved, observed) and in one process.
 
@@ -54,6 +61,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
         in_process_time: wall time of each in-process loop [s].
     """
     unobserved = node_loop("lockstep", loop_time)
+    lean = node_loop("lockstep", loop_time, lean=True)
     observed = node_loop("lockstep", loop_time, observed=True)
     hot = in_process_lockstep(in_process_time, hot_loop=True)
     single = in_process_lockstep(in_process_time, hot_loop=False)
@@ -82,17 +90,26 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
             "lockstep across processes: simulated steps per wall second",
             unobserved["steps_per_s"],
             "1/s",
-            "wait-set echo round trips per second (1 / mean)",
-            echo["rate"],
+            "lean pair (same 4 messages one way, 2 back, same physics; system_lean)",
+            lean["steps_per_s"],
             ">= 2000",
             unobserved["steps_per_s"] >= 2000,
         ),
         row(
-            "lockstep across processes: CPU of simulator / controller",
-            f"{unobserved['cpu_sim_pct']:.0f} / {unobserved['cpu_ctrl_pct']:.0f}",
-            "% core",
-            "wait-set echo CPU per round trip x steps/s [% core]",
-            echo["cpu_us"] * unobserved["steps_per_s"] * 1e-4,
+            "lockstep across processes: wait-set echo (one message each way)",
+            echo["rate"],
+            "1/s",
+            "",
+            None,
+            "informative (the round trip alone)",
+            True,
+        ),
+        row(
+            "lockstep across processes: CPU per step, simulator / controller",
+            _cpu_per_step(unobserved),
+            "us",
+            "lean pair, same figures [us]",
+            _cpu_per_step(lean),
             "informative",
             True,
         ),
@@ -158,6 +175,7 @@ def run_lockstep(quick: bool = False) -> list[dict]:
 def _realtime_rows(echo: dict, loop_time: float) -> list[dict]:
     """Realtime mode, unobserved (the headline) and with an observer process."""
     rows = []
+    lean = node_loop("realtime", loop_time, lean=True)
     for observed in (False, True):
         r = node_loop("realtime", loop_time, observed=observed)
         label = "observer process on the 5 loop topics" if observed else "unobserved"
@@ -185,8 +203,8 @@ def _realtime_rows(echo: dict, loop_time: float) -> list[dict]:
                 f"({10 * r['cpu_sim_pct'] / max(r['steps_per_s'], 1e-9) * 1e3:.0f} us per step)",
                 r["cpu_sim_pct"],
                 "% core",
-                "wait-set echo CPU per round trip x 1000/s",
-                echo["cpu_us"] * 0.1,
+                "lean simulator at 1 kHz (same 4 messages and physics; system_lean)",
+                lean["cpu_sim_pct"],
                 "<= 40 %",
                 r["cpu_sim_pct"] <= 40.0,
             ),
@@ -196,8 +214,8 @@ def _realtime_rows(echo: dict, loop_time: float) -> list[dict]:
                 "command)",
                 r["cpu_ctrl_pct"],
                 "% core",
-                "wait-set echo CPU per round trip x 1000/s",
-                echo["cpu_us"] * 0.1,
+                "lean controller answering it (2 messages back; system_lean)",
+                lean["cpu_ctrl_pct"],
                 "<= 30 %",
                 r["cpu_ctrl_pct"] <= 30.0,
             ),
@@ -347,6 +365,8 @@ def main() -> int:
     parser.add_argument("--echo", choices=("waitset", "single", "events"), help="run the echo node")
     parser.add_argument("--bare", action="store_true", help="run the bare node")
     parser.add_argument("--observe", action="store_true", help="run the observer node")
+    parser.add_argument("--lean-sim", choices=("lockstep", "realtime"), help="the lean simulator")
+    parser.add_argument("--lean-ctrl", action="store_true", help="run the lean controller")
     parser.add_argument("--lockstep", action="store_true", help="only the lockstep rows")
     parser.add_argument("--json", type=Path, default=Path("bench-results/system.json"))
     args, _ros_args = parser.parse_known_args()  # the echo takes --ros-args remappings
@@ -356,6 +376,10 @@ def main() -> int:
         return bare_main()
     if args.observe:
         return observer_main()
+    if args.lean_sim:
+        return lean_sim_main(args.lean_sim)
+    if args.lean_ctrl:
+        return lean_ctrl_main()
     rows = run_lockstep(args.quick) if args.lockstep else run(args.quick)
     print(table(rows))
     args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 from system_children import N_JOINTS
@@ -143,14 +144,30 @@ def round_trips(responders: dict[str, tuple[str, object]], count: int) -> dict[s
     return results
 
 
-def node_loop(mode: str, duration: float, observed: bool = False) -> dict:
+class _ChildProcess:
+    """A child of this benchmark (``bench_system.py <args>``) with NodeProcess's start/stop."""
+
+    def __init__(self, *args: str) -> None:
+        self.args = args
+        self.process: subprocess.Popen | None = None
+
+    def start(self) -> None:
+        self.process = self_process(*self.args)
+
+    def stop(self) -> None:
+        if self.process is not None:
+            stop(self.process)
+
+
+def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = False) -> dict:
     """Simulator and controller processes; rates from the nodes' own counters, CPU per node.
 
     Nobody in this process listens during the run: the counters (ContactState: stamp, late and
     timeout steps; ImpactControllerState: commands sent) are read at the start and at the end
     through a subscription made for the reading and destroyed after it. With ``observed``, an
     observer process (:func:`system_children.observer_main`) is subscribed to the five loop
-    topics throughout.
+    topics throughout. With ``lean``, the lean pair (:mod:`system_lean`: the same messages and
+    physics, nothing else) instead of the suite's nodes: the floor of the same figures.
 
     Returns:
         steps_per_s, commands_per_s [1/s]; timeout_pct (zero-torque steps: no fresh command,
@@ -195,11 +212,17 @@ def node_loop(mode: str, duration: float, observed: bool = False) -> dict:
             "sent": ctrl.commands_sent,
         }
 
-    controller = NodeProcess("impact_control", "impact_controller", ["-p", "activation:=always"])
-    # lockstep runs on demand: here it runs on from the start (the loop is what is measured)
-    sim = NodeProcess(
-        "impact_sim", "simulator", ["-p", f"mode:={mode}", "-p", "start_run_duration:=1e4"]
-    )
+    if lean:
+        controller: Any = _ChildProcess("--lean-ctrl")
+        sim: Any = _ChildProcess("--lean-sim", mode)
+    else:
+        controller = NodeProcess(
+            "impact_control", "impact_controller", ["-p", "activation:=always"]
+        )
+        # lockstep runs on demand: here it runs on from the start (the loop is what is measured)
+        sim = NodeProcess(
+            "impact_sim", "simulator", ["-p", f"mode:={mode}", "-p", "start_run_duration:=1e4"]
+        )
     observer = self_process("--observe") if observed else None
     procs: dict = {}
     try:
