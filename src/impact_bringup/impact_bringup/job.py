@@ -22,7 +22,6 @@ from typing import Any
 
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from impact_bringup.claims import evaluate_claims
@@ -39,6 +38,7 @@ from impact_bringup.recording import McapRecorder
 from impact_bringup.scene_recording import SCENE_TOPICS
 from impact_bringup.suite import SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
+from impact_common.hot_loop import HotLoop
 from impact_dynamics.model.robots import load_robot
 from impact_dynamics.planning.plan_request import PlanningError
 from impact_dynamics.planning.planner_choice import impact_planner
@@ -260,7 +260,9 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
         with suite:
             client = SuiteClient()
             client.health_check = partial(check_alive, suite)
-            executor = SingleThreadedExecutor()
+            # the recorder takes ~33 000 messages a run: served from a kept wait set, not
+            # rebuilt per message as rclpy's SingleThreadedExecutor does (a core of its own)
+            executor = HotLoop()
             executor.add_node(client)
             with Spinner(executor):
                 if graph_only_check:
