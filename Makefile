@@ -1,11 +1,14 @@
 # The suite's commands. Each sets up what is missing first (.venv, colcon build).
-.PHONY: run docs test bench lint setup clean
+.PHONY: run docs study test bench lint setup clean
 
 run:    ## the main job: plan, impact, record, reproduce the paper's figures (into results/)
 	@scripts/in-env python -m impact_bringup.main $(ARGS)
 
 docs:   ## the main job, then refresh the committed docs/ (results.md, figures, the GIF)
 	@scripts/in-env python -m impact_bringup.main --docs docs $(ARGS)
+
+study:  ## impact maps: plan and simulate at every point of a surface (python -m impact_bringup.study --help)
+	@scripts/in-env python -m impact_bringup.study $(ARGS)
 
 test:   ## the whole test suite
 	@scripts/in-env python -m pytest $(PYTEST_ARGS)

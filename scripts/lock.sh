@@ -20,6 +20,7 @@ TOP=(
   colcon-parallel-executor colcon-package-information colcon-output
   pin numpy scipy matplotlib pillow mcap mcap-ros2-support
   pytest ruff hypothesis pyinstrument py-spy
+  'dask[distributed]'
 )
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT

@@ -27,6 +27,7 @@ setup(
     entry_points={
         "console_scripts": [
             "impact_experiments = impact_bringup.main:main",
+            "impact_study = impact_bringup.study:main",
         ],
         # the impact_rig fixture for users' own tests (impact_bringup.testing)
         "pytest11": ["impact_suite = impact_bringup.testing"],
