@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict
 from pathlib import Path
 
@@ -109,11 +109,13 @@ def run_study(
     workers: int | None = None,
     engine: StudyEngine | None = None,
     quiet: bool = False,
+    on_row: Callable[[int, int], None] | None = None,
 ) -> tuple[ResultStore, StudyRun]:
     """Run the missing cases of a study into ``out`` and sort its table.
 
     Starts a local cluster (or joins ``address``) only when a case is missing; ``engine``: an
-    engine already running (its caller closes it).
+    engine already running (its caller closes it); ``on_row(done, total)`` after each row (and
+    the progress bar unless ``quiet``).
     """
     store = ResultStore(out, spec.columns(), {**asdict(spec), "key": spec.key(),
                                               "points": len(points)})  # fmt: skip
@@ -121,11 +123,18 @@ def run_study(
     result = StudyRun(failed={})
     if todo:
         bar = None if quiet else ProgressBar(len(points), len(points) - todo)
+
+        def each_row(done: int, total: int) -> None:
+            if bar is not None:
+                bar(done, total)
+            if on_row is not None:
+                on_row(done, total)
+
         if engine is not None:
-            result = engine.run(spec, points, store, bar)
+            result = engine.run(spec, points, store, each_row)
         else:
             with StudyEngine(address or None, workers) as own:
-                result = own.run(spec, points, store, bar)
+                result = own.run(spec, points, store, each_row)
     store.finish([p.case_id for p in points])
     return store, result
 

@@ -112,9 +112,10 @@ class StudySpec:
 
 
 class CaseRunner:
-    """The arm, planner, stepper, law and gate of a study, built once per process.
+    """The arm, planner, law and gate of a study, built once per process (a stepper per impact).
 
-    Not thread-safe (the stepper and the law own Pinocchio scratch data); one per process.
+    Not thread-safe (the steppers and the law share the arm's Pinocchio scratch data); one per
+    process.
     """
 
     def __init__(self, spec: StudySpec) -> None:
@@ -136,8 +137,6 @@ class CaseRunner:
             wall_stiffness=spec.wall_stiffness,
             control_period=spec.control_period,
         )
-        zero_wall = Wall((0.0,) * arm.m, (0.0,) * (arm.m - 1) + (1.0,), spec.wall_stiffness)
-        self.stepper = Stepper(arm, zero_wall, period=spec.control_period, substep=spec.substep)
         # the controller the job runs: its gains, the URDF's torque limits, always active
         self.law = ImpactControlLaw(
             arm, kd=kd, h1=spec.h1, h2=spec.h2, torque_limit=arm.effort_limits.tolist()
@@ -161,7 +160,7 @@ class CaseRunner:
             reason = point.problem or f"the point needs {m} coordinates, got {len(point.point)}"
             return {**row, "status": "skipped", "reason": reason}
         p, n = np.asarray(point.point), np.asarray(point.normal)
-        self.stepper.wall = Wall(tuple(p), tuple(n), spec.wall_stiffness)
+        wall = Wall(tuple(p), tuple(n), spec.wall_stiffness)
         predictor = ImpactPredictor(self.arm, n, self.config)
         results: dict[str, dict[str, Any]] = {}
         for criterion in spec.criteria:
@@ -186,9 +185,9 @@ class CaseRunner:
                 "predicted_1d": plan.prediction.peak_penetration,
                 "predicted_linear": linear,
                 "stability_margin": margin,
-                **self._simulate(plan.q),
+                **self._simulate(plan.q, wall),
             }
-        results["nominal"] = self._nominal(p, predictor)
+        results["nominal"] = self._nominal(p, predictor, wall)
         for label, values in results.items():
             row.update({f"{label}_{k}": v for k, v in values.items()})
         nominal_peak = results["nominal"].get("simulated_peak", math.nan)
@@ -203,7 +202,7 @@ class CaseRunner:
             status = "partial" if reasons else "ok"
         return {**row, "status": status, "reason": "; ".join(reasons)}
 
-    def _nominal(self, p: np.ndarray, predictor: ImpactPredictor) -> dict[str, Any]:
+    def _nominal(self, p: np.ndarray, predictor: ImpactPredictor, wall: Wall) -> dict[str, Any]:
         """The nominal configuration's indices, predictions and simulated impact."""
         try:
             q = onto_contact_point(self.arm, self.posture, p)
@@ -220,15 +219,19 @@ class CaseRunner:
             "predicted_1d": predicted.get("peak_penetration", math.nan),
             "predicted_linear": linear.get("peak_penetration", math.nan),
             "stability_margin": margin,
-            **self._simulate(q),
+            **self._simulate(q, wall),
         }
 
-    def _simulate(self, q: np.ndarray) -> dict[str, Any]:
-        """The lockstep impact from q with the net-only approach (the job's reset)."""
+    def _simulate(self, q: np.ndarray, wall: Wall) -> dict[str, Any]:
+        """The lockstep impact from q on ``wall`` with the net-only approach (the job's reset)."""
         values: dict[str, Any] = {"q": " ".join(repr(float(v)) for v in q)}
+        spec = self.spec
+        # a stepper of its own: every impact on a clock from 0, whatever ran before it in this
+        # process (the float times, hence the row, do not depend on the order of the cases)
+        stepper = Stepper(self.arm, wall, period=spec.control_period, substep=spec.substep)
         try:
             impact = lockstep_impact(
-                self.stepper,
+                stepper,
                 self.law,
                 self.gate,
                 q,

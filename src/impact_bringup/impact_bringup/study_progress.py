@@ -18,7 +18,7 @@ def _clock(seconds: float) -> str:
     """``1h02m03s`` / ``2m03s`` / ``3s``."""
     if seconds != seconds or seconds == float("inf"):
         return "?"
-    s = int(round(seconds))
+    s = round(seconds)
     h, m = s // 3600, s % 3600 // 60
     return f"{h}h{m:02d}m{s % 60:02d}s" if h else f"{m}m{s % 60:02d}s" if m else f"{s}s"
 

@@ -122,8 +122,9 @@ def summary(rows: Sequence[dict[str, str]], criteria: Sequence[str]) -> dict[str
         sim = [_float(r, f"plan_{c}_simulated_peak") for r in rows]
         out[f"gain_{c}"] = _stats([_float(r, f"gain_{c}") for r in rows])
         out[f"plan_{c}_simulated_peak_m"] = _stats(sim)
+        linear = [_float(r, f"plan_{c}_predicted_linear") for r in rows]
         out[f"plan_{c}_linear_error"] = _stats(
-            [_float(r, f"plan_{c}_predicted_linear") / s - 1.0 for r, s in zip(rows, sim, strict=True)]
+            [p / s - 1.0 for p, s in zip(linear, sim, strict=True)]
         )
         out[f"plan_{c}_saturated_cases"] = sum(
             _float(r, f"plan_{c}_saturated_steps") > 0 for r in rows

@@ -83,7 +83,7 @@ def _in_plane_axes(n: np.ndarray, axis: Sequence[float] | None) -> tuple[np.ndar
     if n.size == 2:
         e1 = np.array([-n[1], n[0]])
         return e1, n.copy()
-    candidates = [np.asarray(axis, dtype=float)] if axis is not None else [np.eye(3)[0], np.eye(3)[1]]
+    candidates = [np.eye(3)[0], np.eye(3)[1]] if axis is None else [np.asarray(axis, float)]
     for a in candidates:
         e1 = a - float(a @ n) * n
         if np.linalg.norm(e1) > 1e-6:
