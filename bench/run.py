@@ -25,7 +25,7 @@ sys.path.insert(0, str(HERE))  # the bench files import bench_common
 
 from bench_common import table  # noqa: E402
 
-AREAS = ("control", "sim", "planner", "system", "arms")
+AREAS = ("control", "sim", "planner", "system", "arms", "study")
 
 
 def _load(area: str):

@@ -155,11 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     rows = store.rows()
-    info = {
-        **summary(rows, spec.criteria),
-        "computed_this_run": result.computed,
-        "seconds_this_run": round(result.seconds, 2),
-    }
+    info = summary(rows, spec.criteria)
     name = f"study_{args.robot}"
     written = write_maps(rows, spec.criteria, out, name) + write_summary(info, out)
     if args.docs:
