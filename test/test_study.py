@@ -202,3 +202,17 @@ def test_the_command_refuses_bad_surfaces_with_a_message(
     assert code == 2
     assert "missing nx, ny" in capsys.readouterr().err
     assert study_main(["--robot", "panda", "--normal", "0", "0", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_ros2_run_finds_the_study_command() -> None:
+    """``ros2 run impact_bringup impact_study`` resolves to the installed executable."""
+    import subprocess
+
+    from impact_common.processes import executable_path
+
+    done = subprocess.run(
+        [str(executable_path("impact_bringup", "impact_study")), "--help"],
+        capture_output=True, text=True, timeout=60, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "--address" in done.stdout and "--points" in done.stdout
