@@ -160,6 +160,54 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_nothing(
     assert killed[0] not in engine.worker_pids()
 
 
+def test_a_cluster_started_by_hand_gives_the_same_rows(finished: Path, tmp_path: Path) -> None:
+    """``dask scheduler`` and two ``dask worker`` processes started as a user would, the study
+    sent there by address: the rows of the local cluster's run."""
+    import json
+    import subprocess
+    import sys
+    import time
+
+    info = tmp_path / "scheduler.json"
+    common = ["--no-dashboard"]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+             "--scheduler-file", str(info), *common],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )
+    ]  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60.0
+        while not info.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        address = json.loads(info.read_text())["address"]
+        for _ in range(2):
+            procs.append(
+                subprocess.Popen(
+                    [sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
+                     "--nthreads", "1", *common],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                )
+            )  # fmt: skip
+        with StudyEngine(address) as cluster:
+            cluster.client.wait_for_workers(2, timeout=60)
+            out = tmp_path / "out"
+            store, result = run_study(PAPER, PAPER_GRID, out, engine=cluster, quiet=True)
+        assert result.computed == len(PAPER_GRID) and not result.failed
+        local = ResultStore(finished, PAPER.columns(), {"key": PAPER.key()})
+        assert store.path.read_bytes() == local.path.read_bytes()
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+        for proc in procs:
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
 # --- bad input -------------------------------------------------------------------------------
 def test_an_unreachable_point_and_a_bad_normal_are_skipped_with_the_reason(tmp_path: Path) -> None:
     far = StudyPoint(0, 0, 0, 0.0, 0.0, (9.0, 0.0), (-1.0, 0.0))
