@@ -1,5 +1,6 @@
 """The study (issue 26): the in-process case against independent references, the resumable
-store, a worker really killed mid-study, a rerun that does no work, and bad input.
+store, a worker really killed mid-study, a rerun that does no work, a cluster started by hand,
+and bad input.
 
 The engine tests share one local Dask cluster of two worker processes (module fixture); their
 studies are 3 × 3 grids on the paper's arm (a case is a few tenths of a second).
