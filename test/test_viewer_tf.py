@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from visualization_msgs.msg import Marker, MarkerArray
 
-from impact_common.testing import Spinner, wait_for
+from impact_common.testing import Spinner, domain_env, wait_for
 from impact_common.tf_consumer import TfTree
 from impact_dynamics.model.robots import ROBOTS
 from impact_interfaces.msg import ContactState
@@ -82,8 +82,26 @@ class TfListener(Node):
             self.contact[_ns(msg.header.stamp)] = msg
 
 
+@pytest.fixture
+def own_domain_context(robot):
+    """A private rclpy Context on a DDS domain of this case's own: a latched /tf_static of an
+    earlier test's simulator (its participant not yet gone on a loaded machine) cannot reach
+    this case's listener."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    offset = 20 + sorted(ROBOTS).index(robot)
+    rclpy.init(context=context, domain_id=int(domain_env(offset)["ROS_DOMAIN_ID"]))
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 @pytest.mark.parametrize("robot", sorted(ROBOTS))
-def test_live_tf_composes_to_the_contact_tip(robot, ros_context):
+def test_live_tf_composes_to_the_contact_tip(robot, own_domain_context):
+    ros_context = own_domain_context
     sim = SimulatorNode(
         context=ros_context,
         parameter_overrides=[
@@ -118,13 +136,9 @@ def test_live_tf_composes_to_the_contact_tip(robot, ros_context):
     # only from the viewer timer: at most tf_rate per wall second, whatever the step rate
     assert published <= TF_RATE * (elapsed + 0.5) + 2
 
-    fixed = {pair for pair, kind in joints.items() if kind == "fixed"}
-    # this simulator's latched message, once; on a loaded machine the previous case's
-    # (another robot's, its participant not yet gone) can reach the new listener as well
-    mine = [m for m in static if {(t.header.frame_id, t.child_frame_id) for t in m.transforms}
-            == fixed]  # fmt: skip
-    (latched,) = mine
-    assert len(static) - len(mine) <= 1, [[t.child_frame_id for t in m.transforms] for m in static]
+    (latched,) = static  # once (a DDS domain of this case's own: no other test's simulator)
+    static_pairs = {(t.header.frame_id, t.child_frame_id) for t in latched.transforms}
+    assert static_pairs == {pair for pair, kind in joints.items() if kind == "fixed"}
     checked, tips = 0, set()
     for message in tf:
         pairs = [(t.header.frame_id, t.child_frame_id) for t in message.transforms]

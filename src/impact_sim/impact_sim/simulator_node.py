@@ -50,7 +50,6 @@ reset may move the wall to any 3-D plane.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from array import array
@@ -77,17 +76,14 @@ from .contact import Wall, check_substep
 from .lockstep import LockstepRun, steps_for
 from .realtime_schedule import RealtimeSchedule
 from .reset import moved_wall, validate_reset
+from .simulator_lockstep import LockstepMode, write_stamp
 from .simulator_params import OUTPUT_QOS, command_qos, declare_simulator_parameters, stepper_of
+from .simulator_realtime import RealtimeMode
 from .stepper import DivergenceError, Stepper
 from .viewer_topics import ViewerTopics
 
 
-def _stamp(total_ns: int, msg: Time) -> Time:
-    msg.sec, msg.nanosec = divmod(total_ns, 1_000_000_000)
-    return msg
-
-
-class SimulatorNode(ViewerTopics, Node):
+class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
     """The `impact_sim` node (see the module docstring for its interface).
 
     Args:
@@ -223,7 +219,7 @@ class SimulatorNode(ViewerTopics, Node):
     def _publish(self) -> None:
         """Publish the current state on every output topic, stamped with the sim time."""
         s = self._stepper
-        stamp = _stamp(self.stamp_ns, Time())
+        stamp = write_stamp(self.stamp_ns, Time())
         r = s.reading()
         joints = self._msg_joints
         joints.header.stamp = stamp
@@ -291,75 +287,6 @@ class SimulatorNode(ViewerTopics, Node):
             self.get_logger().error(str(exc))
         self._publish()
 
-    def _held_command(self) -> np.ndarray:
-        """Realtime: the latest command while younger than command_timeout, else zero."""
-        if (
-            self._command_stamp_ns < 0
-            or self.stamp_ns - self._command_stamp_ns > self._command_timeout_ns
-        ):
-            self.timeout_steps += 1
-            return self._zero
-        return self._command
-
-    def _raise_priority(self) -> None:
-        """Once, in the thread that runs the timer: SCHED_FIFO at ``realtime_priority``.
-
-        A woken SCHED_FIFO thread preempts every normally scheduled one at once; on a loaded
-        machine that is what keeps the timer callback from waiting a whole period for a core.
-        """
-        priority, self._priority = self._priority, 0
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        except (OSError, AttributeError) as exc:  # no permission, or not Linux
-            self.get_logger().warning(
-                f"realtime_priority {priority}: SCHED_FIFO refused ({exc}); normal scheduling"
-            )
-            return
-        self.get_logger().info(f"timer thread runs SCHED_FIFO at priority {priority}")
-
-    def _on_realtime_timer(self) -> None:
-        if self._priority:
-            self._raise_priority()
-        now = time.monotonic()
-        skipped, late = self._schedule.tick(now)
-        self.late_steps += skipped  # the schedule slipped: those steps are lost, not run
-        for is_late in late:
-            self.late_steps += int(is_late)
-            self._advance(self._held_command())
-        rate = self._schedule.achieved_rate(now, self._rate_report_period)
-        if rate is not None:
-            self.achieved_rate = rate
-            self.get_logger().info(
-                f"achieved {self.achieved_rate:.1f} steps/s (target "
-                f"{1.0 / self._wall_period:.1f}), late steps {self.late_steps}, "
-                f"timeout steps {self.timeout_steps}, dropped commands {self.dropped_commands}"
-            )
-
-    def _on_lockstep_timer(self) -> None:
-        waited = self._lockstep.stalled(time.monotonic())
-        if waited is not None:
-            # ask again: a command lost on the way (best effort) is answered anew; a second
-            # answer to the same state changes nothing (the first one counts)
-            self._pub_joints.publish(self._msg_joints)
-            self.get_logger().warning(
-                f"lockstep stalled at t = {self.stamp_ns * 1e-9:.6f} s: no command stamped with "
-                f"this state for {waited:.2f} s (stall {self._lockstep.stalls}); the state was "
-                "sent again and the simulator waits, nothing is stepped without the command "
-                "(is the controller running, and does its QoS match command_reliability?)"
-            )
-
-    def _lockstep_step(self) -> None:
-        """Take the step the kept command answers, if there is one and the run goes on."""
-        run = self._lockstep
-        tau = run.take(self._stepper.steps)
-        if tau is None:
-            return
-        waited = run.waiting(time.monotonic())
-        self._advance(tau)
-        run.new_state(self._stepper.steps, time.monotonic())
-        if waited > run.stall_timeout:
-            self.get_logger().warning(f"lockstep resumed after waiting {waited:.2f} s")
-
     # --- commands ------------------------------------------------------------------------
     def _drop(self, reason: str) -> None:
         self.dropped_commands += 1
@@ -390,40 +317,6 @@ class SimulatorNode(ViewerTopics, Node):
         if stamp_ns >= self._command_stamp_ns:
             self._command = tau
             self._command_stamp_ns = stamp_ns
-
-    # --- runs ----------------------------------------------------------------------------
-    def _on_run(
-        self, request: RunSimulation.Request, response: RunSimulation.Response
-    ) -> RunSimulation.Response:
-        steps = self._stepper.steps
-        _stamp(self.stamp_ns, response.header.stamp)
-        response.header.frame_id = "world"
-        try:
-            if self._mode != "lockstep":
-                raise ValueError("the simulator runs in realtime mode (the wall clock runs it)")
-            pause = steps_for(
-                self._period_ns,
-                steps,
-                steps=request.steps,
-                duration=request.duration,
-                until=request.until,
-            )
-        except ValueError as exc:
-            response.success = False
-            response.message = f"run refused, nothing changed: {exc}"
-            self.get_logger().warning(response.message)
-            return response
-        self._lockstep.run_until(pause, steps, time.monotonic())
-        _stamp(pause * self._period_ns, response.pause_at)
-        response.success = True
-        now, end = self.stamp_ns * 1e-9, pause * self._period_ns * 1e-9
-        response.message = (
-            f"running from t = {now:.6f} s to {end:.6f} s"
-            if pause > steps
-            else f"paused at t = {now:.6f} s"
-        )
-        self._lockstep_step()  # the current state's command may be here already
-        return response
 
     # --- reset ---------------------------------------------------------------------------
     def _on_reset(
@@ -469,7 +362,7 @@ class SimulatorNode(ViewerTopics, Node):
         self._publish()
         self._lockstep.new_state(s.steps, time.monotonic())
         response.success = True
-        _stamp(self.stamp_ns, response.header.stamp)
+        write_stamp(self.stamp_ns, response.header.stamp)
         response.header.frame_id = "world"
         response.message = (
             f"reset at t = {self.stamp_ns * 1e-9:.6f} s: q = {q.tolist()} rad, "

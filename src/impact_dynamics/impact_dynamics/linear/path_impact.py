@@ -46,7 +46,8 @@ from ..law.damping_nd import damping_cycle
 from ..law.operational import operational_inertia, unit_direction
 from ..law.saturation import saturate_net_first
 from ..model.arm import ArmModel
-from .sampled_simulation import DEFAULT_HORIZON, DEFAULT_SUBSTEPS, LinearImpact
+from .contact_events import ContactEvents, LinearImpact
+from .sampled_simulation import DEFAULT_HORIZON, DEFAULT_SUBSTEPS
 
 
 @dataclass(frozen=True)
@@ -250,72 +251,25 @@ def _simulate(
         raise ValueError("substeps must be >= 1 and horizon > 0")
     T, h = model.period, model.period / substeps
     q = model.q0.copy()
-    t, contact, peak_found, saturated = 0.0, False, False, 0
-    contact_start = speed_in = t_peak = math.nan
-    peak = -math.inf
+    t, saturated = 0.0, 0
+    events: ContactEvents | None = None
     for _ in range(math.ceil(horizon / T)):
         tau, cut = model.held_command(q, dq)
         saturated += cut
         period = _Period(*model.period_generators(q, dq, tau), h, n)
-        observe, advance, find = period.observe, period.advance, period.find
-        if t == 0.0:
-            x0, v0 = period.x_k, float(period.c @ dq)
-            if x0 >= 0.0 and not v0 > 0.0:
-                raise ValueError("the tip is on the wall but not moving into it (x' <= 0)")
-            if x0 >= 0.0:
-                contact, contact_start, speed_in, peak, t_peak = True, 0.0, v0, x0, 0.0
+        flows = (period.observe, period.advance, period.find)
+        if events is None:
+            events = ContactEvents(model.wall_stiffness, period.x_k, float(period.c @ dq))
         steps = {inside: expm(period.generators[inside] * h) for inside in (False, True)}
         z = np.zeros(2 * n + 1)
         z[n : 2 * n] = dq
         z[2 * n] = 1.0
         for _ in range(substeps):
-            z_next = steps[contact] @ z
-            x0, v0 = observe(z)
-            x1, v1 = observe(z_next)
-            if not contact:
-                if x1 > 0.0:  # contact onset inside this substep
-                    sigma = find(z, False, 0)
-                    z_on = advance(z, False, sigma)
-                    contact, contact_start = True, t + sigma
-                    speed_in = observe(z_on)[1]
-                    peak, t_peak = 0.0, contact_start
-                    z_next = advance(z_on, True, h - sigma)
-                z, t = z_next, t + h
-                continue
-            if not peak_found and v0 > 0.0 >= v1:
-                sigma = find(z, True, 1)
-                x_peak = observe(advance(z, True, sigma))[0]
-                if x_peak > peak:
-                    peak, t_peak = x_peak, t + sigma
-                peak_found = True
-            elif x1 > peak:
-                peak, t_peak = x1, t + h
-            if x1 <= 0.0 < x0:  # separation inside this substep
-                sigma = find(z, True, 0)
-                v_out = max(-observe(advance(z, True, sigma))[1], 0.0)
-                impact = LinearImpact(
-                    peak_penetration=peak,
-                    time_of_peak=t_peak,
-                    peak_force=model.wall_stiffness * peak,
-                    contact_start=contact_start,
-                    contact_duration=t + sigma - contact_start,
-                    separated=True,
-                    separation_velocity=v_out,
-                    restitution=v_out / speed_in,
-                )
+            z, impact = events.substep(z, steps[events.contact] @ z, t, h, flows)
+            if impact is not None:
                 return PathImpact(impact, saturated)
-            z, t = z_next, t + h
+            t += h
         q, dq = q + z[:n], z[n : 2 * n].copy()
-    if not contact:
-        raise ValueError(f"the tip does not reach the wall within {horizon} s")
-    impact = LinearImpact(
-        peak_penetration=peak,
-        time_of_peak=t_peak,
-        peak_force=model.wall_stiffness * peak,
-        contact_start=contact_start,
-        contact_duration=math.inf,
-        separated=False,
-        separation_velocity=0.0,
-        restitution=0.0,
-    )
-    return PathImpact(impact, saturated)
+    if events is None:  # not reached: horizon > 0 gives at least one period
+        raise ValueError(f"horizon {horizon} s holds no control period")
+    return PathImpact(events.unseparated(horizon), saturated)

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Protocol, TypedDict
 
 import numpy as np
 from scipy.linalg import expm
 from scipy.optimize import brentq
 
+from .contact_events import ContactEvents, LinearImpact
 from .hermite import hermite_peak_batch
 
 #: Substeps per control period at which the simulation looks for contact, peak and separation.
@@ -29,39 +29,6 @@ DEFAULT_SUBSTEPS = 8
 CONTINUOUS_STEP = 1.25e-4
 #: Longest simulated time before giving up on a peak or a separation [s].
 DEFAULT_HORIZON = 0.5
-
-
-@dataclass(frozen=True)
-class LinearImpact:
-    """One impact as the linear model predicts it (times from the start of the simulation).
-
-    Attributes:
-        peak_penetration: largest x [m].
-        time_of_peak: when it is reached [s].
-        peak_force: K_e x at the peak [N] (ideal spring wall).
-        contact_start: first time x > 0 [s] (0 when the tip starts on the wall moving in).
-        contact_duration: contact start to separation [s]; ``math.inf`` when the tip has not
-            left the wall within the horizon.
-        separated: the tip left the wall within the horizon.
-        separation_velocity: outward speed −ẋ at separation [m/s] (0 when not separated).
-        restitution: separation_velocity / approach speed ẋ at contact onset.
-    """
-
-    peak_penetration: float
-    time_of_peak: float
-    peak_force: float
-    contact_start: float
-    contact_duration: float
-    separated: bool
-    separation_velocity: float
-    restitution: float
-
-    def as_dict(self) -> dict[str, float | bool | None]:
-        """JSON-friendly dict (inf → None)."""
-        out: dict[str, float | bool | None] = {}
-        for key, value in self.__dict__.items():
-            out[key] = None if isinstance(value, float) and not math.isfinite(value) else value
-        return out
 
 
 class LinearImpactModel(Protocol):
@@ -155,70 +122,23 @@ def simulate_impact(
     w = np.zeros(2 * n + 1)
     w[0] = initial_penetration
     w[1 : n + 1] = dq0
-    t = 0.0
-    x, v = observe(w)
-    contact = x >= 0.0 and v > 0.0
-    if x >= 0.0 and not v > 0.0:
-        raise ValueError("the tip is on the wall but not moving into it (x' <= 0)")
-    contact_start = 0.0 if contact else math.nan
-    speed_in = v if contact else math.nan
-    peak, t_peak = (x, 0.0) if contact else (-math.inf, math.nan)
-    peak_found = False
+    events = ContactEvents(model.wall_stiffness, *observe(w))
+    flows = (observe, advance, find)
     per_period = substeps if model.held else 0
-    count = math.ceil(horizon / h)
-    for i in range(count):
+    t = 0.0
+    for i in range(math.ceil(horizon / h)):
         if per_period and i % per_period == 0:
             w[n + 1 :] = -model.D @ w[1 : n + 1]  # the controller samples and holds
-        w_next = steps[contact] @ w
-        x0, v0 = observe(w)
-        x1, v1 = observe(w_next)
-        if not contact:
-            if x1 > 0.0:  # contact onset inside this substep
-                sigma = find(w, False, 0)
-                w_on = advance(w, False, sigma)
-                w_on[0] = 0.0
-                contact, contact_start = True, t + sigma
-                speed_in = observe(w_on)[1]
-                peak, t_peak = 0.0, contact_start
-                w_next = advance(w_on, True, h - sigma)
-                x1, v1 = observe(w_next)
-            w, t = w_next, t + h
-            continue
-        if not peak_found and v0 > 0.0 >= v1:
-            sigma = find(w, True, 1)
-            x_peak = observe(advance(w, True, sigma))[0]
-            if x_peak > peak:
-                peak, t_peak = x_peak, t + sigma
-            peak_found = True
-        elif x1 > peak:
-            peak, t_peak = x1, t + h
-        if x1 <= 0.0 < x0:  # separation inside this substep
-            sigma = find(w, True, 0)
-            v_out = -observe(advance(w, True, sigma))[1]
-            t_end = t + sigma
-            return LinearImpact(
-                peak_penetration=peak,
-                time_of_peak=t_peak,
-                peak_force=model.wall_stiffness * peak,
-                contact_start=contact_start,
-                contact_duration=t_end - contact_start,
-                separated=True,
-                separation_velocity=max(v_out, 0.0),
-                restitution=max(v_out, 0.0) / speed_in,
-            )
-        w, t = w_next, t + h
-    if not contact:
-        raise ValueError(f"the tip does not reach the wall within {horizon} s")
-    return LinearImpact(
-        peak_penetration=peak,
-        time_of_peak=t_peak,
-        peak_force=model.wall_stiffness * peak,
-        contact_start=contact_start,
-        contact_duration=math.inf,
-        separated=False,
-        separation_velocity=0.0,
-        restitution=0.0,
-    )
+        w, impact = events.substep(w, steps[events.contact] @ w, t, h, flows, _on_the_wall)
+        if impact is not None:
+            return impact
+        t += h
+    return events.unseparated(horizon)
+
+
+def _on_the_wall(w: np.ndarray) -> None:
+    """At contact onset the state's x is 0 exactly (not the root search's rounding)."""
+    w[0] = 0.0
 
 
 def peak_penetration_sampled_batch(
