@@ -18,7 +18,7 @@ u = −n is the impact direction for the wall's outward normal n.
 The search is global: a dense grid over every reachable φ interval of both branches (singular
 and joint-limit-violating samples excluded), then a refinement of the best local
 maxima of the grid to ``tolerance`` (default 1e-6 rad) by a section search run for all
-candidates at once (:meth:`SelfMotionPlanner._refine`).
+candidates at once (:func:`.section_search.section_maximise`).
 
 Speed comes from batch evaluation: the inverse kinematics (:meth:`.Planar3R.inverse_batch`),
 H and J (:class:`.planar_chain.PlanarChainDynamics`) and the indices
@@ -59,6 +59,7 @@ from .plan_request import (
     criterion_score,
 )
 from .planner_base import ContactPlanner, PlanRequest
+from .section_search import SECTION_POINTS, section_maximise
 
 if TYPE_CHECKING:
     from ..model.arm import ArmModel
@@ -69,9 +70,6 @@ DEFAULT_SAMPLES = 720
 DEFAULT_TOLERANCE = 1e-6
 #: Grid local maxima refined per call.
 DEFAULT_CANDIDATES = 4
-
-#: Samples per bracket and stage of the refinement (odd, so the centre is a sample).
-REFINE_POINTS = 33
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -276,32 +274,19 @@ class SelfMotionPlanner(ContactPlanner):
         criterion: str,
         kw: dict[str, Any],
     ) -> np.ndarray:
-        """Maximise the score on each bracket [lo, hi] to ``tolerance``, all brackets at once.
-
-        A section search with :data:`REFINE_POINTS` points per stage instead of golden
-        section's one: each stage samples every bracket uniformly in one batch evaluation and
-        keeps ± one spacing around its best sample, shrinking the bracket by
-        (REFINE_POINTS − 1)/2 per stage (golden section: 1.618 per evaluation, so ~20
-        sequential evaluations instead of 4 for 1e-6 rad). Like golden section it converges to
-        the maximum of a bracket on which the score is unimodal.
+        """Maximise the score on each bracket [lo, hi] of φ to ``tolerance``, all brackets at
+        once (:func:`.section_search.section_maximise`).
 
         Returns:
             the refined φ of each bracket [rad], within ``tolerance`` of its maximum.
         """
-        offsets = np.linspace(-1.0, 1.0, REFINE_POINTS)
-        centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        rows = np.arange(lo.size)
-        branches = np.repeat(branch, REFINE_POINTS)
-        while True:
-            x = np.clip(
-                centre[:, None] + half[:, None] * offsets[None, :], lo[:, None], hi[:, None]
-            )
+        branches = np.repeat(branch, SECTION_POINTS)
+
+        def score(x: np.ndarray) -> np.ndarray:
             _, ind, valid = self.evaluate(point, u, x.ravel(), branches, **kw)
-            score = criterion_score(ind, valid, criterion).reshape(x.shape)
-            centre = x[rows, np.argmax(score, axis=1)]
-            half = half * (2.0 / (REFINE_POINTS - 1))
-            if float(np.max(half)) <= self.tolerance:
-                return centre
+            return criterion_score(ind, valid, criterion).reshape(x.shape)
+
+        return section_maximise(score, lo, hi, self.tolerance)
 
     def _answer(
         self,
