@@ -189,6 +189,7 @@ class ChainPlanner(ContactPlanner):
         request: PlanRequest,
         optima: list[LocalOptimum],
         samples: np.ndarray,
+        starts: int,
         return_sweep: bool,
         *,
         h2: float,
@@ -198,11 +199,11 @@ class ChainPlanner(ContactPlanner):
         one's value is the linear model's peak [m]): its indices recomputed on Pinocchio's H and
         J, the linear model's impact and the sampled loop's stability limit there (h2, the
         control period [s]), and with ``return_sweep`` the sweep of ``samples`` (K×n [rad], on
-        the self-motion) and the optima."""
+        the self-motion) and the optima; ``starts``: the starts that reached the point."""
         point, u, criterion = request.point, request.u, request.criterion
         conditions = request.conditions
         plan = self._answer(
-            optima[0].q, point, u, criterion, conditions, optima, samples.shape[0]
+            optima[0].q, point, u, criterion, conditions, optima, starts
         )
         linear, stability = linear_outcome(
             *self._matrices(plan.q),

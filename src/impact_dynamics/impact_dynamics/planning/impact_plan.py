@@ -172,8 +172,10 @@ class NullSpacePlan(ImpactPlan):
         optima: those optima, best first.
         starts: starts that reached the contact point.
         tip_error: |tip(q) − p| [m] (Pinocchio's forward kinematics).
+        curves: the curves of a traced self-motion (:mod:`.traced_self_motion`; 0: searched).
     """
 
     optima: tuple[LocalOptimum, ...] = ()
     starts: int = 0
     tip_error: float = 0.0
+    curves: int = 0

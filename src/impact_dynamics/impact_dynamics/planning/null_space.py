@@ -185,6 +185,7 @@ class NullSpacePlanner(ChainPlanner):
                 self.chain, optima[0].q, point, limits, u, np.asarray(kd), conditions, **sampled
             )
             optima[0] = LocalOptimum(q_best, peak)
+        sampled = {"h2": h2, "control_period": control_period}
         return self._finished_plan(
-            request, optima, samples, return_sweep, h2=h2, control_period=control_period
+            request, optima, samples, samples.shape[0], return_sweep, **sampled
         )
