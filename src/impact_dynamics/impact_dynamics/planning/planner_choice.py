@@ -6,8 +6,10 @@ not from the arm's name:
 
 - r = 1 with a closed-form self-motion (a planar chain of three revolute joints, the paper's
   arm): traced exactly, both elbow branches, globally (:class:`.self_motion.SelfMotionPlanner`);
-- otherwise (r ≥ 2, such as the planar 4R's 2 and the Panda's 4, or an r = 1 arm without a
-  closed form): searched from many starts along the null space
+- r = 1 without one (any other chain of n = m + 1 revolute joints, such as a spatial 4R with a
+  3-D task): its curves traced by continuation, every one the starts reach, both ways
+  (:class:`.traced_self_motion.TracedSelfMotionPlanner`);
+- r ≥ 2 (the planar 4R's 2, the Panda's 4): searched from many starts along the null space
   (:class:`.null_space.NullSpacePlanner`).
 
 Both answer a :meth:`.planner_base.ContactPlanner.plan` request with an
@@ -21,10 +23,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .null_space import DEFAULT_STARTS, NullSpacePlanner
+from .null_space import NullSpacePlanner
 from .plan_request import PLANNING_MAX_CONDITION
 from .planner_base import ContactPlanner
 from .self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE, SelfMotionPlanner
+from .traced_self_motion import TracedSelfMotionPlanner
 
 if TYPE_CHECKING:
     from ..model.arm import ArmModel
@@ -42,29 +45,33 @@ def impact_planner(
     nominal: np.ndarray | None = None,
     samples: int = DEFAULT_SAMPLES,
     tolerance: float = DEFAULT_TOLERANCE,
-    starts: int = DEFAULT_STARTS,
+    starts: int | None = None,
     max_condition: float = PLANNING_MAX_CONDITION,
 ) -> ContactPlanner:
     """The impact planner of ``arm`` with damping diagonal ``kd`` [N m s/rad] (see the module).
 
     Args:
         nominal: an extra start of a searched self-motion (the arm's nominal configuration).
-        samples, tolerance: grid samples per branch and tolerance on φ [rad] of a traced one.
-        starts: random starts of a searched one.
+        samples, tolerance: grid samples per branch and tolerance on φ [rad] of a closed-form
+            self-motion (the tolerance is also the one on the curve parameter [rad] of a
+            traced one).
+        starts: starts of a traced or searched one (None: that planner's default).
         max_condition: configurations with cond(J H⁻¹ Jᵀ) above it count as singular.
 
     Raises:
         ValueError: the arm is not redundant, or bad settings.
     """
     kd = np.asarray(kd, dtype=float)
+    searched = {"nominal": nominal, "max_condition": max_condition}
+    if starts is not None:
+        searched["starts"] = starts
     if self_motion_dimension(arm) == 1:
         try:
             return SelfMotionPlanner.from_arm(
                 arm, kd, samples=samples, tolerance=tolerance, max_condition=max_condition
             )
-        except ValueError:  # no closed-form self-motion: search it
+        except ValueError:  # no closed-form self-motion: trace its curves
             if kd.shape != (arm.n,):
                 raise
-    return NullSpacePlanner.from_arm(
-        arm, kd, nominal=nominal, starts=starts, max_condition=max_condition
-    )
+        return TracedSelfMotionPlanner.from_arm(arm, kd, tolerance=tolerance, **searched)
+    return NullSpacePlanner.from_arm(arm, kd, **searched)
