@@ -25,6 +25,9 @@ import time
 from array import array
 
 STEP_NS = 1_000_000
+#: Lockstep: the state is sent again when no command came for this long [ns] (as the
+#: simulator node does after its lockstep_timeout: a state sent before the match is lost).
+RESEND_NS = 100_000_000
 
 
 def _kept_wait_set(node: object, handles: list) -> tuple:
@@ -118,9 +121,10 @@ def lean_sim_main(mode: str) -> int:
                     ws.clear_entities()
                     ws.add_subscription(handle)
                     ws.add_guard_condition(sigint.handle)
-                    ws.wait(-1)
+                    ws.wait(RESEND_NS)
                     taken = handle.take_message(JointState, False)
-                    if taken is None:
+                    if taken is None:  # sent before the controller matched: sent again
+                        publish()
                         continue
                     tau = np.asarray(taken[0].effort, dtype=float)
                 stepper.step(tau)

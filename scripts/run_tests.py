@@ -21,6 +21,8 @@ import time
 
 COUNT = re.compile(r"(\d+) (passed|failed|skipped|errors?|xfailed|xpassed)\b")
 NO_TESTS_COLLECTED = 5
+#: Each phase's report: quiet, and its ten slowest tests (where the suite's time goes).
+REPORT = ["-q", "--durations=10"]
 
 
 def _workers() -> int:
@@ -55,8 +57,8 @@ def main(argv: list[str]) -> int:
     workers = _workers()
     parallel = ["-n", str(workers), "--dist", "loadgroup"] if workers > 1 else []
     phases = [
-        (f"parallel phase ({workers} workers)", [*parallel, "-q", "-m", "not serial"]),
-        ("serial phase", ["-q", "-m", "serial"]),
+        (f"parallel phase ({workers} workers)", [*parallel, *REPORT, "-m", "not serial"]),
+        ("serial phase", [*REPORT, "-m", "serial"]),
     ]
     status, total = 0, {}
     for title, args in phases:
