@@ -17,15 +17,10 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from impact_common.testing import domain_env
-
-# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
-# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
-pytestmark = pytest.mark.serial
 
 CONTROLLER = "lib/impact_control/impact_controller"
 SUITE_EXECUTABLES = (

@@ -14,12 +14,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
-# wall-clock timing (realtime rates, timeouts, a loaded machine of its own): never beside
-# another test (scripts/run_tests.py runs the serial ones after the parallel phase)
-pytestmark = pytest.mark.serial
-
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results.md"
 ROW = re.compile(r"^fig4_h1_5 .*$", re.M)
 
