@@ -173,14 +173,3 @@ def foxglove_read() -> Callable[..., tuple[list, dict]]:
 
     return read
 
-
-# Module fixtures that run something long (a job, a lockstep rig, a reference impact, a Dask
-# cluster and its study): under pytest-xdist (--dist loadgroup) the tests that share one stay
-# on one worker, so it runs once.
-SHARED_MODULE_FIXTURES = {"reduced_run", "loop", "reference", "engine", "finished"}
-
-
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    for item in items:
-        if SHARED_MODULE_FIXTURES & set(getattr(item, "fixturenames", ())):
-            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

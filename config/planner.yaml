@@ -15,4 +15,4 @@ impact_planner:
     samples: 720                         # grid samples per elbow branch over a full turn of phi
     tolerance: 1.0e-6                    # refinement tolerance on the last link's angle [rad]
     max_condition: 10000.0               # cond(J H^-1 J^T) above this counts as singular
-    starts: 512                          # searched self-motion (planar 4R, Panda, any other arm): many-start search starts
+    starts: 512                          # starts of a searched (r >= 2) or continuation-traced (r = 1) self-motion

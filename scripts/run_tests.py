@@ -1,9 +1,9 @@
 """The suite's test command (`make test`): the tests in two phases, one closing line for both.
 
 1. Every test not marked ``serial`` on pytest-xdist workers, one per core (at most
-   ``IMPACT_TEST_WORKERS``, default 2), ``--dist loadgroup``: the tests of one
-   ``xdist_group`` (those sharing an expensive module fixture, such as the main job's run)
-   stay on one worker. Each worker has DDS domains of its own (the root ``conftest.py``).
+   ``IMPACT_TEST_WORKERS``, default 2), ``--dist loadscope``: the tests of one module stay on
+   one worker, so a module fixture (the main job's run, a lockstep rig, a Dask cluster) runs
+   once. Each worker has DDS domains of its own (the root ``conftest.py``).
 2. The ``serial`` tests (wall-clock timing: realtime rates, timeouts, a loaded machine of
    their own) alone, after the parallel phase, so nothing else runs beside them.
 
@@ -55,7 +55,7 @@ def main(argv: list[str]) -> int:
         return subprocess.call([sys.executable, "-m", "pytest", *argv])
     start = time.monotonic()
     workers = _workers()
-    parallel = ["-n", str(workers), "--dist", "loadgroup"] if workers > 1 else []
+    parallel = ["-n", str(workers), "--dist", "loadscope"] if workers > 1 else []
     phases = [
         (f"parallel phase ({workers} workers)", [*parallel, *REPORT, "-m", "not serial"]),
         ("serial phase", [*REPORT, "-m", "serial"]),

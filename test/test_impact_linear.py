@@ -261,3 +261,42 @@ def test_path_model_matches_the_stepper_on_the_paper_arm(arm: ArmModel, h1: floa
     simulated = _stepper_impact(q, h1, 1.0)
     assert path.impact.peak_penetration == pytest.approx(simulated["peak"], rel=1e-4)
     assert path.impact.time_of_peak == pytest.approx(simulated["time"], abs=5e-6)
+
+
+# --- beyond the stability limit: the model over the whole window ---------------------------
+def test_path_model_follows_an_unstable_loop_over_the_window() -> None:
+    """The planar 4R at 1.03 × its stability limit (the job's stability run): the loop grows
+    after the first contact and the tip hits again, harder. Over the job's 0.1 s window the
+    path model's largest penetration is the stepper's (the simulator and the controller's law
+    in lockstep, every contact of the window) within 0.5 %; its first contact alone is not."""
+    from impact_bringup.job_config import JobConfig
+    from impact_bringup.lockstep_impact import lockstep_impact
+    from impact_bringup.prediction import ImpactPredictor
+    from impact_control.law import ContactGate
+    from impact_dynamics.model.robots import load_robot
+    from impact_dynamics.planning.contact_configuration import onto_contact_point
+
+    config = JobConfig.for_robot("planar_4r")
+    arm = load_robot("planar_4r").arm
+    normal = np.asarray(config.wall_normal, dtype=float)
+    q = onto_contact_point(arm, np.asarray(config.test_q), np.asarray(config.wall_point))
+    predictor = ImpactPredictor(arm, normal, config)
+    h1 = 1.03 * predictor.stability_limit(q).h1_limit
+    model = predictor.path_model(q, h1, 1.0)
+    window = model.simulate(approach_speed=config.approach_speed, window=config.duration)
+    first = model.simulate(approach_speed=config.approach_speed)
+    law = ImpactControlLaw(
+        arm, kd=config.kd, h1=h1, h2=1.0, torque_limit=arm.effort_limits.tolist()
+    )
+    simulated = lockstep_impact(
+        Stepper(arm, Wall(config.wall_point, config.wall_normal)),
+        law,
+        ContactGate("always", 1.0, 0.05),
+        q,
+        approach_speed=config.approach_speed,
+        duration=config.duration,
+        stop_after_separation=False,
+    ).metrics.peak_penetration
+    assert window.impact.peak_penetration == pytest.approx(simulated, rel=5e-3)
+    assert first.impact.peak_penetration < 0.5 * simulated  # the later contacts are larger
+    assert window.impact.contact_start == first.impact.contact_start

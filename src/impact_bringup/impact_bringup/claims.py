@@ -287,9 +287,9 @@ def linear_model_claims(
     predicted = [
         r for runs in results.values() for r in runs if "peak_penetration" in r.predicted_linear
     ]
-    # judged inside the stability limit (beyond, the loop grows after the first contact)
+    # every impact, an unstable loop's too (the model follows the whole window); also beside
     beyond = [r for r in predicted if r.h1 > r.extra.get("h1_limit", math.inf)]
-    every = [r for r in predicted if r not in beyond]
+    every = predicted
     saturated = [r for r in every if r.extra.get("saturated_steps")]
 
     def error(run: ImpactRun) -> float:
@@ -306,7 +306,8 @@ def linear_model_claims(
         out.append(
             claim(
                 "The sampled linear model (linearised at every 1 ms period along its path, the "
-                "torque held over each period and saturated as by the controller) predicts the "
+                "torque held over each period and saturated as by the controller, followed over "
+                "the whole recorded window) predicts the "
                 f"simulated peak penetration within {LINEAR_TOLERANCE * 100:g} % (this suite)",
                 bool(np.all(np.abs(errors) < LINEAR_TOLERANCE)),
                 f"prediction/simulation − 1 over {len(every)} impacts: median "

@@ -102,7 +102,10 @@ class ImpactPredictor:
         causes by the model linearised once at q (each relative to ``simulated_peak``; see
         :class:`~impact_dynamics.linear.error_budget.ErrorBudget`)."""
         try:
-            path = self.path_model(q, h1, h2).simulate(approach_speed=self.config.approach_speed)
+            # over the job's window: an unstable loop's later, growing contacts count too
+            path = self.path_model(q, h1, h2).simulate(
+                approach_speed=self.config.approach_speed, window=self.config.duration
+            )
             budget = error_budget(self.linear_model(q, h1, h2), self.config.approach_speed)
         except ValueError as exc:
             return {"error": str(exc)}, {}

@@ -5,10 +5,11 @@ the configuration on the self-motion of p that is best for the requested criteri
 net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`, the 1-D and the
 sampled linear model's predictions and the stability limit of the sampled loop there. The
 search is :func:`impact_dynamics.planning.planner_choice.impact_planner`'s, chosen by the
-dimension of
-the self-motion (traced for the paper's arm, searched from many starts for the planar 4R, the
-Panda and other arms, whose answer also says how many distinct local optima it found:
-``local_optima``); this module only declares parameters and converts messages.
+dimension r = n − m of
+the self-motion (r = 1: traced, by its closed form for a planar 3R such as the paper's arm, by
+continuation from many starts otherwise; r ≥ 2, the planar 4R and the Panda: searched from many
+starts, the answer saying how many distinct local optima it found: ``local_optima``); this
+module only declares parameters and converts messages.
 
 Any serial arm: ``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
 ``tip_frame``; ``kd`` then has the arm's n values (default: the robot's).
@@ -125,14 +126,15 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _count_parameter(
         "samples",
         DEFAULT_SAMPLES,
-        "traced self-motion (the paper's arm): grid samples per elbow branch over a full "
-        "turn of the last link's angle",
+        "closed-form traced self-motion (a planar 3R, the paper's arm): grid samples per elbow "
+        "branch over a full turn of the last link's angle",
         minimum=16,
     ),
     ParamSpec(
         "tolerance",
         DEFAULT_TOLERANCE,
-        "traced self-motion: refinement tolerance on the last link's angle [rad]",
+        "traced self-motion (r = 1): refinement tolerance on the last link's angle or on the "
+        "curve parameter [rad]",
         read_only=False,
         checks=(positive,),
     ),
@@ -146,8 +148,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _count_parameter(
         "starts",
         DEFAULT_STARTS,
-        "searched self-motion (the planar 4R, the Panda, any other arm): starts of the "
-        "many-start search",
+        "searched self-motion (r >= 2: the planar 4R, the Panda) and a continuation-traced one "
+        "(r = 1 without a closed form): starts on the contact point",
         minimum=1,
     ),
 )

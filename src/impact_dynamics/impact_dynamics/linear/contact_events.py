@@ -103,9 +103,11 @@ class ContactEvents:
                 z_on = advance(z, False, sigma)
                 if at_onset is not None:
                     at_onset(z_on)
-                self.contact, self.contact_start = True, t + sigma
-                self.speed_in = observe(z_on)[1]
-                self.peak, self.t_peak = 0.0, self.contact_start
+                self.contact = True
+                if math.isnan(self.contact_start):  # the first contact (not a later one)
+                    self.contact_start, self.speed_in = t + sigma, observe(z_on)[1]
+                if not self.peak > 0.0:
+                    self.peak, self.t_peak = 0.0, t + sigma
                 z_next = advance(z_on, True, h - sigma)
             return z_next, None
         if not self._peak_found and v0 > 0.0 >= v1:
@@ -121,6 +123,11 @@ class ContactEvents:
             v_out = max(-observe(advance(z, True, sigma))[1], 0.0)
             return z_next, self._impact(t + sigma - self.contact_start, v_out)
         return z_next, None
+
+    def leave_wall(self) -> None:
+        """Go on after a separation: the tip is free again; a later contact is followed as the
+        first was, the largest penetration of all of them kept as the peak."""
+        self.contact, self._peak_found = False, False
 
     def unseparated(self, horizon: float) -> LinearImpact:
         """The impact when the horizon [s] ended before the tip left the wall.

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -194,15 +194,19 @@ class PathImpactModel:
         approach_speed: float = 0.1,
         horizon: float = DEFAULT_HORIZON,
         substeps: int = DEFAULT_SUBSTEPS,
+        window: float | None = None,
     ) -> PathImpact:
         """The impact from θ₀ (tip on the wall) with joint rates ``dq0`` [rad/s] (None: net
         motion only at ``approach_speed`` [m/s] along u), until the first separation or
         ``horizon`` [s]; contact, peak and separation bracketed on ``substeps`` per period.
+        With ``window`` [s], the motion is followed to t = window whatever happens (a
+        simulated window of that length): the peak is the largest penetration of every contact
+        in it, the other figures the first contact's.
 
         Raises:
             ValueError: bad arguments, or the tip never reaches the wall within the horizon.
         """
-        return _simulate(self, dq0, approach_speed, horizon, substeps)
+        return _simulate(self, dq0, approach_speed, horizon, substeps, window)
 
 
 @dataclass(frozen=True)
@@ -241,6 +245,7 @@ def _simulate(
     approach_speed: float,
     horizon: float,
     substeps: int,
+    window: float | None = None,
 ) -> PathImpact:
     """:meth:`PathImpactModel.simulate` (one period at a time, see the module docstring)."""
     n = model.arm.n
@@ -253,7 +258,11 @@ def _simulate(
     q = model.q0.copy()
     t, saturated = 0.0, 0
     events: ContactEvents | None = None
-    for _ in range(math.ceil(horizon / T)):
+    first: LinearImpact | None = None
+    if window is not None and not (math.isfinite(window) and window > 0.0):
+        raise ValueError(f"window must be > 0 s, got {window!r}")
+    periods = math.ceil(horizon / T) if window is None else round(window / T)
+    for _ in range(periods):
         tau, cut = model.held_command(q, dq)
         saturated += cut
         period = _Period(*model.period_generators(q, dq, tau), h, n)
@@ -267,9 +276,16 @@ def _simulate(
         for _ in range(substeps):
             z, impact = events.substep(z, steps[events.contact] @ z, t, h, flows)
             if impact is not None:
-                return PathImpact(impact, saturated)
+                if window is None:
+                    return PathImpact(impact, saturated)
+                first = first or impact
+                events.leave_wall()
             t += h
         q, dq = q + z[:n], z[n : 2 * n].copy()
     if events is None:  # not reached: horizon > 0 gives at least one period
         raise ValueError(f"horizon {horizon} s holds no control period")
-    return PathImpact(events.unseparated(horizon), saturated)
+    if first is None:
+        return PathImpact(events.unseparated(horizon), saturated)
+    peak = {"peak_penetration": events.peak, "time_of_peak": events.t_peak}
+    peak["peak_force"] = model.wall_stiffness * events.peak
+    return PathImpact(replace(first, **peak), saturated)
