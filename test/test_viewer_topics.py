@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from impact_common.processes import NodeProcess
-from impact_common.testing import wait_for
+from impact_common.testing import domain_env, wait_for
 from impact_common.tf_consumer import TfTree
 from impact_control.controller_params import PARAMETERS as CONTROLLER_PARAMETERS
 from impact_dynamics.model.arm import default_urdf_path
@@ -79,12 +79,17 @@ def suite(tmp_path_factory):
     from rclpy.context import Context
 
     logs = tmp_path_factory.mktemp("logs")
+    # a DDS domain of this module's own: no latched /tf_static of an earlier test's simulator
+    # (its participant not yet gone on a loaded machine) reaches the viewer
+    env = domain_env(25)
     processes = [
-        NodeProcess("impact_sim", "simulator", log_path=logs / "sim.log").start(),
-        NodeProcess("impact_control", "impact_controller", log_path=logs / "ctrl.log").start(),
+        NodeProcess("impact_sim", "simulator", env=env, log_path=logs / "sim.log").start(),
+        NodeProcess(
+            "impact_control", "impact_controller", env=env, log_path=logs / "ctrl.log"
+        ).start(),
     ]
     context = Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
     # The viewer joins after the simulator has published its description.
     assert wait_for(lambda: "realtime simulation" in (logs / "sim.log").read_text(), TIMEOUT)
     viewer = Viewer(context)
