@@ -381,7 +381,7 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read
     """The Panda's table scenario (issues 16, 23), reduced: the job runs the paper arm's
     experiments through the same graph, its CSVs have one value per column, the planner's
     configurations penetrate less than the nominal one, the linear model predicts every
-    unsaturated impact within 0.5 %, and the stability limit is where the held loop's
+    impact within 0.5 %, and the stability limit is where the held loop's
     spectral radius crosses 1 (stable below, growing beyond)."""
     run_dir = _reduced_arm_job(
         tmp_path, "panda", 14, "--experiments", "fig6,planner,stability", "--h1", "0,1"
@@ -389,10 +389,9 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
     runs = [r for runs in summary["experiments"].values() for r in runs]
-    for run in runs:
-        if not run["saturated_steps"]:
-            linear = run["predicted_linear"]["peak_penetration"]
-            assert abs(linear / run["measured"]["peak_penetration"] - 1) < 0.005, run["name"]
+    for run in runs:  # every impact, saturated and beyond the stability limit ones included
+        linear = run["predicted_linear"]["peak_penetration"]
+        assert abs(linear / run["measured"]["peak_penetration"] - 1) < 0.005, run["name"]
     (beyond,) = summary["experiments"]["stability"]
     assert beyond["radius_below"] < 1.0 < beyond["radius_above"]
     assert {r["name"] for r in summary["experiments"]["fig6"]} >= {"fig6_h1_0", "fig6_h1_1"}
@@ -424,8 +423,12 @@ def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read
 
 
 def test_planar_4r_recording_shows_the_arm(tmp_path, foxglove_read):
-    """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders."""
-    run_dir = _reduced_arm_job(tmp_path, "planar_4r", 15)
+    """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders (a
+    few impacts in different postures: Fig. 4 at the nominal one, the planner's answers and
+    their neighbours on the self-motion)."""
+    run_dir = _reduced_arm_job(
+        tmp_path, "planar_4r", 15, "--experiments", "fig4,planner", "--fig4-h1", "5"
+    )
     messages, _metadata = _read_mcap(run_dir / "recording.mcap")
     assert {topic for topic, _t, _m in messages} >= SCENE_TOPICS
     checked, _worst = assert_tf_gives_the_contact_tip(messages, "planar_4r")
