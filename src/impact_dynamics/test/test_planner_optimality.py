@@ -67,6 +67,9 @@ CASES = [
     ("panda", (0.35, -0.2, 0.2), (0.0, 0.0, 1.0), "a_x"),
     ("panda", (0.5, 0.0, 0.2), (-0.5, 0.0, 1.0), "peak_penetration"),
     ("planar_4r", (1.6, 0.0), (-1.0, 0.0), "a_x"),
+    # the optimum on a narrow ridge near a singular configuration (σ_min(J) ≈ 5 mm/rad): the
+    # polished rows need more Newton steps than the first ones to climb along it
+    ("panda", (0.5, 0.1, 0.2), tuple(np.array((0.0, 0.4, 1.0)) / np.hypot(0.4, 1.0)), "a_x"),
 ]
 
 

@@ -15,7 +15,11 @@ starts and much on few:
 3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
    and a grid over any joint that does not move the tip (the Panda's joint 7), take
    4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`);
-4. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
+4. the :data:`CONTINUED` best distinct end points take 4 × ``iterations`` more Newton steps
+   (:meth:`.NullSpaceSearch.continued`): on a narrow ridge of a_x near a singular
+   configuration the Newton steps, limited to ``MAX_STEP`` and halved when refused, need
+   more than the first 4 × ``iterations`` to climb along it;
+5. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
    the best is the answer, its indices recomputed by :func:`.task_indices.impact_indices` on
    Pinocchio's H and J (:class:`.chain_planner.ChainPlanner`, what it shares with the traced
    self-motion of :mod:`.traced_self_motion`).
@@ -55,6 +59,8 @@ DEFAULT_POLISH = 16
 DEFAULT_ITERATIONS = 2
 #: Quasi-Newton steps of every start on the point.
 SCREEN_ITERATIONS = 2
+#: Best distinct Newton-polished rows whose ascent continues (step 4 of the module).
+CONTINUED = 2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -176,6 +182,7 @@ class NullSpacePlanner(ChainPlanner):
         q, f = search.free_joint_grid(q, search.score(q))
         best = diverse_best(q, f, self.polish)
         q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
+        q, f = search.continued(q, f, CONTINUED, 4 * self.iterations)
         distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
         optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
         if criterion == "peak_penetration":  # ranked by eq. 35: the linear model's least near it

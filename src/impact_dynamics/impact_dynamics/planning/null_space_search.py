@@ -8,6 +8,7 @@ better, −inf where invalid), maximised over S(p) = {θ : tip(θ) = p, θ withi
   (:func:`dls_step_t`), joints that would leave their limits frozen for the step;
 - :meth:`NullSpaceSearch.ascend`: the local ascents of :mod:`.ascent` (quasi-Newton for many
   rows, Newton for few) in stages that keep fewer and fewer of the best distinct rows;
+- :meth:`NullSpaceSearch.continued`: more Newton steps for the best few distinct rows;
 - :meth:`NullSpaceSearch.flipped`: the second solutions of a spherical shoulder
   (:attr:`.serial_chain.SerialChain.flips`), the same tip with other upper links;
 - :meth:`NullSpaceSearch.free_joint_grid`: a grid over each joint that does not move the tip;
@@ -278,3 +279,21 @@ class NullSpaceSearch:
         assert state is not None
         order = np.argsort(-state.f, kind="stable")
         return state.q[order], state.f[order]
+
+    def continued(
+        self, q: np.ndarray, f: np.ndarray, rows: int, iterations: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of q (on S(p), criterion f) with the ``rows`` best distinct ones
+        (:func:`diverse_best`) taken ``iterations`` more Newton steps (:meth:`ascend`), the
+        others unchanged; sorted best first.
+
+        An ascent only keeps steps that raise f, so each continued row is no worse than before.
+        """
+        top = diverse_best(q, f, rows)
+        if top.size == 0:
+            return q, f
+        q_top, f_top = self.ascend(q[top], [(top.size, iterations, "newton")])
+        q = np.concatenate((np.delete(q, top, axis=0), q_top))
+        f = np.concatenate((np.delete(f, top), f_top))
+        order = np.argsort(-f, kind="stable")
+        return q[order], f[order]
