@@ -61,6 +61,9 @@ def assert_within(value: float, reference: float, criterion: str) -> None:
     assert sign * value >= sign * reference - GAP * abs(reference), (value, reference)
 
 
+#: A wall tilted towards +y over the table.
+RIDGE_NORMAL = tuple(np.array((0.0, 0.4, 1.0)) / np.hypot(0.4, 1.0))
+
 CASES = [
     ("panda", (0.5, 0.0, 0.2), (0.0, 0.0, 1.0), "a_x"),
     ("panda", (0.5, 0.0, 0.2), (0.0, 0.0, 1.0), "peak_penetration"),
@@ -68,8 +71,10 @@ CASES = [
     ("panda", (0.5, 0.0, 0.2), (-0.5, 0.0, 1.0), "peak_penetration"),
     ("planar_4r", (1.6, 0.0), (-1.0, 0.0), "a_x"),
     # the optimum on a narrow ridge near a singular configuration (σ_min(J) ≈ 5 mm/rad): the
-    # polished rows need more Newton steps than the first ones to climb along it
-    ("panda", (0.5, 0.1, 0.2), tuple(np.array((0.0, 0.4, 1.0)) / np.hypot(0.4, 1.0)), "a_x"),
+    # polished rows need more Newton steps than the first ones to climb along it, and the peak's
+    # basin there is narrower than a_x's (found by climbing a_x first)
+    ("panda", (0.5, 0.1, 0.2), RIDGE_NORMAL, "a_x"),
+    ("panda", (0.5, 0.1, 0.2), RIDGE_NORMAL, "peak_penetration"),
 ]
 
 

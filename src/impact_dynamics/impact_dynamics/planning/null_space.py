@@ -14,7 +14,9 @@ starts and much on few:
    :mod:`.task_gradient`);
 3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
    and a grid over any joint that does not move the tip (the Panda's joint 7), take
-   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`);
+   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`).
+   Steps 2–3 climb the criterion of :data:`SCREENED_ON` (peak_penetration: a_x), and then
+   the polished rows take 4 × ``iterations`` Newton steps of the requested criterion;
 4. the :data:`CONTINUED` best distinct end points take 4 × ``iterations`` more Newton steps
    (:meth:`.NullSpaceSearch.continued`): on a narrow ridge of a_x near a singular
    configuration the Newton steps, limited to ``MAX_STEP`` and halved when refused, need
@@ -61,6 +63,11 @@ DEFAULT_ITERATIONS = 2
 SCREEN_ITERATIONS = 2
 #: Best distinct Newton-polished rows whose ascent continues (step 4 of the module).
 CONTINUED = 2
+#: The criterion that steps 2–3 climb for a requested one (default: itself). The 1-D peak
+#: (eq. 35) falls as a_x rises; near singular configurations its optima sit on narrow ridges
+#: (on the Panda a Newton ascent from 0.2 rad away in the null space reaches one from half the
+#: starts) inside a_x's wider basins (half from 0.5 rad), so the starts climb a_x first.
+SCREENED_ON: dict[str, str] = {"peak_penetration": "a_x"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,6 +145,19 @@ class NullSpacePlanner(ChainPlanner):
         ]
 
     # --- search --------------------------------------------------------------------------
+    def _search_space(
+        self, point: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
+    ) -> NullSpaceSearch:
+        """The local search on the self-motion of ``point`` [m] for ``criterion`` along u."""
+        return NullSpaceSearch(
+            self.chain,
+            point,
+            np.asarray(self.lower_limits),
+            np.asarray(self.upper_limits),
+            score=lambda x: self.score(x, u, criterion, conditions),
+            gradient=lambda x: self.value_and_gradient(x, u, criterion, conditions),
+        )
+
     def _search(
         self,
         request: PlanRequest,
@@ -164,24 +184,22 @@ class NullSpacePlanner(ChainPlanner):
         point, u, criterion = request.point, request.u, request.criterion
         conditions = request.conditions
         samples = self._on_point(point, self.starts if starts is None else int(starts))
-        search = NullSpaceSearch(
-            self.chain,
-            point,
-            np.asarray(self.lower_limits),
-            np.asarray(self.upper_limits),
-            score=lambda x: self.score(x, u, criterion, conditions),
-            gradient=lambda x: self.value_and_gradient(x, u, criterion, conditions),
-        )
-        q, f = search.ascend(samples, self.stages(samples.shape[0]))
+        search = screening = self._search_space(point, u, criterion, conditions)
+        if criterion in SCREENED_ON:
+            screening = self._search_space(point, u, SCREENED_ON[criterion], conditions)
+        q, f = screening.ascend(samples, self.stages(samples.shape[0]))
         if q.shape[0] == 0:
             raise PlanningError(
                 "no valid configuration reaches contact_point: every one found is singular"
             )
         q = q[: self.polish]
-        q = np.concatenate((q, search.flipped(q)))
-        q, f = search.free_joint_grid(q, search.score(q))
+        q = np.concatenate((q, screening.flipped(q)))
+        q, f = screening.free_joint_grid(q, screening.score(q))
         best = diverse_best(q, f, self.polish)
-        q, f = search.ascend(q[best], [(best.size, 4 * self.iterations, "newton")])
+        polish = [(best.size, 4 * self.iterations, "newton")]
+        q, f = screening.ascend(q[best], polish)
+        if screening is not search:
+            q, f = search.ascend(q, polish)
         q, f = search.continued(q, f, CONTINUED, 4 * self.iterations)
         distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
         optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
