@@ -4,7 +4,8 @@ Both keep every row on S(p) (each step is brought back by the inverse kinematics
 :mod:`.null_space_search`) and inside the joint limits, hold the joints whose limit is active
 (:func:`active_set`), limit a step to ``MAX_STEP`` rad and to the first limit it meets, and
 keep a step when it raises the criterion f by at least ARMIJO of its predicted rise (else the
-next try is half as long); a row whose step falls below ``MIN_STEP`` rad has converged.
+next try is half as long); a row whose step falls below ``MIN_STEP`` rad has converged (a
+Newton row also when its full step's predicted rise is below ``CONVERGED_RISE`` |f|).
 
 - :class:`QuasiNewton`: the model's Hessian is a BFGS approximation of the Lagrangian's (with
   Powell's damping), from the analytic gradients alone: one evaluation per row and step, for
@@ -59,6 +60,9 @@ ARMIJO = 1e-4
 DAMPING = 1e-8
 #: Difference step of the Newton Hessian along the tangent basis [rad].
 HESSIAN_STEP = 1e-6
+#: A Newton row has converged when its model's full step would raise f by less than this
+#: fraction of |f| (the Newton decrement gᵀd).
+CONVERGED_RISE = 1e-9
 
 
 def solve_jjt(J: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -293,6 +297,12 @@ class Newton(_Rows):
         outward = _outward(search, q, d)
         if np.any(outward):  # the step would leave a limit: hold that joint too
             d = _newton_direction(Z, B_inv, gr, active | outward)
+        flat = np.einsum("ki,ki->k", g, d) <= CONVERGED_RISE * np.abs(self.f[idx])
+        if np.any(flat):
+            self.done[idx[flat]] = True
+            idx, d = idx[~flat], d[~flat]
+            if idx.size == 0:
+                return False
         better, stalled, (trial, ft, gt, Jt, Zt, Ht, _) = self._try(
             search, idx, d, self._evaluate
         )

@@ -17,8 +17,8 @@ starts and much on few:
    4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`).
    Steps 2–3 climb the criterion of :data:`SCREENED_ON` (peak_penetration: a_x), and then
    the polished rows take 4 × ``iterations`` Newton steps of the requested criterion;
-4. the :data:`CONTINUED` best distinct end points take 4 × ``iterations`` more Newton steps
-   (:meth:`.NullSpaceSearch.continued`): on a narrow ridge of a_x near a singular
+4. the :data:`CONTINUED` best distinct end points not converged yet take 4 × ``iterations``
+   more Newton steps (:meth:`.NullSpaceSearch.polished`): on a narrow ridge of a_x near a singular
    configuration the Newton steps, limited to ``MAX_STEP`` and halved when refused, need
    more than the first 4 × ``iterations`` to climb along it;
 5. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
@@ -196,11 +196,11 @@ class NullSpacePlanner(ChainPlanner):
         q = np.concatenate((q, screening.flipped(q)))
         q, f = screening.free_joint_grid(q, screening.score(q))
         best = diverse_best(q, f, self.polish)
-        polish = [(best.size, 4 * self.iterations, "newton")]
-        q, f = screening.ascend(q[best], polish)
+        steps = 4 * self.iterations
         if screening is not search:
-            q, f = search.ascend(q, polish)
-        q, f = search.continued(q, f, CONTINUED, 4 * self.iterations)
+            q, f = screening.polished(q[best], steps)
+            best = np.arange(q.shape[0])
+        q, f = search.polished(q[best], steps, CONTINUED)
         distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
         optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
         if criterion == "peak_penetration":  # ranked by eq. 35: the linear model's least near it

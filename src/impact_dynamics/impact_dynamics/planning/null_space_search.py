@@ -8,7 +8,7 @@ better, −inf where invalid), maximised over S(p) = {θ : tip(θ) = p, θ withi
   (:func:`dls_step_t`), joints that would leave their limits frozen for the step;
 - :meth:`NullSpaceSearch.ascend`: the local ascents of :mod:`.ascent` (quasi-Newton for many
   rows, Newton for few) in stages that keep fewer and fewer of the best distinct rows;
-- :meth:`NullSpaceSearch.continued`: more Newton steps for the best few distinct rows;
+- :meth:`NullSpaceSearch.polished`: Newton steps of few rows, more for the best of them;
 - :meth:`NullSpaceSearch.flipped`: the second solutions of a spherical shoulder
   (:attr:`.serial_chain.SerialChain.flips`), the same tip with other upper links;
 - :meth:`NullSpaceSearch.free_joint_grid`: a grid over each joint that does not move the tip;
@@ -280,20 +280,28 @@ class NullSpaceSearch:
         order = np.argsort(-state.f, kind="stable")
         return state.q[order], state.f[order]
 
-    def continued(
-        self, q: np.ndarray, f: np.ndarray, rows: int, iterations: int
+    def polished(
+        self, q: np.ndarray, iterations: int, continued: int = 0
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The rows of q (on S(p), criterion f) with the ``rows`` best distinct ones
-        (:func:`diverse_best`) taken ``iterations`` more Newton steps (:meth:`ascend`), the
-        others unchanged; sorted best first.
+        """Up to ``iterations`` Newton steps of every row of q (on S(p)), then up to
+        ``iterations`` more for those of the ``continued`` best distinct rows
+        (:func:`diverse_best`) not converged yet; the rows (best first) and their criterion.
 
-        An ascent only keeps steps that raise f, so each continued row is no worse than before.
+        On a narrow ridge near a singular configuration the steps, halved when refused, need
+        more than the first ``iterations`` to climb along it; the rows already converged cost
+        nothing more.
         """
-        top = diverse_best(q, f, rows)
-        if top.size == 0:
-            return q, f
-        q_top, f_top = self.ascend(q[top], [(top.size, iterations, "newton")])
-        q = np.concatenate((np.delete(q, top, axis=0), q_top))
-        f = np.concatenate((np.delete(f, top), f_top))
-        order = np.argsort(-f, kind="stable")
-        return q[order], f[order]
+        state = Newton.start(self, np.array(q, dtype=float))
+        for _ in range(iterations):
+            if not state.step(self):
+                break
+        top = diverse_best(state.q, state.f, continued) if continued else np.empty(0, int)
+        top = top[~state.done[top]]
+        if top.size:
+            rows = state.keep(top)
+            for _ in range(iterations):
+                if not rows.step(self):
+                    break
+            state.q[top], state.f[top] = rows.q, rows.f
+        order = np.argsort(-state.f, kind="stable")
+        return state.q[order], state.f[order]
