@@ -14,13 +14,12 @@ starts and much on few:
    :mod:`.task_gradient`);
 3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
    and a grid over any joint that does not move the tip (the Panda's joint 7), take
-   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`).
-   Steps 2–3 climb the criterion of :data:`SCREENED_ON` (peak_penetration: a_x), and then
-   the polished rows take 4 × ``iterations`` Newton steps of the requested criterion;
-4. the :data:`CONTINUED` best distinct end points not converged yet take 4 × ``iterations``
-   more Newton steps (:meth:`.NullSpaceSearch.polished`): on a narrow ridge of a_x near a singular
-   configuration the Newton steps, limited to ``MAX_STEP`` and halved when refused, need
-   more than the first 4 × ``iterations`` to climb along it;
+   4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`). Steps 2–3
+   climb the criterion of :data:`SCREENED_ON` when it names one (peak_penetration: a_x), and
+   then the polished rows take 4 × ``iterations`` Newton steps of the requested criterion;
+4. those of the :data:`CONTINUED` best distinct rows not converged yet take 4 × ``iterations``
+   more (:meth:`.NullSpaceSearch.polished`): on a narrow ridge near a singular configuration
+   the steps, limited to ``MAX_STEP`` and halved when refused, climb slowly along it;
 5. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
    the best is the answer, its indices recomputed by :func:`.task_indices.impact_indices` on
    Pinocchio's H and J (:class:`.chain_planner.ChainPlanner`, what it shares with the traced
