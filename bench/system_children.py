@@ -66,21 +66,29 @@ def bare_main() -> int:
     return _serve(node, lambda: rclpy.spin(node))
 
 
-def _waitset_echo(node: Node, on_state: Callable[[object], None]) -> None:
-    """Serve ``node``'s one subscription from a raw rcl wait set built once (the floor).
+def _waitset_echo(
+    node: Node, on_state: Callable[[object], None], sub: object = None, side: object = None
+) -> None:
+    """Serve ``node``'s subscription ``sub`` (default: its only one) from a raw rcl wait set
+    built once (the floor); ``side``, another subscription, is only held for ``on_state`` to
+    take from (the controller's wrench).
 
     What any Python loop over rclpy must at least do per message: re-add the subscription and
     the SIGINT guard condition to the kept wait set, wait, take, call. (Private rclpy API, as
     in impact_common.hot_loop; this is the floor it is measured against.)
     """
+    import contextlib
+
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
     from rclpy.signals import SignalHandlerGuardCondition
 
-    (sub,) = node.subscriptions
+    if sub is None:
+        (sub,) = node.subscriptions
     context = node.context
     sigint = SignalHandlerGuardCondition(context)
-    with sub.handle, sigint.handle, context.handle:
+    side_handle = side.handle if side is not None else contextlib.nullcontext()
+    with sub.handle, side_handle, sigint.handle, context.handle:
         ws = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
         handle, msg_type = sub.handle, sub.msg_type
         while context.ok():

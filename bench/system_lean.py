@@ -139,7 +139,7 @@ def lean_ctrl_main() -> int:
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
-    from system_children import N_JOINTS, _serve
+    from system_children import N_JOINTS, _serve, _waitset_echo
 
     from impact_control.controller_node import INPUT_QOS, OUTPUT_QOS
     from impact_interfaces.msg import ImpactControllerState
@@ -150,30 +150,16 @@ def lean_ctrl_main() -> int:
     state_pub = node.create_publisher(ImpactControllerState, "/impact_controller/state", OUTPUT_QOS)
     wrench_sub = node.create_subscription(WrenchStamped, "/wall/wrench", lambda _m: None, INPUT_QOS)
     sub = node.create_subscription(JointState, "/joint_states", lambda _m: None, INPUT_QOS)
-    ws, sigint = _kept_wait_set(node, [sub.handle])
     command, state = JointState(), ImpactControllerState()
     command.name = ["joint1", "joint2", "joint3"]
     zero = array("d", [0.0] * N_JOINTS)
 
-    def serve() -> None:
-        handle, context = sub.handle, node.context
-        with handle, wrench_sub.handle, sigint.handle, context.handle:
-            sent = 0
-            while context.ok():
-                ws.clear_entities()
-                ws.add_subscription(handle)
-                ws.add_guard_condition(sigint.handle)
-                ws.wait(-1)
-                taken = handle.take_message(JointState, False)
-                if taken is None:
-                    continue
-                wrench_sub.handle.take_message(WrenchStamped, False)
-                command.header.stamp = taken[0].header.stamp
-                command.effort = zero
-                command_pub.publish(command)
-                sent += 1
-                state.header.stamp = taken[0].header.stamp
-                state.commands_sent = sent
-                state_pub.publish(state)
+    def on_state(msg: JointState) -> None:
+        wrench_sub.handle.take_message(WrenchStamped, False)  # taken beside it, as the node does
+        command.header.stamp = state.header.stamp = msg.header.stamp
+        command.effort = zero
+        command_pub.publish(command)
+        state.commands_sent += 1
+        state_pub.publish(state)
 
-    return _serve(node, serve)
+    return _serve(node, lambda: _waitset_echo(node, on_state, sub, wrench_sub))

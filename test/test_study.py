@@ -225,6 +225,32 @@ def test_an_unreachable_point_and_a_bad_normal_are_skipped_with_the_reason(tmp_p
     assert run_case(PAPER, read[0])["status"] == "ok"
 
 
+def test_finite_extremes_give_a_row_each_never_an_exception(tmp_path: Path) -> None:
+    """Points and normals at the ends of the floats (±1e308, 5e-324, -0.0) beside NaN and inf:
+    every point is a row (planned, or skipped with its reason), no case raises; a normal of
+    1e308 or 5e-324 components is the direction it points in, a -0.0 one is refused as zero."""
+    rows = ["x,y,nx,ny"]
+    for v in (1e308, -1e308, 5e-324, -0.0, math.nan, math.inf):
+        rows += [f"{v},0.0,-1,0", f"2.0,0.0,{-abs(v) if v == v else v},0", f"2.0,0.0,{v},{v}"]
+    path = tmp_path / "extremes.csv"
+    path.write_text("\n".join(rows) + "\n")
+    points = csv_points(path, 2)
+    assert len(points) == len(rows) - 1
+    huge = next(p for p in points if p.normal[0] == -1.0 and p.point == (2.0, 0.0))
+    assert huge.problem == "" and huge.normal == (-1.0, 0.0)  # -1e308 read as the unit -x
+    tiny = [p for p in points if p.point == (2.0, 0.0) and p.problem == ""]
+    assert all(math.isclose(math.hypot(*p.normal), 1.0) for p in tiny)
+    for point in points:
+        row = run_case(PAPER, point)
+        assert row["status"] in ("ok", "partial", "skipped"), row
+        if row["status"] == "skipped":
+            assert row["reason"], row
+    far = next(p for p in points if p.point == (1e308, 0.0))
+    assert "outside" in run_case(PAPER, far)["reason"]
+    zero = next(p for p in points if p.point == (2.0, 0.0) and p.normal == (-0.0, -0.0))
+    assert "non-zero" in zero.problem
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [

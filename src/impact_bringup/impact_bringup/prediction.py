@@ -65,34 +65,30 @@ class ImpactPredictor:
 
     def linear_model(self, q: np.ndarray, h1: float, h2: float) -> SampledImpactModel:
         """The sampled linear impact model at q for the job's wall, K_D and control period."""
-        cfg = self.config
-        return SampledImpactModel.from_arm(
-            self.arm,
-            q,
-            -self.normal,
-            cfg.kd,
-            h1=h1,
-            h2=h2,
-            wall_stiffness=cfg.wall_stiffness,
-            period=cfg.control_period,
-        )
+        return SampledImpactModel.from_arm(self.arm, q, -self.normal, **self._gains(h1, h2))
 
     def path_model(self, q: np.ndarray, h1: float, h2: float) -> PathImpactModel:
         """The sampled model linearised at every period along its path from q, with the torque
         limits the job gives the controller (the arm's effort limits, see ``impact_bringup.job``).
         """
-        cfg = self.config
         return PathImpactModel.create(
             self.arm,
             q,
             -self.normal,
-            cfg.kd,
-            h1=h1,
-            h2=h2,
-            wall_stiffness=cfg.wall_stiffness,
-            period=cfg.control_period,
+            **self._gains(h1, h2),
             torque_limit=self.arm.effort_limits.tolist(),
         )
+
+    def _gains(self, h1: float, h2: float) -> dict[str, Any]:
+        """Both models' law and wall: K_D [N m s/rad], h1, h2, K_e [N/m], the period T [s]."""
+        cfg = self.config
+        return {
+            "kd": cfg.kd,
+            "h1": h1,
+            "h2": h2,
+            "wall_stiffness": cfg.wall_stiffness,
+            "period": cfg.control_period,
+        }
 
     def linear_prediction(
         self, q: np.ndarray, h1: float, h2: float, simulated_peak: float

@@ -160,7 +160,10 @@ class CaseRunner:
             reason = point.problem or f"the point needs {m} coordinates, got {len(point.point)}"
             return {**row, "status": "skipped", "reason": reason}
         p, n = np.asarray(point.point), np.asarray(point.normal)
-        wall = Wall(tuple(p), tuple(n), spec.wall_stiffness)
+        try:
+            wall = Wall(tuple(p), tuple(n), spec.wall_stiffness)
+        except ValueError as exc:  # e.g. a point beyond the simulator's ±1e6 m
+            return {**row, "status": "skipped", "reason": f"no wall there: {exc}"}
         predictor = ImpactPredictor(self.arm, n, self.config)
         results: dict[str, dict[str, Any]] = {}
         for criterion in spec.criteria:

@@ -72,10 +72,12 @@ def unit_normal(normal: Sequence[float], dims: int) -> tuple[float, ...]:
     n = np.asarray(normal, dtype=float)
     if n.shape != (dims,) or not np.all(np.isfinite(n)):
         raise SurfaceError(f"a normal needs {dims} finite numbers, got {list(normal)!r}")
-    norm = float(np.linalg.norm(n))
-    if norm < 1e-9:
+    scale = float(np.max(np.abs(n))) if n.size else 0.0
+    if scale == 0.0:
         raise SurfaceError(f"a normal must be non-zero, got {n.tolist()}")
-    return tuple(float(c / norm) for c in n)
+    # scaled first: the norm of 1e308 components would overflow, that of 5e-324 ones underflow
+    n = n / scale
+    return tuple(float(c) for c in n / np.linalg.norm(n))
 
 
 def _in_plane_axes(n: np.ndarray, axis: Sequence[float] | None) -> tuple[np.ndarray, np.ndarray]:
