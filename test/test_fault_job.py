@@ -76,6 +76,7 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
     job = [
         sys.executable, "-m", "impact_bringup.main", "--output", str(tmp_path),
         "--experiments", "fig6", "--h1", ",".join(["1"] * 40),
+        "--processes", "separate",  # the controller's own process is the one killed
     ]  # fmt: skip
     proc = subprocess.Popen(
         job, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(13)

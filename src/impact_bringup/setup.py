@@ -28,6 +28,7 @@ setup(
         "console_scripts": [
             "impact_experiments = impact_bringup.main:main",
             "impact_study = impact_bringup.study:main",
+            "impact_container = impact_bringup.container:main",
         ],
         # the impact_rig fixture for users' own tests (impact_bringup.testing)
         "pytest11": ["impact_suite = impact_bringup.testing"],

@@ -56,8 +56,6 @@ def _point(text: str) -> tuple[float, ...]:
     return values
 
 
-
-
 def _experiments(text: str) -> tuple[str, ...]:
     names = tuple(v.strip() for v in text.split(",") if v.strip())
     unknown = [n for n in names if n not in EXPERIMENTS]
@@ -68,14 +66,19 @@ def _experiments(text: str) -> tuple[str, ...]:
     return names
 
 
+#: The job's process layouts (``--processes``; :func:`impact_bringup.job.run_job`).
+PROCESS_LAYOUTS = ("paired", "separate")
+
+
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     """Command-line options of the main job."""
     d = JobConfig()
     p = argparse.ArgumentParser(
         prog="impact_experiments",
-        description="Start simulator, controller and planner as separate processes, plan the "
-        "impact configuration, run impacts with impact control (simulator in lockstep), record "
-        "them (MCAP + CSV) and reproduce the paper's Figures 4-8 with a summary of its claims.",
+        description="Start simulator, controller and planner (the simulator and the controller "
+        "in one process unless --processes separate), plan the impact configuration, run "
+        "impacts with impact control (simulator in lockstep), record them (MCAP + CSV) and "
+        "reproduce the paper's Figures 4-8 with a summary of its claims.",
         epilog="Vector options take comma-separated numbers; negative components work in both "
         "spellings: --wall-normal -0.8,-0.6 or --wall-normal=-0.8,-0.6. Impacts whose "
         "configuration cannot reach the wall (e.g. the paper's test configuration against "
@@ -150,6 +153,14 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         default=None,
         help="also copy the figures to DOCS/figures and write DOCS/results.md (the README's "
         "copy; `make docs`)",
+    )
+    p.add_argument(
+        "--processes",
+        choices=PROCESS_LAYOUTS,
+        default=PROCESS_LAYOUTS[0],
+        help="paired: the simulator and the controller in one impact_container process (the "
+        "lockstep hand-over without a wake-up of another process), the planner in its own; "
+        "separate: each node in a process of its own, as three `ros2 run`s (the same impacts)",
     )
     p.add_argument(
         "--graph-only",

@@ -36,7 +36,7 @@ from impact_bringup.experiments import (
 )
 from impact_bringup.recording import McapRecorder
 from impact_bringup.scene_recording import SCENE_TOPICS
-from impact_bringup.suite import SUITE_NODES, Suite, default_env
+from impact_bringup.suite import PAIRED, SUITE_NODES, Suite, default_env
 from impact_common.background import Spinner, wait_for
 from impact_common.hot_loop import HotLoop
 from impact_dynamics.model.robots import load_robot
@@ -179,6 +179,9 @@ def dead_nodes_error(suite: Suite) -> NodeDiedError | None:
     for name in dead:
         code = suite.processes[name].process.returncode
         how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit {code}"
+        shared = suite.shares_process(name)
+        if shared:
+            how += f", in one process with {', '.join(shared)}"
         parts.append(f"{name} ({how}); its log ends:\n{suite.log_tail(name, 10)}")
     return NodeDiedError("node(s) died: " + "\n".join(parts))
 
@@ -223,15 +226,23 @@ def graph_only(client: SuiteClient, suite: Suite) -> int:
     """Start the nodes, show that they see each other, stop them (the workspace smoke job)."""
     names = wait_for_graph(client, suite)
     print(f"discovered nodes: {', '.join('/' + n for n in names)}")
-    for spec in SUITE_NODES:
-        proc = suite.processes[spec.node_name]
-        print(f"  {spec.package}/{spec.executable}: pid {proc.pid}, running={proc.running()}")
+    for group in suite.groups():
+        proc = suite.processes[group[0].node_name]
+        what = "+".join(spec.node_name for spec in group)
+        print(
+            f"  {what} ({proc.package}/{proc.executable}): pid {proc.pid}, running={proc.running()}"
+        )
     return 0
 
 
-def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False) -> JobOutcome:
+def run_job(
+    config: JobConfig, run_dir: Path, *, graph_only_check: bool = False, separate: bool = False
+) -> JobOutcome:
     """Start the suite, run the configured experiments (or only :func:`graph_only` with
     ``graph_only_check``), stop the suite; never raises for a failed run (the outcome says).
+
+    The simulator and the controller run in one process (:data:`PAIRED`, an
+    ``impact_container``), the planner in its own; ``separate``: every node in its own.
 
     The run folder holds an :data:`INCOMPLETE` file until the report removes it."""
     (run_dir / INCOMPLETE).write_text("this run has not finished\n")
@@ -255,7 +266,12 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
     )
     # SIGINT stays a KeyboardInterrupt in this thread: the job, not rclpy, decides how to stop.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    suite = Suite(run_dir / "logs", suite_overrides(config), env=default_env())
+    suite = Suite(
+        run_dir / "logs",
+        suite_overrides(config),
+        env=default_env(),
+        composed=() if separate else PAIRED,
+    )
     try:
         with suite:
             client = SuiteClient()
@@ -302,6 +318,8 @@ def run_job(config: JobConfig, run_dir: Path, *, graph_only_check: bool = False)
         outcome.error, outcome.code = f"{type(exc).__name__}: {exc}", 1
         print(f"error: {outcome.error}", file=sys.stderr, flush=True)
     finally:
+        if runner is not None:
+            runner.close()
         if recorder is not None:
             recorder.close()
         suite.stop()

@@ -39,7 +39,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return EXIT_USAGE
     run_dir = new_run_dir(args.output)
-    outcome = run_job(config, run_dir, graph_only_check=args.graph_only)
+    outcome = run_job(
+        config, run_dir, graph_only_check=args.graph_only, separate=args.processes == "separate"
+    )
     if args.graph_only:
         return outcome.code
     return report(outcome, args.docs)

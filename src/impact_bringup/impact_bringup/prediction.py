@@ -13,7 +13,7 @@ import numpy as np
 
 from impact_bringup.job_config import JobConfig
 from impact_dynamics import ArmModel, ImpactConditions, predict_impact
-from impact_dynamics.linear.error_budget import error_budget
+from impact_dynamics.linear.error_budget import ErrorBudget, error_budget
 from impact_dynamics.linear.path_impact import PathImpactModel
 from impact_dynamics.linear.sampled_impact import SampledImpactModel
 from impact_dynamics.linear.sampled_stability import StabilityLimit, stable_h1_limit
@@ -93,10 +93,19 @@ class ImpactPredictor:
     def linear_prediction(
         self, q: np.ndarray, h1: float, h2: float, simulated_peak: float
     ) -> tuple[dict[str, Any], dict[str, float]]:
+        """The linear model's prediction at q (:meth:`path_prediction`) and the 1-D model's
+        error split into causes relative to ``simulated_peak`` (:func:`with_causes`)."""
+        return with_causes(self.path_prediction(q, h1, h2), simulated_peak)
+
+    def path_prediction(
+        self, q: np.ndarray, h1: float, h2: float
+    ) -> tuple[dict[str, Any], ErrorBudget | None]:
         """The linear model's prediction at q (:meth:`path_model`: linearised at every period,
-        the held torque saturated as by the controller) and the 1-D model's error split into
-        causes by the model linearised once at q (each relative to ``simulated_peak``; see
-        :class:`~impact_dynamics.linear.error_budget.ErrorBudget`)."""
+        the held torque saturated as by the controller) and the error budget of the model
+        linearised once at q (:class:`~impact_dynamics.linear.error_budget.ErrorBudget`); what
+        the impact's simulation is not needed for, so it can be computed beside it
+        (:mod:`impact_bringup.prediction_worker`). A model that refuses q gives
+        ``({"error": reason}, None)``."""
         try:
             # over the job's window: an unstable loop's later, growing contacts count too
             path = self.path_model(q, h1, h2).simulate(
@@ -104,7 +113,7 @@ class ImpactPredictor:
             )
             budget = error_budget(self.linear_model(q, h1, h2), self.config.approach_speed)
         except ValueError as exc:
-            return {"error": str(exc)}, {}
+            return {"error": str(exc)}, None
         impact = path.impact.as_dict()
         predicted: dict[str, Any] = {
             k: impact[k]
@@ -119,9 +128,7 @@ class ImpactPredictor:
         }
         predicted["saturated_periods"] = path.saturated_periods
         predicted["frozen_peak_penetration"] = budget.linear
-        causes = budget.causes(simulated_peak)
-        causes["total"] = budget.one_d / simulated_peak - 1.0
-        return predicted, causes
+        return predicted, budget
 
     def stability_limit(self, q: np.ndarray, h2: float = 1.0) -> StabilityLimit:
         """The h1 limit of the sampled loop at q (h2, K_D, the wall, the control period)."""
@@ -146,3 +153,17 @@ class ImpactPredictor:
             f"h1 = {h1:g} is beyond the stability limit {limit:.4g} of the sampled {period} "
             "loop at this configuration"
         )
+
+
+def with_causes(
+    prediction: tuple[dict[str, Any], ErrorBudget | None], simulated_peak: float
+) -> tuple[dict[str, Any], dict[str, float]]:
+    """A :meth:`ImpactPredictor.path_prediction` and the 1-D model's error split into causes,
+    each relative to ``simulated_peak`` [m] (``total``: one_d / simulated − 1; empty when the
+    model refused the configuration)."""
+    predicted, budget = prediction
+    if budget is None:
+        return predicted, {}
+    causes = budget.causes(simulated_peak)
+    causes["total"] = budget.one_d / simulated_peak - 1.0
+    return predicted, causes

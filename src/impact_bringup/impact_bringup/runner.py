@@ -23,7 +23,8 @@ from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.impact_run import ImpactRun, SkippedImpact, csv_header, window_rows
 from impact_bringup.job_config import JobConfig
 from impact_bringup.metrics import impact_metrics
-from impact_bringup.prediction import ImpactPredictor
+from impact_bringup.prediction import ImpactPredictor, with_causes
+from impact_bringup.prediction_worker import PredictionWorker
 from impact_bringup.recording import McapRecorder, write_csv
 from impact_bringup.scene_recording import record_window_scene
 from impact_dynamics import ArmModel, unit_direction
@@ -57,6 +58,8 @@ class ExperimentRunner:
         csv_dir: Path,
         config: JobConfig,
         progress: Callable[[int, int, str], None] | None = None,
+        *,
+        predictions_beside: bool = True,
     ) -> None:
         self.client = client
         self.recorder = recorder
@@ -76,6 +79,9 @@ class ExperimentRunner:
         )
         #: the impact's predictions (indices, 1-D and linear models, the stability limit)
         self.predict = ImpactPredictor(self.arm, self.normal, config)
+        #: the linear predictions, computed in a process of their own while each impact runs
+        #: (``predictions_beside=False``: in this one, after it)
+        self.predictions = PredictionWorker(self.predict, in_process=not predictions_beside)
         self.baseline_posture = np.asarray(config.test_q, dtype=float)
         try:  # the posture's inverse kinematics onto the contact point (itself when on it)
             self._baseline = onto_contact_point(
@@ -187,6 +193,7 @@ class ExperimentRunner:
             name = next(
                 f"{name}_{i}" for i in range(2, len(taken) + 2) if f"{name}_{i}" not in taken
             )
+        prediction = self.predictions.submit(np.asarray(q, dtype=float), h1, h2)
         self.client.set_controller(h1=float(h1), h2=float(h2))
         window = self.client.record_impact(self.reset_request(q), cfg.duration)
         contact = window.messages["/impact_sim/contact"]
@@ -244,8 +251,8 @@ class ExperimentRunner:
         csv_path = self.csv_dir / f"{name}.csv"
         write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.predict.indices(np.asarray(q, dtype=float), h1)
-        linear, budget = self.predict.linear_prediction(
-            np.asarray(q, dtype=float), h1, h2, metrics.peak_penetration
+        linear, budget = with_causes(
+            self.predictions.result(prediction), metrics.peak_penetration
         )
         run = ImpactRun(
             name=name,
@@ -272,6 +279,10 @@ class ExperimentRunner:
         self.done += 1
         self.progress(self.done, self.total, name)
         return run
+
+    def close(self) -> None:
+        """Stop the prediction worker."""
+        self.predictions.close()
 
     # --- shared by the experiments ----------------------------------------------------
     def baseline(self) -> np.ndarray:

@@ -26,6 +26,7 @@ JointState stamped with that state's stamp.
 from __future__ import annotations
 
 import contextlib
+import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
@@ -51,7 +52,7 @@ from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import ImpactPlannerNode
 from impact_sim.simulator_node import SimulatorNode
 
-from .suite import ros_arg_value
+from .suite import PAIRED, SUITE_NODES, container_ros_args, ros_arg_value
 
 #: Executors by name: ``single_threaded``, ``hot_loop`` (the suite's own), ``multi_threaded``
 #: (rclpy's, its default threads) or ``multi_threaded:N`` (N threads).
@@ -141,6 +142,8 @@ class ImpactRig:
         processes: start the suite's nodes as their executables (``ros2 run``), one process
             each, on this process's ROS_DOMAIN_ID; ``simulator``, ``planner`` and
             ``controller`` are then their :class:`~impact_common.processes.NodeProcess`.
+            ``"paired"``: the simulator and the controller in one ``impact_container``
+            process (both attributes are that process), the planner in its own.
         log_dir: where the processes write their logs (default: inherit stdout).
     """
 
@@ -151,9 +154,11 @@ class ImpactRig:
         controller: dict[str, Any] | None = None,
         simulator: dict[str, Any] | None = None,
         robot: str = "paper_3r",
-        processes: bool = False,
+        processes: bool | str = False,
         log_dir: Path | None = None,
     ) -> None:
+        if processes not in (False, True, "paired"):
+            raise ValueError(f"processes must be False, True or 'paired', got {processes!r}")
         self.context = Context()
         rclpy.init(context=self.context)
         self._nodes: list[Node] = []
@@ -163,7 +168,7 @@ class ImpactRig:
             arm = [Parameter("robot", value=robot)]
             sim = {"lockstep_timeout": 0.2, **(simulator or {}), "mode": "lockstep"}
             if processes:
-                self._start_processes(robot, sim, controller, log_dir)
+                self._start_processes(robot, sim, controller, log_dir, processes == "paired")
             else:
                 self._make_nodes(arm, sim, controller)
             self.probe = _Probe(self.context)
@@ -185,6 +190,7 @@ class ImpactRig:
         sim: dict[str, Any],
         controller: dict[str, Any] | None,
         log_dir: Path | None,
+        paired: bool = False,
     ) -> None:
         def start(package: str, executable: str, values: dict[str, Any]) -> NodeProcess:
             args = [a for k, v in values.items() for a in ("-p", f"{k}:={ros_arg_value(v)}")]
@@ -193,6 +199,27 @@ class ImpactRig:
                 NodeProcess(package, executable, args, log_path=log)
             )
 
+        if paired and controller is not None:
+            self.planner = start("impact_planner", "impact_planner", {"robot": robot})
+            specs = [s for s in SUITE_NODES if s.node_name in PAIRED]
+            folder = Path(
+                log_dir
+                if log_dir is not None
+                else self._processes.enter_context(tempfile.TemporaryDirectory())
+            )
+            overrides = {
+                "impact_sim": {"robot": robot, **sim},
+                "impact_controller": {"robot": robot, **controller},
+            }
+            pair = NodeProcess(
+                "impact_bringup",
+                "impact_container",
+                container_ros_args(specs, overrides, folder / "pair.params.yaml"),
+                args=[s.node_name for s in specs],
+                log_path=None if log_dir is None else folder / "impact_container.log",
+            )
+            self.simulator = self.controller = self._processes.enter_context(pair)
+            return
         self.simulator = start("impact_sim", "simulator", {"robot": robot, **sim})
         self.planner = start("impact_planner", "impact_planner", {"robot": robot})
         self.controller = (

@@ -1,4 +1,5 @@
-"""The main job's smoke mode starts the three nodes as separate processes, sees them, stops them."""
+"""The main job's smoke mode starts the three nodes (the simulator and the controller in one
+process, or each in its own), sees them, stops every process."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import os
 import re
 import subprocess
 import sys
+
+import pytest
 
 from impact_common.testing import domain_env
 
@@ -20,9 +23,11 @@ def _alive(pid: int) -> bool:
         return handle.read().split()[2] != "Z"
 
 
-def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path):
+@pytest.mark.parametrize(("layout", "processes"), [("paired", 2), ("separate", 3)])
+def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path, layout, processes):
+    job = [sys.executable, "-m", "impact_bringup.main", "--graph-only", "--output", str(tmp_path)]
     out = subprocess.run(
-        [sys.executable, "-m", "impact_bringup.main", "--graph-only", "--output", str(tmp_path)],
+        [*job, "--processes", layout],
         capture_output=True,
         text=True,
         timeout=120,
@@ -31,7 +36,9 @@ def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path):
     assert out.returncode == 0, out.stdout + out.stderr
     assert "discovered nodes: /impact_controller, /impact_planner, /impact_sim" in out.stdout
     pids = [int(p) for p in re.findall(r"pid (\d+)", out.stdout)]
-    assert len(pids) == 3
+    assert len(pids) == processes
+    if layout == "paired":
+        assert "impact_sim+impact_controller (impact_bringup/impact_container): pid" in out.stdout
     assert not any(_alive(pid) for pid in pids if os.path.exists(f"/proc/{pid}"))
 
 

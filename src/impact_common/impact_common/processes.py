@@ -34,6 +34,7 @@ class NodeProcess:
     Args:
         package, executable: as for ``ros2 run``.
         ros_args: arguments after ``--ros-args`` (e.g. ``["-p", "mode:=lockstep"]``).
+        args: the executable's own arguments, before ``--ros-args``.
         env: extra environment variables.
         log_path: file that receives stdout and stderr (inherit when None).
         wrapper: command put before the executable, which it must exec (e.g.
@@ -46,13 +47,14 @@ class NodeProcess:
         executable: str,
         ros_args: Sequence[str] = (),
         *,
+        args: Sequence[str] = (),
         env: Mapping[str, str] | None = None,
         log_path: str | os.PathLike[str] | None = None,
         wrapper: Sequence[str] = (),
     ) -> None:
         self.package = package
         self.executable = executable
-        self.command = [*wrapper, str(executable_path(package, executable))]
+        self.command = [*wrapper, str(executable_path(package, executable)), *args]
         if ros_args:
             self.command += ["--ros-args", *ros_args]
         self._env = {**os.environ, **(env or {})}

@@ -30,14 +30,29 @@ def run_node(
     Invalid start parameters (:class:`ParameterConfigError`) print their message and return
     :data:`EXIT_BAD_PARAMETERS`.
     """
+    return run_nodes([make_node], args, executor_factory=executor_factory)
+
+
+def run_nodes(
+    make_nodes: Sequence[Callable[[], Node]],
+    args: Sequence[str] | None = None,
+    *,
+    executor_factory: Callable[[], object] | None = None,
+) -> int:
+    """:func:`run_node` for several nodes in one process, served by one executor (the one the
+    first node's ``executor`` parameter selects, unless ``executor_factory`` is given): the
+    nodes are built in order, and a node that refuses its parameters ends the process with
+    :data:`EXIT_BAD_PARAMETERS` after the ones built before it are destroyed."""
     rclpy.init(args=list(args) if args is not None else sys.argv)
-    node: Node | None = None
+    nodes: list[Node] = []
     executor = None
     try:
-        node = make_node()
-        executor = (executor_factory or executor_for(node))()
-        node.get_logger().info(f"served by {type(executor).__name__}")
-        executor.add_node(node)
+        for make_node in make_nodes:
+            nodes.append(make_node())
+        executor = (executor_factory or executor_for(nodes[0]))()
+        for node in nodes:
+            node.get_logger().info(f"served by {type(executor).__name__}")
+            executor.add_node(node)
         executor.spin()
     except ParameterConfigError as exc:
         print(f"[ERROR] {exc}", file=sys.stderr, flush=True)
@@ -47,7 +62,7 @@ def run_node(
     finally:
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,0 +1,103 @@
+"""``impact_container``: several of the suite's nodes in one process, served by one executor.
+
+    ros2 run impact_bringup impact_container impact_sim impact_controller \\
+        --ros-args --params-file sim.yaml --params-file controller.yaml
+
+ROS 2's composition, for the suite's rclpy nodes: the same node classes as their own
+executables (``simulator``, ``impact_controller``, ``impact_planner``), the same topics,
+services and parameters over DDS, built in the order named and spun together by one
+:class:`~impact_common.hot_loop.HotLoop` (unless the first node's ``executor`` parameter says
+``single_threaded``). Parameters come from params files with a section per node name (the
+installed ones have); a ``-p name:=value`` would reach every node of the process.
+
+What it is for: the lockstep hand-over between the simulator and the controller. Between two
+processes each step waits for the other process to wake up (twice a step, on a 2-core VM here
+about as long as the step's work); in one process the controller's answer is taken from the
+same kept wait set without a wake-up of another process (measured in ``bench/README.md``). The
+physics is the same (lockstep steps only on the command stamped with the state, whatever
+serves it); what a separate process gives that this does not is isolation: a crash of one node
+ends the others of its process.
+"""
+
+from __future__ import annotations
+
+import gc
+import sys
+from collections.abc import Callable, Sequence
+
+from rclpy.node import Node
+
+from impact_common.spin import EXIT_BAD_PARAMETERS, run_nodes
+
+
+def _simulator() -> Node:
+    from impact_sim.simulator_node import SimulatorNode
+
+    return SimulatorNode()
+
+
+def _controller() -> Node:
+    from impact_control.controller_node import ImpactControllerNode
+
+    return ImpactControllerNode()
+
+
+def _planner() -> Node:
+    from impact_planner.planner_node import ImpactPlannerNode
+
+    return ImpactPlannerNode()
+
+
+#: Node name → factory of the suite's nodes the container can hold.
+NODES: dict[str, Callable[[], Node]] = {
+    "impact_sim": _simulator,
+    "impact_controller": _controller,
+    "impact_planner": _planner,
+}
+
+USAGE = (
+    f"usage: impact_container NODE [NODE ...] [--ros-args ...]  (NODE: {' | '.join(NODES)}, "
+    "each at most once)"
+)
+
+
+def parse_nodes(argv: Sequence[str]) -> list[str]:
+    """The node names before ``--ros-args`` (``argv`` without the program name).
+
+    Raises:
+        ValueError: none, an unknown one or one named twice.
+    """
+    names = list(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
+    if not names:
+        raise ValueError("no node named")
+    unknown = [n for n in names if n not in NODES]
+    if unknown:
+        raise ValueError(f"unknown node(s) {', '.join(unknown)}")
+    if len(set(names)) != len(names):
+        raise ValueError("a node is named twice")
+    return names
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Entry point of ``impact_container`` (exit 2 on a bad command line or bad parameters)."""
+    argv = list(sys.argv if args is None else args)
+    try:
+        names = parse_nodes(argv[1:])
+    except ValueError as exc:
+        print(f"[ERROR] {exc}\n{USAGE}", file=sys.stderr, flush=True)
+        return EXIT_BAD_PARAMETERS
+    factories = [NODES[name] for name in names]
+
+    def last() -> Node:
+        # the objects alive after start-up move to the permanent generation: the collector's
+        # full passes in the 1 kHz loop scan only what the loop allocated (as the controller's
+        # own executable does)
+        node = factories[-1]()
+        gc.freeze()
+        return node
+
+    return run_nodes([*factories[:-1], last], argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,203 @@
+"""The job's linear predictions, computed in a process of their own while the impact runs.
+
+An impact's linear prediction (:meth:`ImpactPredictor.path_prediction`: the model
+linearised at every period over the job's window, and the error budget) depends on the
+configuration and the gains only, not on the simulation: about 50 ms of CPU per impact, which
+the job used to spend after each impact while the simulator and the controller idled. Here it
+is submitted before the impact starts and taken after it is recorded, from one worker process
+that builds the same :class:`ImpactPredictor` from the job's :class:`JobConfig`; Pinocchio
+holds the GIL, so a thread would slow the job's recorder instead. The worker is
+``python -m impact_bringup.prediction_worker``, fed pickled requests on its stdin and answering
+on its stdout, in order (not ``multiprocessing``, whose children import the parent's
+``__main__`` again: a user's script without a main guard would run twice).
+
+The answer is the same as the one computed in the job's process (the same code and inputs;
+checked by ``test/test_prediction_worker.py``). A worker that fails to start or dies is
+replaced by the job's own process for the rest of the run, with one warning: a lost worker
+never costs a prediction. An exception raised by the prediction itself is raised again in the
+job, as it would be there.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import threading
+from collections import deque
+from concurrent.futures import Future
+from typing import Any, BinaryIO
+
+import numpy as np
+
+from impact_bringup.job_config import JobConfig
+from impact_bringup.prediction import ImpactPredictor
+from impact_dynamics.linear.error_budget import ErrorBudget
+
+Prediction = tuple[dict[str, Any], ErrorBudget | None]
+
+
+class WorkerLost(RuntimeError):
+    """The worker process ended, or its pipe broke, before it answered."""
+
+
+class PredictionWorker:
+    """Linear predictions beside the impacts (see the module docstring).
+
+    Args:
+        predictor: the job's own predictor (its arm, normal and config are the worker's too;
+            it answers in this process when the worker is lost, or with ``in_process``).
+        in_process: compute every prediction here, at :meth:`submit` (no worker).
+
+    Attributes:
+        lost: why the worker was lost (None while it serves, or with ``in_process``).
+    """
+
+    def __init__(self, predictor: ImpactPredictor, *, in_process: bool = False) -> None:
+        self._predictor = predictor
+        self._process: subprocess.Popen[bytes] | None = None
+        self._pending: deque[Future[Prediction]] = deque()
+        self._lock = threading.Lock()
+        self._closing = False
+        self._reader: threading.Thread | None = None
+        self.lost: str | None = None
+        if in_process:
+            return
+        try:
+            self._process = subprocess.Popen(
+                [sys.executable, "-m", "impact_bringup.prediction_worker"],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                env=os.environ.copy(),
+            )
+            _send(self._process.stdin, (predictor.config, np.asarray(predictor.normal, float)))
+        except OSError as exc:  # no process to be had: this one does it
+            self._lose(exc)
+            return
+        self._reader = threading.Thread(
+            target=self._read, args=(self._process,), name="prediction_worker", daemon=True
+        )
+        self._reader.start()
+
+    @property
+    def in_worker(self) -> bool:
+        """True while predictions go to the worker process."""
+        return self._process is not None and self.lost is None and not self._closing
+
+    @property
+    def pid(self) -> int | None:
+        """The worker's process id (None without one)."""
+        return self._process.pid if self._process is not None else None
+
+    def _lose(self, exc: BaseException) -> None:
+        with self._lock:
+            if self.lost is not None:
+                return
+            self.lost = f"{type(exc).__name__}: {exc}"
+            pending, self._pending = list(self._pending), deque()
+        print(
+            f"warning: the prediction worker is lost ({self.lost}); the job computes the "
+            "linear predictions itself from here on",
+            file=sys.stderr,
+            flush=True,
+        )
+        for future in pending:
+            future.set_exception(WorkerLost(self.lost))
+
+    def _read(self, process: subprocess.Popen[bytes]) -> None:
+        """The answers, in the order asked (the worker's stdout)."""
+        assert process.stdout is not None
+        try:
+            while True:
+                ok, value = pickle.load(process.stdout)
+                with self._lock:
+                    future = self._pending.popleft()
+                if ok:
+                    future.set_result(value)
+                else:
+                    future.set_exception(value)
+        except Exception as exc:  # EOF, a broken pipe: the worker is gone
+            if self._closing:
+                return
+            code = process.poll()
+            self._lose(WorkerLost(f"worker ended (exit {code})") if code is not None else exc)
+
+    def submit(self, q: np.ndarray, h1: float, h2: float) -> Future[Prediction]:
+        """Start the prediction at q with h1, h2; :meth:`result` takes it."""
+        args = ([float(v) for v in q], float(h1), float(h2))
+        future: Future[Prediction] = Future()
+        future.args = args  # type: ignore[attr-defined]
+        if self.in_worker:
+            try:
+                with self._lock:
+                    self._pending.append(future)
+                    _send(self._process.stdin, args)
+                return future
+            except OSError as exc:
+                self._lose(exc)
+        if not future.done():
+            future.set_result(self._here(*args))
+        return future
+
+    def result(self, future: Future[Prediction]) -> Prediction:
+        """The prediction ``future`` stands for (computed here if the worker was lost)."""
+        try:
+            return future.result()
+        except WorkerLost:
+            return self._here(*future.args)  # type: ignore[attr-defined]
+
+    def _here(self, q: list[float], h1: float, h2: float) -> Prediction:
+        return self._predictor.path_prediction(np.asarray(q, dtype=float), h1, h2)
+
+    def close(self) -> None:
+        """Stop the worker (predictions not taken are dropped)."""
+        process, self._process = self._process, None
+        if process is None:
+            return
+        self._closing = True
+        try:
+            process.stdin.close()
+            process.wait(timeout=5.0)
+        except (OSError, subprocess.TimeoutExpired):
+            process.kill()
+            process.wait()
+        if self._reader is not None:
+            self._reader.join(timeout=5.0)
+        if process.stdout is not None:
+            process.stdout.close()
+
+
+def _send(stream: BinaryIO | None, value: object) -> None:
+    assert stream is not None
+    pickle.dump(value, stream, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.flush()
+
+
+def serve(requests: BinaryIO, answers: BinaryIO) -> None:
+    """The worker: the job's predictor from the first request (config, normal), then one
+    answer per (q, h1, h2) until the input ends."""
+    from impact_dynamics.model.robots import load_robot
+
+    config, normal = pickle.load(requests)
+    assert isinstance(config, JobConfig)
+    predictor = ImpactPredictor(load_robot(config.robot).arm, normal, config)
+    while True:
+        try:
+            q, h1, h2 = pickle.load(requests)
+        except EOFError:
+            return
+        try:
+            answer: tuple[bool, object] = (
+                True,
+                predictor.path_prediction(np.asarray(q, dtype=float), h1, h2),
+            )
+        except Exception as exc:  # raised again in the job, as it would be there
+            answer = (False, exc)
+        _send(answers, answer)
+
+
+if __name__ == "__main__":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the job's to handle
+    serve(sys.stdin.buffer, sys.stdout.buffer)
