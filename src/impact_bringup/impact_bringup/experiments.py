@@ -176,17 +176,13 @@ def planner(runner: ExperimentRunner) -> list[ImpactRun]:
                     "a_x": answer.a_x,
                     "effective_mass": answer.effective_mass,
                     "predicted_peak_penetration": answer.predicted_peak_penetration,
-                    "predicted_linear_peak_penetration": (
-                        answer.predicted_linear_peak_penetration
-                    ),
+                    "predicted_linear_peak_penetration": (answer.predicted_linear_peak_penetration),
                     "h1_stable_limit": answer.h1_stable_limit,
                     "stability_margin": answer.stability_margin,
                 },
             )
         )
-    runs.append(
-        runner.run_impact(PAPER_CONFIGURATION, PLANNER, runner.baseline(), 1.0, 1.0)
-    )
+    runs.append(runner.run_impact(PAPER_CONFIGURATION, PLANNER, runner.baseline(), 1.0, 1.0))
     runs.extend(_planner_check(runner))
     return runs
 
@@ -205,9 +201,7 @@ def _planner_check(runner: ExperimentRunner) -> list[ImpactRun | None]:
     )
     runner.total += len(neighbours) - PLANNED_NEIGHBOURS
     runs = [
-        runner.run_impact(
-            neighbour_name(k, sign), PLANNER, q, 1.0, 1.0, direction=k, sign=sign
-        )
+        runner.run_impact(neighbour_name(k, sign), PLANNER, q, 1.0, 1.0, direction=k, sign=sign)
         for k, sign, q in neighbours
     ]
     penetration = np.asarray(answer.sweep_predicted_penetration)
@@ -257,6 +251,7 @@ def stability(runner: ExperimentRunner) -> list[ImpactRun]:
         )
     ]
 
+
 #: Every registered experiment's name, in the order the job runs them.
 EXPERIMENTS: tuple[str, ...] = tuple(REGISTRY)
 
@@ -275,6 +270,7 @@ def run_experiments(
         runs = REGISTRY[name].run(runner)
         results[name] = [run for run in runs if run is not None]
         seconds[name] = time.monotonic() - started
+    runner.write_scenes()  # the last impacts' 3-D scenes: their counts complete the runs
     return results, seconds
 
 

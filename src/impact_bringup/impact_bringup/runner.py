@@ -22,11 +22,11 @@ from sensor_msgs.msg import JointState
 from impact_bringup.client import ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.impact_run import ImpactRun, SkippedImpact, csv_header, window_rows
 from impact_bringup.job_config import JobConfig
+from impact_bringup.job_worker import JobWorker
 from impact_bringup.metrics import impact_metrics
 from impact_bringup.prediction import ImpactPredictor, with_causes
-from impact_bringup.prediction_worker import PredictionWorker
 from impact_bringup.recording import McapRecorder, write_csv
-from impact_bringup.scene_recording import record_window_scene
+from impact_bringup.scene_recording import raw_window, write_window_scene
 from impact_dynamics import ArmModel, unit_direction
 from impact_dynamics.model.robots import load_robot
 from impact_dynamics.planning.contact_configuration import onto_contact_point
@@ -59,7 +59,7 @@ class ExperimentRunner:
         config: JobConfig,
         progress: Callable[[int, int, str], None] | None = None,
         *,
-        predictions_beside: bool = True,
+        beside: bool = True,
     ) -> None:
         self.client = client
         self.recorder = recorder
@@ -79,9 +79,11 @@ class ExperimentRunner:
         )
         #: the impact's predictions (indices, 1-D and linear models, the stability limit)
         self.predict = ImpactPredictor(self.arm, self.normal, config)
-        #: the linear predictions, computed in a process of their own while each impact runs
-        #: (``predictions_beside=False``: in this one, after it)
-        self.predictions = PredictionWorker(self.predict, in_process=not predictions_beside)
+        #: the linear predictions and the recording's 3-D scenes, computed in a process of
+        #: their own while the impacts run (``beside=False``: in this one, after each impact)
+        self.worker = JobWorker(self.predict, in_process=not beside)
+        #: impacts whose scene is still being made: (run, its future), in order
+        self._scenes: list[tuple[ImpactRun, Any]] = []
         self.baseline_posture = np.asarray(config.test_q, dtype=float)
         try:  # the posture's inverse kinematics onto the contact point (itself when on it)
             self._baseline = onto_contact_point(
@@ -193,7 +195,7 @@ class ExperimentRunner:
             name = next(
                 f"{name}_{i}" for i in range(2, len(taken) + 2) if f"{name}_{i}" not in taken
             )
-        prediction = self.predictions.submit(np.asarray(q, dtype=float), h1, h2)
+        prediction = self.worker.submit("prediction", np.asarray(q, dtype=float), h1, h2)
         self.client.set_controller(h1=float(h1), h2=float(h2))
         window = self.client.record_impact(self.reset_request(q), cfg.duration)
         contact = window.messages["/impact_sim/contact"]
@@ -203,8 +205,10 @@ class ExperimentRunner:
         for topic, messages in window.messages.items():
             for m in messages:
                 self.recorder.write(topic, m.data, m.stamp_ns, m.stamp_ns)
-        # the 3-D scene of any arm: /tf_static, /tf and the markers (impact_bringup.scene_recording)
-        scene_counts = record_window_scene(self.recorder, window, self.arm)
+        # the 3-D scene of any arm: /tf_static, /tf and the markers (scene_recording), made
+        # beside the next impact; the scenes made meanwhile are written now
+        scene = self.worker.submit("scene", *raw_window(window))
+        self.write_scenes(wait=False)
         self.recorder.add_metadata(
             f"impact/{name}",
             {
@@ -251,9 +255,7 @@ class ExperimentRunner:
         csv_path = self.csv_dir / f"{name}.csv"
         write_csv(csv_path, self.csv_header, rows)
         indices, predicted = self.predict.indices(np.asarray(q, dtype=float), h1)
-        linear, budget = with_causes(
-            self.predictions.result(prediction), metrics.peak_penetration
-        )
+        linear, budget = with_causes(self.worker.result(prediction), metrics.peak_penetration)
         run = ImpactRun(
             name=name,
             experiment=experiment,
@@ -266,23 +268,32 @@ class ExperimentRunner:
             indices=indices,
             extra=extra,
             csv=str(csv_path),
-            counts={
-                **{topic: len(msgs) for topic, msgs in window.messages.items()},
-                **scene_counts,
-            },
+            counts={topic: len(msgs) for topic, msgs in window.messages.items()},
             trace_t=t.tolist(),
             trace_penetration=pen.tolist(),
             predicted_linear=linear,
             error_budget=budget,
         )
         self.runs.append(run)
+        self._scenes.append((run, scene))
         self.done += 1
         self.progress(self.done, self.total, name)
         return run
 
+    def write_scenes(self, wait: bool = True) -> None:
+        """Write the 3-D scenes made so far, in the impacts' order, and add their message
+        counts to the runs' (``wait``: every scene, waiting for those being made)."""
+        while self._scenes and (wait or self._scenes[0][1].done()):
+            run, future = self._scenes.pop(0)
+            run.counts.update(write_window_scene(self.recorder, self.worker.result(future)))
+
     def close(self) -> None:
-        """Stop the prediction worker."""
-        self.predictions.close()
+        """Write every scene still being made (the impacts recorded are whole), then stop the
+        worker."""
+        try:
+            self.write_scenes()
+        finally:
+            self.worker.close()
 
     # --- shared by the experiments ----------------------------------------------------
     def baseline(self) -> np.ndarray:

@@ -15,12 +15,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 
-from impact_bringup.client import ImpactWindow
+from impact_bringup.client import ImpactWindow, RecordedMessage
 from impact_bringup.recording import McapRecorder
 from impact_dynamics import ArmModel
 from impact_dynamics.model.link_frames import LinkFrames
+from impact_interfaces.msg import ContactState
 from impact_sim.scene import SceneStyle, impact_scene, world_vector
 from impact_sim.scene_msgs import MarkerArrayBuilder
 from impact_sim.tf_msgs import TfMessageBuilder
@@ -87,9 +89,7 @@ def window_scene(
     builder = MarkerArrayBuilder()
     tf_builder = TfMessageBuilder(LinkFrames(arm))
     scene = WindowScene(
-        tf_static=[
-            (window.start_ns, serialize_message(tf_builder.static(_time(window.start_ns))))
-        ],
+        tf_static=[(window.start_ns, serialize_message(tf_builder.static(_time(window.start_ns))))],
         tf=[],
         markers=[],
     )
@@ -121,11 +121,36 @@ def window_scene(
     return scene
 
 
-def record_window_scene(
-    recorder: McapRecorder, window: ImpactWindow, arm: ArmModel
-) -> dict[str, int]:
-    """Write the window's /tf_static, /tf and MarkerArrays to ``recorder``; returns the counts."""
-    scene = window_scene(window, arm)
+#: The recorded topics a window's scene is made from, and their types.
+SCENE_INPUTS: dict[str, type] = {"/joint_states": JointState, "/impact_sim/contact": ContactState}
+
+#: A window as plain data: topic → [(stamp [ns], CDR bytes)] of :data:`SCENE_INPUTS`.
+RawWindow = dict[str, list[tuple[int, bytes]]]
+
+
+def raw_window(window: ImpactWindow) -> tuple[RawWindow, int, int]:
+    """What :func:`raw_window_scene` needs of ``window`` (to send it to another process):
+    the CDR bytes of its joint states and contact reports, its start and end [ns]."""
+    raw = {
+        topic: [(m.stamp_ns, m.data) for m in window.messages.get(topic, [])]
+        for topic in SCENE_INPUTS
+    }
+    return raw, window.start_ns, window.end_ns
+
+
+def raw_window_scene(raw: RawWindow, start_ns: int, end_ns: int, arm: ArmModel) -> WindowScene:
+    """:func:`window_scene` of a :func:`raw_window` (the messages decoded again)."""
+    window = ImpactWindow(start_ns, end_ns)
+    for topic, kind in SCENE_INPUTS.items():
+        window.messages[topic] = [
+            RecordedMessage(topic, data, deserialize_message(data, kind), stamp)
+            for stamp, data in raw.get(topic, [])
+        ]
+    return window_scene(window, arm)
+
+
+def write_window_scene(recorder: McapRecorder, scene: WindowScene) -> dict[str, int]:
+    """Write a window's /tf_static, /tf and MarkerArrays to ``recorder``; returns the counts."""
     topics = {
         "/tf_static": scene.tf_static,
         "/tf": scene.tf,

@@ -1,21 +1,28 @@
-"""The job's linear predictions, computed in a process of their own while the impact runs.
+"""The job's work that needs no simulator, done in a process of its own while impacts run.
 
-An impact's linear prediction (:meth:`ImpactPredictor.path_prediction`: the model
-linearised at every period over the job's window, and the error budget) depends on the
-configuration and the gains only, not on the simulation: about 50 ms of CPU per impact, which
-the job used to spend after each impact while the simulator and the controller idled. Here it
-is submitted before the impact starts and taken after it is recorded, from one worker process
-that builds the same :class:`ImpactPredictor` from the job's :class:`JobConfig`; Pinocchio
-holds the GIL, so a thread would slow the job's recorder instead. The worker is
-``python -m impact_bringup.prediction_worker``, fed pickled requests on its stdin and answering
-on its stdout, in order (not ``multiprocessing``, whose children import the parent's
-``__main__`` again: a user's script without a main guard would run twice).
+Two pieces of each impact's work depend on nothing the job waits for:
 
-The answer is the same as the one computed in the job's process (the same code and inputs;
-checked by ``test/test_prediction_worker.py``). A worker that fails to start or dies is
+- ``prediction``: the linear prediction (:meth:`ImpactPredictor.path_prediction`: the model
+  linearised at every period over the job's window, and the error budget) depends on the
+  configuration and the gains only: submitted before the impact starts, taken after it is
+  recorded;
+- ``scene``: the recording's 3-D scene of the window (:func:`window_scene`: /tf_static, /tf
+  and the MarkerArrays, every 2 ms of sim time) depends on the recorded states only: submitted
+  once the impact is recorded, written while the next impact runs.
+
+Together about 100 ms of CPU per impact (measured in ``docs/performance.md``), which the job
+used to spend after each impact while the simulator and the controller idled. One worker
+process builds the same :class:`ImpactPredictor` and arm from the job's :class:`JobConfig`;
+Pinocchio and rclpy's serialisation hold the GIL, so a thread would slow the job's recorder
+instead. The worker is ``python -m impact_bringup.job_worker``, fed pickled requests on its
+stdin and answering on its stdout, in order (not ``multiprocessing``, whose children import the
+parent's ``__main__`` again: a user's script without a main guard would run twice).
+
+Every answer is the same as the one computed in the job's process (the same code and inputs;
+checked by ``test/test_job_worker.py``). A worker that fails to start or dies is
 replaced by the job's own process for the rest of the run, with one warning: a lost worker
-never costs a prediction. An exception raised by the prediction itself is raised again in the
-job, as it would be there.
+never costs a prediction or a scene. An exception raised by the work itself is raised again
+in the job, as it would be there.
 """
 
 from __future__ import annotations
@@ -34,22 +41,34 @@ import numpy as np
 
 from impact_bringup.job_config import JobConfig
 from impact_bringup.prediction import ImpactPredictor
-from impact_dynamics.linear.error_budget import ErrorBudget
 
-Prediction = tuple[dict[str, Any], ErrorBudget | None]
+#: The kinds of work (:meth:`JobWorker.submit`'s first argument).
+KINDS = ("prediction", "scene")
+
+
+def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
+    """One piece of work, in the worker or (the worker lost) in the job."""
+    if kind == "prediction":
+        q, h1, h2 = args
+        return predictor.path_prediction(np.asarray(q, dtype=float), h1, h2)
+    if kind == "scene":
+        from impact_bringup.scene_recording import raw_window_scene
+
+        return raw_window_scene(*args, predictor.arm)
+    raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
 
 
 class WorkerLost(RuntimeError):
     """The worker process ended, or its pipe broke, before it answered."""
 
 
-class PredictionWorker:
-    """Linear predictions beside the impacts (see the module docstring).
+class JobWorker:
+    """The job's predictions and scenes beside the impacts (see the module docstring).
 
     Args:
         predictor: the job's own predictor (its arm, normal and config are the worker's too;
             it answers in this process when the worker is lost, or with ``in_process``).
-        in_process: compute every prediction here, at :meth:`submit` (no worker).
+        in_process: do all the work here, at :meth:`submit` (no worker).
 
     Attributes:
         lost: why the worker was lost (None while it serves, or with ``in_process``).
@@ -58,7 +77,7 @@ class PredictionWorker:
     def __init__(self, predictor: ImpactPredictor, *, in_process: bool = False) -> None:
         self._predictor = predictor
         self._process: subprocess.Popen[bytes] | None = None
-        self._pending: deque[Future[Prediction]] = deque()
+        self._pending: deque[Future[Any]] = deque()
         self._lock = threading.Lock()
         self._closing = False
         self._reader: threading.Thread | None = None
@@ -67,7 +86,7 @@ class PredictionWorker:
             return
         try:
             self._process = subprocess.Popen(
-                [sys.executable, "-m", "impact_bringup.prediction_worker"],
+                [sys.executable, "-m", "impact_bringup.job_worker"],
                 stdin=subprocess.PIPE,
                 stdout=subprocess.PIPE,
                 env=os.environ.copy(),
@@ -98,8 +117,8 @@ class PredictionWorker:
             self.lost = f"{type(exc).__name__}: {exc}"
             pending, self._pending = list(self._pending), deque()
         print(
-            f"warning: the prediction worker is lost ({self.lost}); the job computes the "
-            "linear predictions itself from here on",
+            f"warning: the job's worker process is lost ({self.lost}); the job computes the "
+            "linear predictions and the scenes itself from here on",
             file=sys.stderr,
             flush=True,
         )
@@ -124,32 +143,35 @@ class PredictionWorker:
             code = process.poll()
             self._lose(WorkerLost(f"worker ended (exit {code})") if code is not None else exc)
 
-    def submit(self, q: np.ndarray, h1: float, h2: float) -> Future[Prediction]:
-        """Start the prediction at q with h1, h2; :meth:`result` takes it."""
-        args = ([float(v) for v in q], float(h1), float(h2))
-        future: Future[Prediction] = Future()
-        future.args = args  # type: ignore[attr-defined]
+    def submit(self, kind: str, *args: Any) -> Future[Any]:
+        """Start a piece of work (:data:`KINDS`): ``("prediction", q, h1, h2)`` or
+        ``("scene", raw, start_ns, end_ns)`` (:func:`~impact_bringup.scene_recording.raw_window`);
+        :meth:`result` takes it."""
+        if kind not in KINDS:
+            raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
+        if kind == "prediction":
+            q, h1, h2 = args
+            args = ([float(v) for v in q], float(h1), float(h2))
+        future: Future[Any] = Future()
+        future.work = (kind, args)  # type: ignore[attr-defined]
         if self.in_worker:
             try:
                 with self._lock:
                     self._pending.append(future)
-                    _send(self._process.stdin, args)
+                    _send(self._process.stdin, (kind, args))
                 return future
             except OSError as exc:
                 self._lose(exc)
         if not future.done():
-            future.set_result(self._here(*args))
+            future.set_result(_do(self._predictor, kind, args))
         return future
 
-    def result(self, future: Future[Prediction]) -> Prediction:
-        """The prediction ``future`` stands for (computed here if the worker was lost)."""
+    def result(self, future: Future[Any]) -> Any:
+        """The answer ``future`` stands for (computed here if the worker was lost)."""
         try:
             return future.result()
         except WorkerLost:
-            return self._here(*future.args)  # type: ignore[attr-defined]
-
-    def _here(self, q: list[float], h1: float, h2: float) -> Prediction:
-        return self._predictor.path_prediction(np.asarray(q, dtype=float), h1, h2)
+            return _do(self._predictor, *future.work)  # type: ignore[attr-defined]
 
     def close(self) -> None:
         """Stop the worker (predictions not taken are dropped)."""
@@ -177,7 +199,7 @@ def _send(stream: BinaryIO | None, value: object) -> None:
 
 def serve(requests: BinaryIO, answers: BinaryIO) -> None:
     """The worker: the job's predictor from the first request (config, normal), then one
-    answer per (q, h1, h2) until the input ends."""
+    answer per (kind, args) until the input ends."""
     from impact_dynamics.model.robots import load_robot
 
     config, normal = pickle.load(requests)
@@ -185,14 +207,11 @@ def serve(requests: BinaryIO, answers: BinaryIO) -> None:
     predictor = ImpactPredictor(load_robot(config.robot).arm, normal, config)
     while True:
         try:
-            q, h1, h2 = pickle.load(requests)
+            kind, args = pickle.load(requests)
         except EOFError:
             return
         try:
-            answer: tuple[bool, object] = (
-                True,
-                predictor.path_prediction(np.asarray(q, dtype=float), h1, h2),
-            )
+            answer: tuple[bool, object] = (True, _do(predictor, kind, args))
         except Exception as exc:  # raised again in the job, as it would be there
             answer = (False, exc)
         _send(answers, answer)
