@@ -62,6 +62,7 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
     """
     unobserved = node_loop("lockstep", loop_time)
     lean = node_loop("lockstep", loop_time, lean=True)
+    paired = node_loop("lockstep", loop_time, paired=True)
     observed = node_loop("lockstep", loop_time, observed=True)
     hot = in_process_lockstep(in_process_time, hot_loop=True)
     single = in_process_lockstep(in_process_time, hot_loop=False)
@@ -94,6 +95,16 @@ def _lockstep_rows(echo: dict, loop_time: float, in_process_time: float) -> list
             lean["steps_per_s"],
             ">= 2000",
             unobserved["steps_per_s"] >= 2000,
+        ),
+        row(
+            "lockstep, the job's pair: both nodes in one impact_container process",
+            paired["steps_per_s"],
+            "1/s",
+            "the same nodes as two processes (row above)",
+            unobserved["steps_per_s"],
+            "informative (the job's default; CPU "
+            f"{paired['cpu_sim_pct']:.0f} % of one core)",
+            True,
         ),
         row(
             "lockstep across processes: wait-set echo (one message each way)",

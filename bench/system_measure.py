@@ -159,7 +159,9 @@ class _ChildProcess:
             stop(self.process)
 
 
-def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = False) -> dict:
+def node_loop(
+    mode: str, duration: float, observed: bool = False, lean: bool = False, paired: bool = False
+) -> dict:
     """Simulator and controller processes; rates from the nodes' own counters, CPU per node.
 
     Nobody in this process listens during the run: the counters (ContactState: stamp, late and
@@ -167,7 +169,9 @@ def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = F
     through a subscription made for the reading and destroyed after it. With ``observed``, an
     observer process (:func:`system_children.observer_main`) is subscribed to the five loop
     topics throughout. With ``lean``, the lean pair (:mod:`system_lean`: the same messages and
-    physics, nothing else) instead of the suite's nodes: the floor of the same figures.
+    physics, nothing else) instead of the suite's nodes: the floor of the same figures. With
+    ``paired``, the suite's two nodes in one ``impact_container`` process (the job's pair);
+    its CPU is then ``cpu_sim_pct`` and ``cpu_ctrl_pct`` is 0.
 
     Returns:
         steps_per_s, commands_per_s [1/s]; timeout_pct (zero-torque steps: no fresh command,
@@ -215,6 +219,9 @@ def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = F
     if lean:
         controller: Any = _ChildProcess("--lean-ctrl")
         sim: Any = _ChildProcess("--lean-sim", mode)
+    elif paired:
+        sim = _paired(mode)
+        controller = None
     else:
         controller = NodeProcess(
             "impact_control", "impact_controller", ["-p", "activation:=always"]
@@ -226,10 +233,13 @@ def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = F
     observer = self_process("--observe") if observed else None
     procs: dict = {}
     try:
-        controller.start()
-        wait_until(lambda: node.count_subscribers("/joint_states") >= 1, 60.0)
+        if controller is not None:
+            controller.start()
+            wait_until(lambda: node.count_subscribers("/joint_states") >= 1, 60.0)
         sim.start()
-        procs = {"sim": sim.process, "ctrl": controller.process}
+        procs = {"sim": sim.process}
+        if controller is not None:
+            procs["ctrl"] = controller.process
         if observer is not None:
             procs["obs"] = observer
         first(ImpactControllerState, "/impact_controller/state")  # the loop runs
@@ -239,7 +249,8 @@ def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = F
         s1 = sample()
     finally:
         sim.stop()
-        controller.stop()
+        if controller is not None:
+            controller.stop()
         if observer is not None:
             stop(observer)
         executor.shutdown()
@@ -253,9 +264,32 @@ def node_loop(mode: str, duration: float, observed: bool = False, lean: bool = F
         "late_pct": 100.0 * (s1["late"] - s0["late"]) / max(steps, 1),
         "timeout_pct": 100.0 * (s1["timeout"] - s0["timeout"]) / max(steps, 1),
         "cpu_sim_pct": cpu["sim"],
-        "cpu_ctrl_pct": cpu["ctrl"],
+        "cpu_ctrl_pct": cpu.get("ctrl", 0.0),
         "cpu_obs_pct": cpu.get("obs", 0.0),
     }
+
+
+def _paired(mode: str) -> Any:
+    """The simulator and the controller in one ``impact_container`` process, with the
+    parameters :func:`node_loop` gives them as separate processes."""
+    import tempfile
+    from pathlib import Path
+
+    from impact_bringup.suite import PAIRED, SUITE_NODES, container_ros_args
+    from impact_common.processes import NodeProcess
+
+    folder = Path(tempfile.mkdtemp(prefix="bench_pair_"))
+    overrides = {
+        "impact_sim": {"mode": mode, "start_run_duration": 1e4},
+        "impact_controller": {"activation": "always"},
+    }
+    specs = [s for s in SUITE_NODES if s.node_name in PAIRED]
+    return NodeProcess(
+        "impact_bringup",
+        "impact_container",
+        container_ros_args(specs, overrides, folder / "pair.params.yaml"),
+        args=list(PAIRED),
+    )
 
 
 def idle_lockstep_pair(duration: float) -> dict:

@@ -21,6 +21,7 @@ TOP=(
   pin numpy scipy matplotlib pillow mcap mcap-ros2-support
   pytest pytest-xdist ruff hypothesis pyinstrument py-spy
   'dask[distributed]'
+  uv  # scripts/setup.sh installs the lock with it
 )
 scratch=$(mktemp -d)
 trap 'rm -rf "$scratch"' EXIT

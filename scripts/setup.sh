@@ -42,8 +42,21 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.impact-lock-stamp" 2>/dev/nul
     "$PYTHON" -m venv "$VENV"
     reqs="$LOCK"
   fi
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade 'pip>=24' >&2
-  "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$reqs" >&2
+  # uv (pinned in the lock) installs the lock: parallel downloads and installs, about 10 s
+  # against pip's minute for the same pins; pip does it where uv cannot be had.
+  uv_pin=$(grep -E '^uv==' "$LOCK" || true)
+  if [ -n "$uv_pin" ] && "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$uv_pin" >&2; then
+    # the system's CA bundle, as pip here uses it; a PIP_INDEX_URL / PIP_EXTRA_INDEX_URL set
+    # for pip serves uv too
+    uv_env=("SSL_CERT_FILE=${SSL_CERT_FILE:-${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}}")
+    [ -n "${PIP_INDEX_URL:-}" ] && uv_env+=("UV_INDEX_URL=${UV_INDEX_URL:-$PIP_INDEX_URL}")
+    [ -n "${PIP_EXTRA_INDEX_URL:-}" ] && uv_env+=("UV_EXTRA_INDEX_URL=${UV_EXTRA_INDEX_URL:-$PIP_EXTRA_INDEX_URL}")
+    env "${uv_env[@]}" "$VENV/bin/uv" pip install --quiet --native-tls \
+      --python "$VENV/bin/python" -r "$reqs" >&2
+  else
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade 'pip>=24' >&2
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r "$reqs" >&2
+  fi
   echo "$lock_stamp" > "$VENV/.impact-lock-stamp"
   log "venv ready in $(( $(date +%s) - start )) s"
 fi
