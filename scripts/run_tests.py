@@ -1,9 +1,12 @@
 """The suite's test command (`make test`): the tests in two phases, one closing line for both.
 
-1. Every test not marked ``serial`` on pytest-xdist workers, one per core (at most
-   ``IMPACT_TEST_WORKERS``, default 2), ``--dist loadscope``: the tests of one module stay on
-   one worker, so a module fixture (the main job's run, a lockstep rig, a Dask cluster) runs
-   once. Each worker has DDS domains of its own (the root ``conftest.py``).
+1. Every test not marked ``serial`` on pytest-xdist workers, one per core and one more
+   (``IMPACT_TEST_WORKERS`` to choose): the tests wait for discovery, child processes and
+   service answers about as much as they compute, so a third worker on 2 cores keeps both
+   busy (the phase took 137 s on 2 workers, 112 s on 3; 4 gave nothing more);
+   ``--dist loadscope``: the tests of one module stay on one worker, so a module fixture (the
+   main job's run, a lockstep rig, a Dask cluster) runs once. Each worker has DDS domains of
+   its own (the root ``conftest.py``).
 2. The ``serial`` tests (wall-clock timing: realtime rates, timeouts, a loaded machine of
    their own) alone, after the parallel phase, so nothing else runs beside them.
 
@@ -26,8 +29,8 @@ REPORT = ["-q", "--durations=10"]
 
 
 def _workers() -> int:
-    wanted = int(os.environ.get("IMPACT_TEST_WORKERS", "2"))
-    return max(1, min(wanted, os.cpu_count() or 1))
+    wanted = os.environ.get("IMPACT_TEST_WORKERS")
+    return max(1, int(wanted) if wanted else (os.cpu_count() or 1) + 1)
 
 
 def _phase(args: list[str]) -> tuple[int, dict[str, int]]:

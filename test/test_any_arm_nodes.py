@@ -55,6 +55,7 @@ def plan_request(point, normal, criterion: str = "") -> PlanImpact.Request:
 def planner_client(ros_context, spinner_factory):
     """Make a planner node for a robot and return a function calling its /plan_impact."""
     made: list[Node] = []
+    spinners: list = []
 
     def make(robot: str):
         node = ImpactPlannerNode(
@@ -65,7 +66,7 @@ def planner_client(ros_context, spinner_factory):
         executor = SingleThreadedExecutor(context=ros_context)
         executor.add_node(node)
         executor.add_node(client_node)
-        spinner_factory(executor)
+        spinners.append(spinner_factory(executor))
         client = client_node.create_client(PlanImpact, SERVICE_NAME)
         assert wait_for(client.service_is_ready, TIMEOUT)
 
@@ -77,6 +78,8 @@ def planner_client(ros_context, spinner_factory):
         return node, call
 
     yield make
+    for spinner in spinners:  # stopped before its nodes go (a node destroyed mid-spin races)
+        spinner.stop()
     for node in made:
         node.destroy_node()
 

@@ -131,10 +131,11 @@ def running(ros_context, spinner_factory, tmp_path):
     client = ParamClient(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(client)
-    spinner_factory(executor)
+    spinner = spinner_factory(executor)
     yield client, processes
     for process in processes:
         process.stop()
+    spinner.stop()  # before its node goes (a node destroyed mid-spin races)
     client.destroy_node()
 
 

@@ -36,8 +36,9 @@ def client(ros_context, spinner_factory):
     node = Node("planner_process_client", context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(node)
-    spinner_factory(executor)
+    spinner = spinner_factory(executor)
     yield node.create_client(PlanImpact, "/plan_impact")
+    spinner.stop()  # before its node goes (a node destroyed mid-spin races)
     node.destroy_node()
 
 
