@@ -287,56 +287,52 @@ OTHER_WALLS = {
 }
 
 
-class TestOtherWalls:
-    """Walls other than the paper's: a class, so that --dist loadscope runs it on a worker
-    of its own beside the module's other jobs (the module's reduced run is not used here)."""
-
-    @pytest.mark.parametrize("wall", sorted(OTHER_WALLS))
-    def test_job_completes_for_another_wall(self, wall, tmp_path):
-        point, normal = OTHER_WALLS[wall]
-        proc = subprocess.run(
-            _job(tmp_path, "--experiments", "fig4,fig78,planner", "--fig4-h1", "0,2",
-                 "--sweep-points", "3", "--duration", "0.06",
-                 "--wall-point", point, "--wall-normal", normal),
-            capture_output=True, text=True, timeout=600, env=domain_env(13),
-        )  # fmt: skip
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-        (run_dir,) = list(tmp_path.iterdir())
-        summary = json.loads((run_dir / "summary.json").read_text())
-        assert summary["complete"] is True and not (run_dir / "INCOMPLETE").exists()
-        # The paper's test posture is brought onto this wall's contact point by inverse kinematics
-        # (the baseline of every arm): Fig. 4 and the planner's baseline run there, on the wall.
-        assert summary["skipped"] == []
-        arm = load_robot("paper_3r").arm
-        fig4 = summary["experiments"]["fig4"]
-        assert [r["name"] for r in fig4] == ["fig4_h1_0", "fig4_h1_2"]
-        for run in (*fig4, *summary["experiments"]["planner"]):
-            tip = arm.tip_position(np.radians(run["q_deg"]))
-            assert np.linalg.norm(tip - np.array(point.split(","), float)) < 1e-6, run["name"]
-        # Both elbow branches of the self-motion ran, and the planner's two optima.
-        branches = {r["branch"] for r in summary["experiments"]["fig78"]}
-        assert branches == {1, -1}
-        assert {r["name"] for r in summary["experiments"]["planner"]} == {
-            "planner_a_x_optimum",
-            "planner_peak_penetration_optimum",
-            "planner_paper_configuration",
-            "planner_neighbour_minus",
-            "planner_neighbour_plus",
-            "planner_sweep_best",
-        }
-        for run in (*summary["experiments"]["fig78"], *summary["experiments"]["planner"]):
-            assert run["measured"]["peak_penetration"] > 0
-        pngs = {p.name for p in (run_dir / "figures").glob("*.png")}
-        assert pngs == {
-            "fig4_tip_motion_vs_h1.png",
-            "fig7_penetration_vs_kx_over_mx.png",
-            "fig8_penetration_vs_ax.png",
-            "error_budget_1d.png",
-        }
-        verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
-        assert set(verdicts.values()) <= {"held", "not held"}
-        judged = [c for c in summary["claims"] if c["verdict"] in ("held", "not held")]
-        assert any("largest a_x" in c["claim"] and "Fig. 8" in c["claim"] for c in judged)
+@pytest.mark.parametrize("wall", sorted(OTHER_WALLS))
+def test_job_completes_for_another_wall(wall, tmp_path):
+    point, normal = OTHER_WALLS[wall]
+    proc = subprocess.run(
+        _job(tmp_path, "--experiments", "fig4,fig78,planner", "--fig4-h1", "0,2",
+             "--sweep-points", "3", "--duration", "0.06",
+             "--wall-point", point, "--wall-normal", normal),
+        capture_output=True, text=True, timeout=600, env=domain_env(13),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (run_dir,) = list(tmp_path.iterdir())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is True and not (run_dir / "INCOMPLETE").exists()
+    # The paper's test posture is brought onto this wall's contact point by inverse kinematics
+    # (the baseline of every arm): Fig. 4 and the planner's baseline run there, on the wall.
+    assert summary["skipped"] == []
+    arm = load_robot("paper_3r").arm
+    fig4 = summary["experiments"]["fig4"]
+    assert [r["name"] for r in fig4] == ["fig4_h1_0", "fig4_h1_2"]
+    for run in (*fig4, *summary["experiments"]["planner"]):
+        tip = arm.tip_position(np.radians(run["q_deg"]))
+        assert np.linalg.norm(tip - np.array(point.split(","), float)) < 1e-6, run["name"]
+    # Both elbow branches of the self-motion ran, and the planner's two optima.
+    branches = {r["branch"] for r in summary["experiments"]["fig78"]}
+    assert branches == {1, -1}
+    assert {r["name"] for r in summary["experiments"]["planner"]} == {
+        "planner_a_x_optimum",
+        "planner_peak_penetration_optimum",
+        "planner_paper_configuration",
+        "planner_neighbour_minus",
+        "planner_neighbour_plus",
+        "planner_sweep_best",
+    }
+    for run in (*summary["experiments"]["fig78"], *summary["experiments"]["planner"]):
+        assert run["measured"]["peak_penetration"] > 0
+    pngs = {p.name for p in (run_dir / "figures").glob("*.png")}
+    assert pngs == {
+        "fig4_tip_motion_vs_h1.png",
+        "fig7_penetration_vs_kx_over_mx.png",
+        "fig8_penetration_vs_ax.png",
+        "error_budget_1d.png",
+    }
+    verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
+    assert set(verdicts.values()) <= {"held", "not held"}
+    judged = [c for c in summary["claims"] if c["verdict"] in ("held", "not held")]
+    assert any("largest a_x" in c["claim"] and "Fig. 8" in c["claim"] for c in judged)
 
 
 def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path):
@@ -381,68 +377,63 @@ def _reduced_arm_job(tmp_path, robot: str, domain_offset: int, *options: str):
     return run_dir
 
 
-class TestOtherArms:
-    """The other arms' reduced jobs: a class, so that --dist loadscope runs them on a worker
-    of their own beside the module's other jobs."""
+def test_panda_job_completes_and_reduces_the_penetration(tmp_path, foxglove_read):
+    """The Panda's table scenario (issues 16, 23), reduced: the job runs the paper arm's
+    experiments through the same graph, its CSVs have one value per column, the planner's
+    configurations penetrate less than the nominal one, the linear model predicts every
+    impact within 0.5 %, and the stability limit is where the held loop's
+    spectral radius crosses 1 (stable below, growing beyond)."""
+    run_dir = _reduced_arm_job(
+        tmp_path, "panda", 14, "--experiments", "fig6,planner,stability", "--h1", "0,1"
+    )
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is True
+    runs = [r for runs in summary["experiments"].values() for r in runs]
+    for run in runs:  # every impact, saturated and beyond the stability limit ones included
+        linear = run["predicted_linear"]["peak_penetration"]
+        assert abs(linear / run["measured"]["peak_penetration"] - 1) < 0.005, run["name"]
+    (beyond,) = summary["experiments"]["stability"]
+    assert beyond["radius_below"] < 1.0 < beyond["radius_above"]
+    assert {r["name"] for r in summary["experiments"]["fig6"]} >= {"fig6_h1_0", "fig6_h1_1"}
+    verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
+    (stable,) = [v for k, v in verdicts.items() if "sampled loop is stable" in k]
+    assert stable == "held"
+    assert any("the nominal configuration" in k for k in verdicts)
+    planner = {r["name"]: r for r in summary["experiments"]["planner"]}
+    # a four-dimensional self-motion: a neighbour each way along each null-space direction
+    assert sum(name.startswith("planner_neighbour") for name in planner) == 8
+    nominal = planner["planner_paper_configuration"]["measured"]["peak_penetration"]
+    for name in ("planner_a_x_optimum", "planner_peak_penetration_optimum"):
+        run = planner[name]
+        assert len(run["q_deg"]) == 7
+        assert 0 < run["measured"]["peak_penetration"] < nominal, name
+    with open(planner["planner_a_x_optimum"]["csv"], newline="") as handle:
+        rows = list(csv.reader(handle))
+    header, body = rows[0], rows[1:]
+    assert "tip_z" in header and "q7" in header
+    assert body and all(len(row) == len(header) for row in body)
+    assert (run_dir / "figures" / "fig6_penetration_vs_h1.png").read_bytes().startswith(PNG_MAGIC)
+    # the 3-D scene of a spatial arm: /tf, /tf_static and the markers, as Foxglove reads them
+    messages, counts = foxglove_read(
+        run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
+    )
+    assert counts == summary["recording"]["messages"]
+    assert set(counts) >= SCENE_TOPICS
+    assert_tf_gives_the_contact_tip(messages, "panda")
 
-    def test_panda_job_completes_and_reduces_the_penetration(self, tmp_path, foxglove_read):
-        """The Panda's table scenario (issues 16, 23), reduced: the job runs the paper arm's
-        experiments through the same graph, its CSVs have one value per column, the planner's
-        configurations penetrate less than the nominal one, the linear model predicts every
-        impact within 0.5 %, and the stability limit is where the held loop's
-        spectral radius crosses 1 (stable below, growing beyond)."""
-        run_dir = _reduced_arm_job(
-            tmp_path, "panda", 14, "--experiments", "fig6,planner,stability", "--h1", "0,1"
-        )
-        summary = json.loads((run_dir / "summary.json").read_text())
-        assert summary["complete"] is True
-        runs = [r for runs in summary["experiments"].values() for r in runs]
-        for run in runs:  # every impact, saturated and beyond the stability limit ones included
-            linear = run["predicted_linear"]["peak_penetration"]
-            assert abs(linear / run["measured"]["peak_penetration"] - 1) < 0.005, run["name"]
-        (beyond,) = summary["experiments"]["stability"]
-        assert beyond["radius_below"] < 1.0 < beyond["radius_above"]
-        assert {r["name"] for r in summary["experiments"]["fig6"]} >= {"fig6_h1_0", "fig6_h1_1"}
-        verdicts = {c["claim"]: c["verdict"] for c in summary["claims"]}
-        (stable,) = [v for k, v in verdicts.items() if "sampled loop is stable" in k]
-        assert stable == "held"
-        assert any("the nominal configuration" in k for k in verdicts)
-        planner = {r["name"]: r for r in summary["experiments"]["planner"]}
-        # a four-dimensional self-motion: a neighbour each way along each null-space direction
-        assert sum(name.startswith("planner_neighbour") for name in planner) == 8
-        nominal = planner["planner_paper_configuration"]["measured"]["peak_penetration"]
-        for name in ("planner_a_x_optimum", "planner_peak_penetration_optimum"):
-            run = planner[name]
-            assert len(run["q_deg"]) == 7
-            assert 0 < run["measured"]["peak_penetration"] < nominal, name
-        with open(planner["planner_a_x_optimum"]["csv"], newline="") as handle:
-            rows = list(csv.reader(handle))
-        header, body = rows[0], rows[1:]
-        assert "tip_z" in header and "q7" in header
-        assert body and all(len(row) == len(header) for row in body)
-        assert (
-            (run_dir / "figures" / "fig6_penetration_vs_h1.png").read_bytes().startswith(PNG_MAGIC)
-        )
-        # the 3-D scene of a spatial arm: /tf, /tf_static and the markers, as Foxglove reads them
-        messages, counts = foxglove_read(
-            run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
-        )
-        assert counts == summary["recording"]["messages"]
-        assert set(counts) >= SCENE_TOPICS
-        assert_tf_gives_the_contact_tip(messages, "panda")
 
-    def test_planar_4r_recording_shows_the_arm(self, tmp_path, foxglove_read):
-        """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders (a
-        few impacts in different postures: Fig. 4 at the nominal one, the planner's answers and
-        their neighbours on the self-motion)."""
-        run_dir = _reduced_arm_job(
-            tmp_path, "planar_4r", 15, "--experiments", "fig4,planner", "--fig4-h1", "5"
-        )
-        messages, _metadata = _read_mcap(run_dir / "recording.mcap")
-        assert {topic for topic, _t, _m in messages} >= SCENE_TOPICS
-        checked, _worst = assert_tf_gives_the_contact_tip(messages, "planar_4r")
-        assert checked == sum(1 for topic, _t, _m in messages if topic == "/impact_sim/markers")
-        messages, _counts = foxglove_read(
-            run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
-        )
-        assert_tf_gives_the_contact_tip(messages, "planar_4r")
+def test_planar_4r_recording_shows_the_arm(tmp_path, foxglove_read):
+    """Issue 24 for the planar 4R arm: its reduced job's recording, read by both decoders (a
+    few impacts in different postures: Fig. 4 at the nominal one, the planner's answers and
+    their neighbours on the self-motion)."""
+    run_dir = _reduced_arm_job(
+        tmp_path, "planar_4r", 15, "--experiments", "fig4,planner", "--fig4-h1", "5"
+    )
+    messages, _metadata = _read_mcap(run_dir / "recording.mcap")
+    assert {topic for topic, _t, _m in messages} >= SCENE_TOPICS
+    checked, _worst = assert_tf_gives_the_contact_tip(messages, "planar_4r")
+    assert checked == sum(1 for topic, _t, _m in messages if topic == "/impact_sim/markers")
+    messages, _counts = foxglove_read(
+        run_dir / "recording.mcap", ("/tf", "/tf_static", "/impact_sim/contact")
+    )
+    assert_tf_gives_the_contact_tip(messages, "planar_4r")
