@@ -31,7 +31,8 @@ at :meth:`HotLoop.shutdown` — shut the loop down before destroying its nodes f
 thread.
 
 This module and :mod:`.kept_wait_set` are the only ones of the suite that use private rclpy
-API (rclpy 7.1.x, Jazzy): ``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._tasks_lock``,
+API beyond ``_rclpy.WaitSet`` and ``RCLError`` (also in :mod:`.hot_path`, :mod:`.spin`)
+(rclpy 7.1.x, Jazzy): ``Executor._guard``, ``._sigint_gc``, ``._tasks``, ``._tasks_lock``,
 ``._is_shutdown``, ``Subscription._callback_type``, ``GuardCondition._executor_triggered``,
 ``_rclpy.WaitSet`` and the entity handles' ``take_message``, ``call_timer``,
 ``is_timer_ready``. ``test/test_hot_loop.py`` checks each of them against the installed rclpy

@@ -7,6 +7,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from .hot_loop import executor_for
@@ -59,6 +60,12 @@ def run_nodes(
         return EXIT_BAD_PARAMETERS
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except _rclpy.RCLError:
+        if rclpy.ok():
+            raise
+        # Ctrl-C shut the context down while rclpy's executor was building its wait set: rclpy
+        # raises RCLError ("the given context is not valid") there instead of
+        # ExternalShutdownException; a clean stop all the same (seen under load, exit 1 before)
     finally:
         if executor is not None:
             executor.shutdown()
