@@ -158,16 +158,3 @@ def test_the_worker_makes_the_scene_the_job_process_makes() -> None:
             deserialize_message(b, kind) for _, b in want
         ], name
     assert len(scene.tf) == len(scene.markers) > len(window.messages["/joint_states"]) // 2
-
-
-def test_the_worker_renders_no_animation_without_runs(tmp_path) -> None:
-    """The GIF's dispatch in the worker and in the job's process: no Fig. 4 runs, no GIF (the
-    GIF itself is checked on a job's run, test_main_job's test_fig4_animation_exists)."""
-    predictor = _predictor("paper_3r")
-    for in_process in (False, True):
-        worker = JobWorker(predictor, in_process=in_process)
-        try:
-            assert worker.result(worker.submit("animation", [], str(tmp_path))) is None
-        finally:
-            worker.close()
-    assert not any(tmp_path.iterdir())

@@ -269,10 +269,8 @@ def run_experiments(
         started = time.monotonic()
         runs = REGISTRY[name].run(runner)
         results[name] = [run for run in runs if run is not None]
-        if name == FIG4:  # its GIF is made while the other experiments run
-            runner.start_animation(results[name])
         seconds[name] = time.monotonic() - started
-    runner.finish()  # the last impacts' 3-D scenes (their counts complete the runs), the GIF
+    runner.write_scenes()  # the last impacts' 3-D scenes: their counts complete the runs
     return results, seconds
 
 

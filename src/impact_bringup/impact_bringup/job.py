@@ -63,8 +63,6 @@ class JobOutcome:
         error: what stopped the run, None when it finished.
         claims: the paper's claims evaluated on ``results`` (empty when nothing ran).
         started: ``time.monotonic()`` at the start of the run.
-        animation: the Fig. 4 GIF, when the job's worker made it during the run (else the
-            report makes it).
     """
 
     config: JobConfig
@@ -77,7 +75,6 @@ class JobOutcome:
     error: str | None = None
     claims: list[dict[str, Any]] = field(default_factory=list)
     started: float = field(default_factory=time.monotonic)
-    animation: Path | None = None
 
     @property
     def complete(self) -> bool:
@@ -299,19 +296,13 @@ def run_job(
                 recorder.write("/robot_description", client.wait_for_robot_description(), now, now)
                 (run_dir / "csv").mkdir()
                 runner = ExperimentRunner(
-                    client,
-                    recorder,
-                    run_dir / "csv",
-                    config,
-                    CheckedProgress(suite),
-                    animation_dir=run_dir / "figures",
+                    client, recorder, run_dir / "csv", config, CheckedProgress(suite)
                 )
                 print(
                     f"running {runner.total} impacts: {', '.join(config.experiments)}", flush=True
                 )
                 try:
                     outcome.results, outcome.seconds = run_experiments(runner)
-                    outcome.animation = runner.animation
                 except (SuiteError, ValueError, RuntimeError) as exc:
                     # A dead node shows up as a timeout or a missed step: name the cause, while
                     # the suite still runs (stopping it ends every node).

@@ -8,9 +8,7 @@ Two pieces of each impact's work depend on nothing the job waits for:
   recorded;
 - ``scene``: the recording's 3-D scene of the window (:func:`window_scene`: /tf_static, /tf
   and the MarkerArrays, every 2 ms of sim time) depends on the recorded states only: submitted
-  once the impact is recorded, written while the next impact runs;
-- ``animation``: the GIF of the Fig. 4 impacts (:func:`write_fig4_animation`) depends on their
-  CSVs only: rendered once the Fig. 4 experiment is done, while the other experiments run.
+  once the impact is recorded, written while the next impact runs.
 
 Together about 100 ms of CPU per impact (measured in ``docs/performance.md``), which the job
 used to spend after each impact while the simulator and the controller idled. One worker
@@ -45,7 +43,7 @@ from impact_bringup.job_config import JobConfig
 from impact_bringup.prediction import ImpactPredictor
 
 #: The kinds of work (:meth:`JobWorker.submit`'s first argument).
-KINDS = ("prediction", "scene", "animation")
+KINDS = ("prediction", "scene")
 
 
 def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
@@ -57,14 +55,6 @@ def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
         from impact_bringup.scene_recording import raw_window_scene
 
         return raw_window_scene(*args, predictor.arm)
-    if kind == "animation":
-        from pathlib import Path
-
-        from impact_bringup.animation import write_fig4_animation
-
-        runs, folder = args
-        path = write_fig4_animation({"fig4": runs}, predictor.config, Path(folder))
-        return None if path is None else str(path)
     raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
 
 
@@ -154,9 +144,8 @@ class JobWorker:
             self._lose(WorkerLost(f"worker ended (exit {code})") if code is not None else exc)
 
     def submit(self, kind: str, *args: Any) -> Future[Any]:
-        """Start a piece of work (:data:`KINDS`): ``("prediction", q, h1, h2)``,
-        ``("scene", raw, start_ns, end_ns)`` (:func:`~impact_bringup.scene_recording.raw_window`)
-        or ``("animation", fig4_runs, folder)`` (the GIF's path as a string, or None);
+        """Start a piece of work (:data:`KINDS`): ``("prediction", q, h1, h2)`` or
+        ``("scene", raw, start_ns, end_ns)`` (:func:`~impact_bringup.scene_recording.raw_window`);
         :meth:`result` takes it."""
         if kind not in KINDS:
             raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")

@@ -111,9 +111,7 @@ def report(outcome: JobOutcome, docs: Path | None = None) -> int:
     complete run, ``docs``), print the table, claims and error budget; return its exit code."""
     run_dir, results = outcome.run_dir, outcome.results
     figures = write_figures(results, run_dir / "figures") if results else []
-    animation = outcome.animation  # made by the job's worker while the run went on
-    if animation is None or not animation.is_file():
-        animation = write_fig4_animation(results, outcome.config, run_dir / "figures")
+    animation = write_fig4_animation(results, outcome.config, run_dir / "figures")
     if animation is not None:
         figures.append(animation)
     summary = write_summary(outcome)

@@ -60,7 +60,6 @@ class ExperimentRunner:
         progress: Callable[[int, int, str], None] | None = None,
         *,
         beside: bool = True,
-        animation_dir: Path | None = None,
     ) -> None:
         self.client = client
         self.recorder = recorder
@@ -85,11 +84,6 @@ class ExperimentRunner:
         self.worker = JobWorker(self.predict, in_process=not beside)
         #: impacts whose scene is still being made: (run, its future), in order
         self._scenes: list[tuple[ImpactRun, Any]] = []
-        #: where the Fig. 4 GIF goes (made by the worker once Fig. 4 is done; None: not here)
-        self.animation_dir = animation_dir
-        self._animation: Any = None
-        #: the GIF made (:meth:`finish`), None if none was
-        self.animation: Path | None = None
         self.baseline_posture = np.asarray(config.test_q, dtype=float)
         try:  # the posture's inverse kinematics onto the contact point (itself when on it)
             self._baseline = onto_contact_point(
@@ -292,20 +286,6 @@ class ExperimentRunner:
         while self._scenes and (wait or self._scenes[0][1].done()):
             run, future = self._scenes.pop(0)
             run.counts.update(write_window_scene(self.recorder, self.worker.result(future)))
-
-    def start_animation(self, runs: Sequence[ImpactRun]) -> None:
-        """Start the GIF of the Fig. 4 impacts ``runs`` (their CSVs are written) in the worker,
-        while the other experiments run; :meth:`finish` takes it (nothing without
-        ``animation_dir``)."""
-        if runs and self.animation_dir is not None:
-            self._animation = self.worker.submit("animation", list(runs), str(self.animation_dir))
-
-    def finish(self) -> None:
-        """The experiments are done: write the last scenes, take the GIF."""
-        self.write_scenes()
-        if self._animation is not None:
-            path, self._animation = self.worker.result(self._animation), None
-            self.animation = None if path is None else Path(path)
 
     def close(self) -> None:
         """Write every scene still being made (the impacts recorded are whole), then stop the
