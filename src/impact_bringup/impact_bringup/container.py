@@ -11,12 +11,12 @@ services and parameters over DDS, built in the order named and spun together by 
 installed ones have); a ``-p name:=value`` would reach every node of the process.
 
 What it is for: the lockstep hand-over between the simulator and the controller. Between two
-processes each step waits for the other process to wake up (twice a step, on a 2-core VM here
-about as long as the step's work); in one process the controller's answer is taken from the
-same kept wait set without a wake-up of another process (measured in ``bench/README.md``). The
-physics is the same (lockstep steps only on the command stamped with the state, whatever
-serves it); what a separate process gives that this does not is isolation: a crash of one node
-ends the others of its process.
+processes each step wakes the other process up twice; in one process the controller's answer
+is taken from the same kept wait set, with no process to wake. In the bench run of
+``docs/performance.md`` the same two nodes ran 1254 steps/s as two processes (535 + 344 µs of
+CPU a step) and 2453 /s in one (410 µs). The physics is the same (lockstep steps only on the
+command stamped with the state, whatever serves it); what a separate process gives that this
+does not is isolation: a crash of one node ends the others of its process.
 """
 
 from __future__ import annotations

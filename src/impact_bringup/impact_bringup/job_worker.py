@@ -10,7 +10,7 @@ Two pieces of each impact's work depend on nothing the job waits for:
   and the MarkerArrays, every 2 ms of sim time) depends on the recorded states only: submitted
   once the impact is recorded, written while the next impact runs.
 
-Together about 100 ms of CPU per impact (measured in ``docs/performance.md``), which the job
+Together about 80 ms of CPU per impact (``docs/performance.md``), which the job
 used to spend after each impact while the simulator and the controller idled. One worker
 process builds the same :class:`ImpactPredictor` and arm from the job's :class:`JobConfig`;
 Pinocchio and rclpy's serialisation hold the GIL, so a thread would slow the job's recorder
