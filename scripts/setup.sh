@@ -51,7 +51,10 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.impact-lock-stamp" 2>/dev/nul
     uv_env=("SSL_CERT_FILE=${SSL_CERT_FILE:-${PIP_CERT:-/etc/ssl/certs/ca-certificates.crt}}")
     [ -n "${PIP_INDEX_URL:-}" ] && uv_env+=("UV_INDEX_URL=${UV_INDEX_URL:-$PIP_INDEX_URL}")
     [ -n "${PIP_EXTRA_INDEX_URL:-}" ] && uv_env+=("UV_EXTRA_INDEX_URL=${UV_EXTRA_INDEX_URL:-$PIP_EXTRA_INDEX_URL}")
-    env "${uv_env[@]}" "$VENV/bin/uv" pip install --quiet --native-tls \
+    # --compile-bytecode: as pip does, the .pyc files are written at install (in parallel),
+    # not by the first test processes, all at once (a fresh clone's first make test was
+    # 1.5x slower without it)
+    env "${uv_env[@]}" "$VENV/bin/uv" pip install --quiet --native-tls --compile-bytecode \
       --python "$VENV/bin/python" -r "$reqs" >&2
   else
     "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade 'pip>=24' >&2

@@ -449,8 +449,11 @@ def test_exception_in_the_simulator_callbacks_keeps_it_stepping(sim_rig, monkeyp
     monkeypatch.setattr(sim._stepper, "step", _raise)
     now = sim.stamp_ns
     rogue.command_pub.publish(joint_state(now, (), (), (), effort=[1.0, 0.0, 0.0]))
-    assert wait_for(lambda: sim.guard.errors.get("joint_commands") == 1, TIMEOUT)
-    assert sim.dropped_commands == 1
+    # (the guard counts the error, then gives the safe answer on the node's thread: both)
+    assert wait_for(
+        lambda: sim.guard.errors.get("joint_commands") == 1 and sim.dropped_commands == 1,
+        TIMEOUT,
+    ), (sim.guard.errors, sim.dropped_commands)
     # lockstep never steps without a command: the state waits (no zero-torque step)
     assert sim.timeout_steps == 0 and sim.stamp_ns == now
     monkeypatch.undo()
