@@ -42,7 +42,7 @@ if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$VENV/.impact-lock-stamp" 2>/dev/nul
     "$PYTHON" -m venv "$VENV"
     reqs="$LOCK"
   fi
-  # uv (pinned in the lock) installs the lock: parallel downloads and installs, about 10 s
+  # uv (pinned in the lock) installs the lock: parallel downloads and installs, 15-23 s
   # against pip's minute for the same pins; pip does it where uv cannot be had.
   uv_pin=$(grep -E '^uv==' "$LOCK" || true)
   if [ -n "$uv_pin" ] && "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "$uv_pin" >&2; then
