@@ -275,21 +275,14 @@ def _paired(mode: str) -> Any:
     import tempfile
     from pathlib import Path
 
-    from impact_bringup.suite import PAIRED, SUITE_NODES, container_ros_args
-    from impact_common.processes import NodeProcess
+    from impact_bringup.suite import PAIRED, container_process
 
-    folder = Path(tempfile.mkdtemp(prefix="bench_pair_"))
     overrides = {
         "impact_sim": {"mode": mode, "start_run_duration": 1e4},
         "impact_controller": {"activation": "always"},
     }
-    specs = [s for s in SUITE_NODES if s.node_name in PAIRED]
-    return NodeProcess(
-        "impact_bringup",
-        "impact_container",
-        container_ros_args(specs, overrides, folder / "pair.params.yaml"),
-        args=list(PAIRED),
-    )
+    folder = Path(tempfile.mkdtemp(prefix="bench_pair_"))
+    return container_process(PAIRED, overrides, folder / "pair.params.yaml")
 
 
 def idle_lockstep_pair(duration: float) -> dict:

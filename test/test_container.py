@@ -14,9 +14,9 @@ import pytest
 
 from impact_bringup.container import parse_nodes
 from impact_bringup.job import dead_nodes_error
-from impact_bringup.suite import PAIRED, Suite, container_ros_args
+from impact_bringup.suite import PAIRED, Suite, container_process
 from impact_bringup.testing import ImpactRig
-from impact_common.processes import NodeProcess, executable_path
+from impact_common.processes import executable_path
 from impact_common.testing import domain_env
 
 CONTROLLER = {"h1": 5.0, "h2": 1.0}
@@ -32,22 +32,41 @@ def _peaks(rig: ImpactRig, runs: int) -> list[float]:
     return [impact.peak_penetration for impact in impacts]
 
 
-def test_the_pair_in_one_process_gives_the_same_impact(tmp_path, monkeypatch) -> None:
-    reference = ImpactRig("single_threaded", controller=CONTROLLER)
+@pytest.fixture(scope="module")
+def reference() -> float:
+    """The in-process single-threaded peak [m] (the reference of test_any_executor too)."""
+    rig = ImpactRig("single_threaded", controller=CONTROLLER)
     try:
-        (expected,) = _peaks(reference, 1)
+        (expected,) = _peaks(rig, 1)
     finally:
-        reference.close()
+        rig.close()
+    return expected
+
+
+@pytest.mark.parametrize("executor", ["hot_loop", "single_threaded"])
+def test_the_pair_in_one_process_gives_the_same_impact(
+    reference: float, executor: str, tmp_path, monkeypatch
+) -> None:
+    """The container's executor is the first node's ``executor`` parameter: the suite's
+    HotLoop, or rclpy's SingleThreadedExecutor (the nodes' hot-path threads serve then)."""
     monkeypatch.setenv("ROS_DOMAIN_ID", domain_env(21)["ROS_DOMAIN_ID"])
-    rig = ImpactRig(controller=CONTROLLER, processes="paired", log_dir=tmp_path)
+    choice = {"executor": executor}
+    rig = ImpactRig(
+        controller={**CONTROLLER, **choice},
+        simulator=choice,
+        processes="paired",
+        log_dir=tmp_path,
+    )
     try:
         assert rig.simulator is rig.controller  # one process
         peaks = _peaks(rig, 3)
     finally:
         rig.close()
-    assert peaks == [expected] * 3  # bit for bit
+    assert peaks == [reference] * 3  # bit for bit
     log = (tmp_path / "impact_container.log").read_text()
-    assert "[impact_sim]: served by HotLoop" in log and "[impact_controller]: served by" in log
+    served = "HotLoop" if executor == "hot_loop" else "SingleThreadedExecutor"
+    assert f"[impact_sim]: served by {served}" in log
+    assert f"[impact_controller]: served by {served}" in log
 
 
 def test_an_unknown_node_list_is_refused() -> None:
@@ -73,15 +92,9 @@ def test_an_unknown_node_list_is_refused() -> None:
 
 
 def test_a_node_refusing_its_parameters_ends_the_container_with_2(tmp_path) -> None:
-    specs = [s for s in Suite(tmp_path).nodes if s.node_name in PAIRED]
     overrides = {"impact_controller": {"kd": [-1.0, 1.0, 1.0]}}
-    proc = NodeProcess(
-        "impact_bringup",
-        "impact_container",
-        container_ros_args(specs, overrides, tmp_path / "p.yaml"),
-        args=list(PAIRED),
-        env=domain_env(22),
-        log_path=tmp_path / "log",
+    proc = container_process(
+        PAIRED, overrides, tmp_path / "p.yaml", env=domain_env(22), log_path=tmp_path / "log"
     )
     with proc:
         code = proc.process.wait(timeout=60)

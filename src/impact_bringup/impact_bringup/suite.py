@@ -87,6 +87,29 @@ def container_ros_args(
     return [*args, "--params-file", str(params_path)]
 
 
+def container_process(
+    names: Sequence[str],
+    overrides: Mapping[str, Mapping[str, Any]],
+    params_path: Path,
+    *,
+    env: Mapping[str, str] | None = None,
+    log_path: Path | None = None,
+    nodes: Sequence[NodeSpec] = SUITE_NODES,
+) -> NodeProcess:
+    """The ``impact_container`` process (not started) of the suite's nodes ``names`` (in the
+    order of ``nodes``), each with its overrides (:func:`container_ros_args`, written to
+    ``params_path``)."""
+    specs = [spec for spec in nodes if spec.node_name in names]
+    return NodeProcess(
+        "impact_bringup",
+        "impact_container",
+        container_ros_args(specs, overrides, params_path),
+        args=[spec.node_name for spec in specs],
+        env=env,
+        log_path=log_path,
+    )
+
+
 def _plain(value: Any) -> Any:
     """``value`` with tuples as lists and numpy scalars as Python ones (YAML-safe)."""
     if isinstance(value, Mapping):
@@ -143,24 +166,25 @@ class Suite:
             for group in self.groups():
                 name = "+".join(spec.node_name for spec in group)
                 log_path = self.log_dir / f"{name}.log"
+                env = dict(self.env or {})
                 if len(group) == 1:
                     (spec,) = group
-                    package, executable, names = spec.package, spec.executable, []
-                    ros_args = node_ros_args(spec, self.overrides.get(spec.node_name, {}))
-                else:
-                    package, executable = "impact_bringup", "impact_container"
-                    names = [spec.node_name for spec in group]
-                    ros_args = container_ros_args(
-                        group, self.overrides, self.log_dir / f"{name}.params.yaml"
+                    process = NodeProcess(
+                        spec.package,
+                        spec.executable,
+                        node_ros_args(spec, self.overrides.get(spec.node_name, {})),
+                        env=env,
+                        log_path=log_path,
                     )
-                process = NodeProcess(
-                    package,
-                    executable,
-                    ros_args,
-                    args=names,
-                    env=dict(self.env or {}),
-                    log_path=log_path,
-                )
+                else:
+                    process = container_process(
+                        [spec.node_name for spec in group],
+                        self.overrides,
+                        self.log_dir / f"{name}.params.yaml",
+                        env=env,
+                        log_path=log_path,
+                        nodes=self.nodes,
+                    )
                 process.start()
                 for spec in group:
                     self.processes[spec.node_name] = process

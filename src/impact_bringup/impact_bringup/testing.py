@@ -52,7 +52,7 @@ from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import ImpactPlannerNode
 from impact_sim.simulator_node import SimulatorNode
 
-from .suite import PAIRED, SUITE_NODES, container_ros_args, ros_arg_value
+from .suite import PAIRED, container_process, ros_arg_value
 
 #: Executors by name: ``single_threaded``, ``hot_loop`` (the suite's own), ``multi_threaded``
 #: (rclpy's, its default threads) or ``multi_threaded:N`` (N threads).
@@ -201,7 +201,6 @@ class ImpactRig:
 
         if paired and controller is not None:
             self.planner = start("impact_planner", "impact_planner", {"robot": robot})
-            specs = [s for s in SUITE_NODES if s.node_name in PAIRED]
             folder = Path(
                 log_dir
                 if log_dir is not None
@@ -211,11 +210,10 @@ class ImpactRig:
                 "impact_sim": {"robot": robot, **sim},
                 "impact_controller": {"robot": robot, **controller},
             }
-            pair = NodeProcess(
-                "impact_bringup",
-                "impact_container",
-                container_ros_args(specs, overrides, folder / "pair.params.yaml"),
-                args=[s.node_name for s in specs],
+            pair = container_process(
+                PAIRED,
+                overrides,
+                folder / "pair.params.yaml",
                 log_path=None if log_dir is None else folder / "impact_container.log",
             )
             self.simulator = self.controller = self._processes.enter_context(pair)
