@@ -160,7 +160,12 @@ def test_live_tf_composes_to_the_contact_tip(robot, own_domain_context):
 
     # the 3-D scene for any arm: the wall slab's face holds the wall point, the links end at
     # the tip of the contact state of the same stamp
-    last = {m.ns: m for m in markers[-1].markers}
+    # (the newest MarkerArray whose contact state has arrived: the two topics are delivered
+    # independently, so the newest marker can come before its stamp's contact state)
+    scenes = [{m.ns: m for m in array.markers} for array in markers]
+    scenes = [sc for sc in scenes if _ns(sc["links"].header.stamp) in contact]
+    assert scenes, "no MarkerArray with the contact state of its stamp"
+    last = scenes[-1]
     assert last["wall"].type == Marker.CUBE and last["links"].type == Marker.LINE_LIST
     c = contact[_ns(last["links"].header.stamp)]
     end = last["links"].points[-1]
