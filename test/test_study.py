@@ -180,9 +180,13 @@ def test_a_cluster_started_by_hand_gives_the_same_rows(finished: Path, tmp_path:
     ]  # fmt: skip
     try:
         deadline = time.monotonic() + 60.0
-        while not info.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        address = json.loads(info.read_text())["address"]
+        address = None
+        while address is None and time.monotonic() < deadline:
+            try:  # the scheduler writes the file after creating it: read it once it parses
+                address = json.loads(info.read_text())["address"]
+            except (FileNotFoundError, ValueError, KeyError):
+                time.sleep(0.1)
+        assert address is not None, "the scheduler wrote no address within 60 s"
         for _ in range(2):
             procs.append(
                 subprocess.Popen(
