@@ -39,6 +39,39 @@ except ImportError:  # hypothesis is in the lock; a bare environment still colle
     pass
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+#: The modules that take longest in ``make test``'s parallel phase, longest first (seconds of
+#: their tests on 3 workers on 2 cores, 2026-12-20: 83, 70, 62, 61, 52, 45, 42, 40, 33, 31, 28,
+#: 19, 19, 18, 17, 14, 11). Collected first, in this order, so that pytest-xdist (``--dist
+#: loadscope --no-loadscope-reorder``, scripts/run_tests.py) starts them first and the short
+#: modules fill in around them: started last, the longest module alone was the phase's tail.
+#: Only the order changes; a module not named here runs after these, in collection order.
+LONGEST_FIRST = (
+    "test_any_executor",
+    "test_job_other_arms",
+    "test_job_other_walls",
+    "test_fault_job",
+    "test_study",
+    "test_main_job",
+    "test_planner_optimality",
+    "test_any_arm",
+    "test_container",
+    "test_job_load",
+    "test_traced_self_motion",
+    "test_main_graph",
+    "test_self_motion",
+    "test_job_worker",
+    "test_fault_params",
+    "test_planner_node",
+    "test_planner_process",
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The modules of :data:`LONGEST_FIRST` first, in its order (a stable sort: the tests of a
+    module keep theirs)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))
+
 
 @pytest.fixture
 def ros_context() -> Iterator[object]:
@@ -173,3 +206,91 @@ def foxglove_read() -> Callable[..., tuple[list, dict]]:
 
     return read
 
+
+
+# --- the main job's tests (test_main_job.py, test_job_other_*.py, test_fault_job.py) ---------
+
+
+@pytest.fixture(scope="session")
+def job_command() -> Callable[..., list[str]]:
+    """``command(output, *options)``: the main job's command line (``make run``'s code path),
+    writing its run folder under ``output``."""
+    import sys
+
+    def command(output: object, *options: str) -> list[str]:
+        return [sys.executable, "-m", "impact_bringup.main", "--output", str(output), *options]
+
+    return command
+
+
+@pytest.fixture(scope="session")
+def read_mcap() -> Callable[[object], tuple[list, dict]]:
+    """``read(path) -> (messages, metadata)``: a recording decoded by mcap_ros2's decoder;
+    ``messages`` as ``(topic, log time [ns], msg)`` in log-time order, ``metadata`` by record
+    name."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    def read(path: object) -> tuple[list, dict]:
+        with open(path, "rb") as handle:
+            reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+            messages = [
+                (channel.topic, message.log_time, msg)
+                for _s, channel, message, msg in reader.iter_decoded_messages()
+            ]
+            metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        return messages, metadata
+
+    return read
+
+
+@pytest.fixture(scope="session")
+def tf_oracle() -> Callable[[list, str], tuple[int, float]]:
+    """``check(messages, robot) -> (checked /tf messages, worst distance [m])``: every recorded
+    /tf, composed with the /tf_static before it by a tf consumer of our own, puts the robot's
+    tip frame on the tip of the /impact_sim/contact of the same stamp (< 1e-9 m); the frame
+    pairs are the URDF's joints (fixed ones on /tf_static, every moving one on /tf).
+
+    ``messages``: (topic, log time [ns], msg) in log-time order, from either decoder.
+    """
+    import xml.etree.ElementTree as ET
+
+    import numpy as np
+
+    from impact_common.tf_consumer import TfTree
+    from impact_dynamics.model.robots import load_robot
+
+    def ns(stamp: object) -> int:
+        return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+    def check(messages: list, robot: str) -> tuple[int, float]:
+        arm = load_robot(robot).arm
+        tip_frame = arm.model.frames[arm.tip_frame_id].name
+        joints = {(j.find("parent").get("link"), j.find("child").get("link")): j.get("type")
+                  for j in ET.parse(arm.urdf_path).getroot().iter("joint")}  # fmt: skip
+        fixed = {pair for pair, kind in joints.items() if kind == "fixed"}
+        contact = {t: m for topic, t, m in messages if topic == "/impact_sim/contact"}
+        tree, checked, worst, statics = TfTree(), 0, 0.0, 0
+        for topic, t, m in messages:
+            if topic == "/tf_static":
+                assert {(x.header.frame_id, x.child_frame_id) for x in m.transforms} == fixed
+                tree.add(m.transforms)
+                statics += 1
+            elif topic == "/tf":
+                assert statics, "a /tf before any /tf_static"
+                pairs = {(x.header.frame_id, x.child_frame_id) for x in m.transforms}
+                assert pairs == set(joints) - fixed and len(m.transforms) == arm.n
+                assert all(ns(x.header.stamp) == t for x in m.transforms)
+                tree.add(m.transforms)
+                _R, tip = tree.pose(tip_frame)
+                c = contact[t]
+                world = np.zeros(3)
+                world[list(arm.task_axes)] = (c.tip.x, c.tip.y, c.tip.z)[: arm.m]
+                distance = float(np.linalg.norm(tip - world))
+                assert distance < 1e-9, (robot, t, distance)
+                worst = max(worst, distance)
+                checked += 1
+        assert checked > 0 and statics > 0
+        return checked, worst
+
+    return check

@@ -5,8 +5,9 @@
    service answers about as much as they compute, so a third worker on 2 cores keeps both
    busy (the phase took 137 s on 2 workers, 112 s on 3; 4 gave nothing more);
    ``--dist loadscope``: the tests of one module stay on one worker, so a module fixture (the
-   main job's run, a lockstep rig, a Dask cluster) runs once. Each worker has DDS domains of
-   its own (the root ``conftest.py``).
+   main job's run, a lockstep rig, a Dask cluster) runs once; ``--no-loadscope-reorder``: the
+   modules start in collection order, which the root ``conftest.py`` begins with the longest
+   (``LONGEST_FIRST``). Each worker has DDS domains of its own (the root ``conftest.py``).
 2. The ``serial`` tests (wall-clock timing: realtime rates, timeouts, a loaded machine of
    their own) alone, after the parallel phase, so nothing else runs beside them.
 
@@ -58,7 +59,9 @@ def main(argv: list[str]) -> int:
         return subprocess.call([sys.executable, "-m", "pytest", *argv])
     start = time.monotonic()
     workers = _workers()
-    parallel = ["-n", str(workers), "--dist", "loadscope"] if workers > 1 else []
+    parallel = (
+        ["-n", str(workers), "--dist", "loadscope", "--no-loadscope-reorder"] if workers > 1 else []
+    )
     phases = [
         (f"parallel phase ({workers} workers)", [*parallel, *REPORT, "-m", "not serial"]),
         ("serial phase", [*REPORT, "-m", "serial"]),

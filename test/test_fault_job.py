@@ -1,10 +1,12 @@
-"""Fault injection on the main job: a node process dies mid-sweep.
+"""Fault injection on the main job: a node process dies mid-sweep, or the user presses Ctrl-C.
 
 Runs ``python -m impact_bringup.main`` (the code path of ``make run``) with a long fig6 sweep,
 SIGKILLs the controller process (a child of the job) after a few impacts, and checks that the job
 ends by itself with a non-zero exit and a clear error naming the dead node, that the run folder
 is marked incomplete, that its MCAP reads back with exactly the impacts finished before the kill,
-and that no process of the suite is left running. Waits are bounded; nothing is timed.
+and that no process of the suite is left running. A SIGINT mid-sweep ends the job with exit 130
+and a readable recording of the impacts finished, the folder marked incomplete. Waits are
+bounded; nothing is timed.
 """
 
 from __future__ import annotations
@@ -13,12 +15,8 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
-
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from impact_common.testing import domain_env
 
@@ -61,23 +59,11 @@ def _alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
-def _read_mcap(path: Path):
-    with open(path, "rb") as handle:
-        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
-        messages = [
-            (channel.topic, message.log_time) for _s, channel, message, _m in
-            reader.iter_decoded_messages()
-        ]  # fmt: skip
-        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
-    return messages, metadata
-
-
-def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
-    job = [
-        sys.executable, "-m", "impact_bringup.main", "--output", str(tmp_path),
-        "--experiments", "fig6", "--h1", ",".join(["1"] * 40),
+def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path, job_command, read_mcap):
+    job = job_command(
+        tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40),
         "--processes", "separate",  # the controller's own process is the one killed
-    ]  # fmt: skip
+    )  # fmt: skip
     proc = subprocess.Popen(
         job, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(13)
     )
@@ -119,11 +105,13 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
     assert "impact_sim (" not in summary["error"], summary["error"]
     done = summary["experiments"].get("fig6", [])
     assert 3 <= len(done) < 40
-    messages, metadata = _read_mcap(run_dir / "recording.mcap")
+    messages, metadata = read_mcap(run_dir / "recording.mcap")
     assert sorted(metadata) == sorted(f"impact/{r['name']}" for r in done)
     # (/robot_description is written once per recording, not per impact)
-    for topic in ({t for t, _ in messages} | set(done[0]["messages"])) - {"/robot_description"}:
-        assert sum(1 for t, _ in messages if t == topic) == sum(
+    for topic in ({t for t, _lt, _m in messages} | set(done[0]["messages"])) - {
+        "/robot_description"
+    }:
+        assert sum(1 for t, _lt, _m in messages if t == topic) == sum(
             r["messages"][topic] for r in done
         ), topic
     # every impact recorded in full: no window cut short by the kill
@@ -135,3 +123,34 @@ def test_controller_killed_mid_sweep_ends_the_job_cleanly(tmp_path):
     assert len(suite_pids) == 3, children
     left = [p for p in suite_pids if _alive(p)]
     assert not left, {p: _cmdline(p) for p in left}
+
+
+def test_ctrl_c_mid_sweep_keeps_a_readable_recording(tmp_path, job_command, read_mcap):
+    proc = subprocess.Popen(
+        job_command(tmp_path, "--experiments", "fig6", "--h1", ",".join(["1"] * 40)),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=domain_env(12),
+        # a Ctrl-C reaches the job even when this test runs in a background shell job, whose
+        # children inherit SIGINT ignored (Python then installs no KeyboardInterrupt handler)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )  # fmt: skip
+    seen = []
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        seen.append(line)
+        if "[  3/" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(seen) + out
+    (run_dir,) = list(tmp_path.iterdir())
+    assert (run_dir / "INCOMPLETE").exists()
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["complete"] is False and "interrupted" in summary["error"]
+    done = summary["experiments"]["fig6"]
+    assert len(done) >= 3
+    messages, metadata = read_mcap(run_dir / "recording.mcap")
+    assert len(metadata) == len(done)
+    assert sum(1 for topic, _t, _m in messages if topic == "/joint_states") == sum(
+        r["messages"]["/joint_states"] for r in done
+    )

@@ -40,7 +40,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from ..law.damping_nd import damping_cycle
 from ..law.operational import operational_inertia, unit_direction
@@ -231,6 +230,8 @@ class _Period:
 
     def find(self, z: np.ndarray, inside: bool, which: int) -> float:
         """σ ∈ (0, h] [s] where x (``which`` 0) or ẋ (1) crosses zero from z."""
+        from scipy.optimize import brentq  # lazily, as in .sampled_simulation
+
         return brentq(
             lambda sigma: self.observe(self.advance(z, inside, sigma))[which],
             0.0,

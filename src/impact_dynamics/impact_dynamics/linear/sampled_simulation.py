@@ -18,7 +18,6 @@ from typing import Protocol, TypedDict
 
 import numpy as np
 from scipy.linalg import expm
-from scipy.optimize import brentq
 
 from .contact_events import ContactEvents, LinearImpact
 from .hermite import hermite_peak_batch
@@ -117,6 +116,8 @@ def simulate_impact(
 
     def find(w: np.ndarray, contact: bool, which: int) -> float:
         """σ ∈ (0, h] where observable ``which`` (0: x, 1: ẋ) crosses zero."""
+        from scipy.optimize import brentq  # lazily: SciPy.optimize is 0.3 s of every import
+
         return brentq(lambda s: observe(advance(w, contact, s))[which], 0.0, h, xtol=1e-16)
 
     w = np.zeros(2 * n + 1)
