@@ -38,6 +38,15 @@ try:
 except ImportError:  # hypothesis is in the lock; a bare environment still collects
     pass
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+# The suite's Fast DDS discovery profile (impact_bringup.discovery_profile), as the main job
+# uses it, for the test processes' participants and every process they start; a profile named
+# by the caller is kept.
+try:
+    from impact_bringup.discovery_profile import with_discovery_profile
+
+    with_discovery_profile(os.environ)
+except ImportError:  # collected without the install space: nothing starts a graph then
+    pass
 
 #: The modules that take longest in ``make test``'s parallel phase, longest first (seconds of
 #: their tests on 3 workers on 2 cores, 2026-12-20: 83, 70, 62, 61, 52, 45, 42, 40, 33, 31, 28,

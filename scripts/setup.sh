@@ -92,6 +92,10 @@ if [ ! -f "$IMPACT_INSTALL/setup.bash" ] || [ "$(cat "$IMPACT_INSTALL/.impact-sr
     log "colcon build failed"
     exit 1
   fi
+  # The installed modules' bytecode, compiled once here: colcon installs the packages' .py
+  # only, and a Python run with PYTHONDONTWRITEBYTECODE (set on these machines) compiled them
+  # again at every start of every node and job process (0.2 s of a job process's start).
+  "$VENV/bin/python" -m compileall -q -j 0 "$IMPACT_INSTALL" >/dev/null
   echo "$src_stamp" > "$IMPACT_INSTALL/.impact-src-stamp"
   log "built in $(( $(date +%s) - start )) s"
 fi

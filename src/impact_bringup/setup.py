@@ -13,7 +13,13 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", [str(Path("..", "..", "config", "foxglove_layout.json"))]),
+        (
+            f"share/{PACKAGE}/config",
+            [
+                str(Path("..", "..", "config", name))
+                for name in ("foxglove_layout.json", "fastdds_discovery.xml")
+            ],
+        ),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -26,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from impact_bringup.claims import evaluate_claims
 from impact_bringup.client import RECORDED_TOPICS, NodeDiedError, SuiteClient, SuiteError
+from impact_bringup.discovery_profile import with_discovery_profile
 from impact_bringup.domain import lease_domain
 from impact_bringup.experiments import (
     ExperimentRunner,
@@ -264,6 +265,7 @@ def run_job(
         ),
         flush=True,
     )
+    with_discovery_profile(os.environ)  # before this process's participant exists
     # SIGINT stays a KeyboardInterrupt in this thread: the job, not rclpy, decides how to stop.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     suite = Suite(

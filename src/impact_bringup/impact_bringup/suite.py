@@ -18,6 +18,7 @@ from typing import Any
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
+from impact_bringup.discovery_profile import with_discovery_profile
 from impact_common.processes import NodeProcess
 
 
@@ -229,7 +230,10 @@ class Suite:
 
 
 def default_env() -> dict[str, str]:
-    """Environment passed to the nodes: the caller's, with localhost discovery by default."""
+    """Environment passed to the nodes: the caller's, with localhost discovery by default and
+    the suite's Fast DDS discovery profile unless the caller names one
+    (:mod:`impact_bringup.discovery_profile`)."""
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    with_discovery_profile(env)
     return env
