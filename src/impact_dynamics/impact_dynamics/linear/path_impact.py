@@ -34,8 +34,9 @@ compensation is not modelled: arms with gravity are refused. Units: θ [rad], θ
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -44,7 +45,7 @@ from scipy.linalg import expm
 from ..law.damping_nd import damping_cycle
 from ..law.operational import operational_inertia, unit_direction
 from ..law.saturation import saturate_net_first
-from ..model.arm import ArmModel
+from ..model.arm import ArmModel, Kinematics
 from .contact_events import ContactEvents, LinearImpact
 from .sampled_simulation import DEFAULT_HORIZON, DEFAULT_SUBSTEPS
 
@@ -146,10 +147,13 @@ class PathImpactModel:
         return operational_inertia(kin.J, kin.H_inv).J_H_pinv @ (float(speed) * self.u)
 
     # --- one period ----------------------------------------------------------------------
-    def held_command(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, bool]:
+    def held_command(
+        self, q: np.ndarray, dq: np.ndarray, kin: Kinematics | None = None
+    ) -> tuple[np.ndarray, bool]:
         """The controller's command at (θ, θ̇): eqs. 16–20 saturated net-first, and whether
-        it was saturated (no limit: the unsaturated sum)."""
-        kin = self.arm.kinematics(q)
+        it was saturated (no limit: the unsaturated sum). ``kin``: ``arm.kinematics(q)``, when
+        the caller has it."""
+        kin = self.arm.kinematics(q) if kin is None else kin
         cycle = damping_cycle(kin.J, kin.H_inv, np.asarray(self.kd), dq, self.h1, self.h2, self.u)
         if self.torque_limit is None:
             return np.add(cycle.net, cycle.null), False
@@ -157,32 +161,22 @@ class PathImpactModel:
         return np.asarray(sat.command), sat.saturated
 
     def period_generators(
-        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray
-    ) -> tuple[dict[bool, np.ndarray], np.ndarray, float]:
+        self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, kin: Kinematics | None = None
+    ) -> tuple[Mapping[bool, np.ndarray], np.ndarray, float]:
         """G_k free and in contact (keys False, True) of ż = G_k z, z = (δθ, θ̇, 1), for the
-        period from (θ, θ̇) = (θ_k, θ̇_k) with τ held; and c = uᵀ J(θ_k) [m/rad], x_k [m]."""
-        arm, n = self.arm, self.arm.n
-        kin = arm.kinematics(q)
+        period from (θ, θ̇) = (θ_k, θ̇_k) with τ held; and c = uᵀ J(θ_k) [m/rad], x_k [m].
+
+        Each G_k is computed when first looked up: most periods of an impact are wholly free
+        or wholly in contact and need one of the two (``kin``: ``arm.kinematics(q)``, when the
+        caller has it)."""
+        kin = self.arm.kinematics(q) if kin is None else kin
         c = self.u @ kin.J
         x_k = float(self.u @ (kin.tip - self._tip0))
-        generators = {}
-        for contact in (False, True):
-            wall = -self.wall_stiffness * x_k * c if contact else np.zeros(n)
-            a_q, a_v, _ = pin.computeABADerivatives(arm.model, arm.data, q, dq, tau + wall)
-            a_q, a_v = np.array(a_q), np.array(a_v)
-            acc = np.array(pin.aba(arm.model, arm.data, q, dq, tau + wall))
-            if contact:
-                a_q = a_q - self.wall_stiffness * np.outer(kin.H_inv @ c, c)
-            G = np.zeros((2 * n + 1, 2 * n + 1))
-            G[:n, n : 2 * n] = np.eye(n)
-            G[n : 2 * n, :n] = a_q
-            G[n : 2 * n, n : 2 * n] = a_v
-            G[n : 2 * n, 2 * n] = acc - a_v @ dq
-            generators[contact] = G
-        return generators, c, x_k
+        return _Generators(self, q, dq, tau, kin, c, x_k), c, x_k
 
-    @property
+    @cached_property
     def _tip0(self) -> np.ndarray:
+        """The tip at θ₀ [m] (task axes), computed once."""
         return self.arm.tip_position(self.q0)
 
     # --- simulation ----------------------------------------------------------------------
@@ -208,12 +202,71 @@ class PathImpactModel:
         return _simulate(self, dq0, approach_speed, horizon, substeps, window)
 
 
+class _Generators(Mapping[bool, np.ndarray]):
+    """G_k free (False) and in contact (True) of one period, each computed on first look-up
+    (:meth:`PathImpactModel.period_generators`)."""
+
+    def __init__(
+        self,
+        model: PathImpactModel,
+        q: np.ndarray,
+        dq: np.ndarray,
+        tau: np.ndarray,
+        kin: Kinematics,
+        c: np.ndarray,
+        x_k: float,
+    ) -> None:
+        self._model, self._q, self._dq, self._tau = model, q, dq, tau
+        self._kin, self._c, self._x_k = kin, c, x_k
+        self._made: dict[bool, np.ndarray] = {}
+
+    def __getitem__(self, contact: bool) -> np.ndarray:
+        made = self._made.get(contact)
+        if made is None:
+            made = self._made[contact] = self._generator(bool(contact))
+        return made
+
+    def __iter__(self) -> Iterator[bool]:
+        return iter((False, True))
+
+    def __len__(self) -> int:
+        return 2
+
+    def _generator(self, contact: bool) -> np.ndarray:
+        model, q, dq, tau = self._model, self._q, self._dq, self._tau
+        arm, n, c = model.arm, model.arm.n, self._c
+        wall = -model.wall_stiffness * self._x_k * c if contact else np.zeros(n)
+        a_q, a_v, _ = pin.computeABADerivatives(arm.model, arm.data, q, dq, tau + wall)
+        a_q, a_v = np.array(a_q), np.array(a_v)
+        acc = np.array(pin.aba(arm.model, arm.data, q, dq, tau + wall))
+        if contact:
+            a_q = a_q - model.wall_stiffness * np.outer(self._kin.H_inv @ c, c)
+        G = np.zeros((2 * n + 1, 2 * n + 1))
+        G[:n, n : 2 * n] = np.eye(n)
+        G[n : 2 * n, :n] = a_q
+        G[n : 2 * n, n : 2 * n] = a_v
+        G[n : 2 * n, 2 * n] = acc - a_v @ dq
+        return G
+
+
+class _Steps(dict[bool, np.ndarray]):
+    """expm(G_k h) of one period, free and in contact, each computed on first look-up."""
+
+    def __init__(self, generators: Mapping[bool, np.ndarray], h: float) -> None:
+        super().__init__()
+        self._generators, self._h = generators, h
+
+    def __missing__(self, inside: bool) -> np.ndarray:
+        step = self[inside] = expm(self._generators[inside] * self._h)
+        return step
+
+
 @dataclass(frozen=True)
 class _Period:
     """One held period of the path model: G_k free and in contact, c = uᵀ J(θ_k) [m/rad],
     x_k [m], the substep h [s] and n; z = (δθ, θ̇, 1) as in the module docstring."""
 
-    generators: dict[bool, np.ndarray]
+    generators: Mapping[bool, np.ndarray]
     c: np.ndarray
     x_k: float
     h: float
@@ -264,13 +317,14 @@ def _simulate(
         raise ValueError(f"window must be > 0 s, got {window!r}")
     periods = math.ceil(horizon / T) if window is None else round(window / T)
     for _ in range(periods):
-        tau, cut = model.held_command(q, dq)
+        kin = model.arm.kinematics(q)
+        tau, cut = model.held_command(q, dq, kin)
         saturated += cut
-        period = _Period(*model.period_generators(q, dq, tau), h, n)
+        period = _Period(*model.period_generators(q, dq, tau, kin), h, n)
         flows = (period.observe, period.advance, period.find)
         if events is None:
             events = ContactEvents(model.wall_stiffness, period.x_k, float(period.c @ dq))
-        steps = {inside: expm(period.generators[inside] * h) for inside in (False, True)}
+        steps = _Steps(period.generators, h)
         z = np.zeros(2 * n + 1)
         z[n : 2 * n] = dq
         z[2 * n] = 1.0
