@@ -77,6 +77,8 @@ STALL_LIMIT = 120.0
 RETRY_PERIOD = 2.0
 #: How often [s] a wait for the suite calls its health check.
 CHECK_PERIOD = 0.1
+#: A stamp no message has [ns]: nothing is waited for.
+NEVER = 2**63
 
 
 class SuiteError(RuntimeError):
@@ -107,7 +109,9 @@ def wait_for_answer(
     """
     deadline = time.monotonic() + timeout
     check_at = time.monotonic() + CHECK_PERIOD
+    answered = threading.Event()  # set by the executor's thread when a copy is answered
     futures = [future]
+    future.add_done_callback(lambda _f: answered.set())
     resend_at = time.monotonic() + retry_period
     try:
         while not (done := [f for f in futures if f.done()]):
@@ -118,9 +122,11 @@ def wait_for_answer(
                 check()
                 check_at = now + CHECK_PERIOD
             if resend is not None and now >= resend_at:
-                futures.append(resend())
+                futures.append(again := resend())
+                again.add_done_callback(lambda _f: answered.set())
                 resend_at = now + retry_period
-            time.sleep(0.0005)
+            wake = min(deadline, check_at, resend_at if resend is not None else deadline)
+            answered.wait(max(0.0, wake - time.monotonic()))
     finally:
         for f in futures:
             if not f.done():
@@ -162,6 +168,10 @@ class SuiteClient(Node):
         self._buffer: list[tuple[str, bytes]] = []
         self._recording = False
         self._latest_ns: dict[str, int] = dict.fromkeys(RECORDED_TOPICS, -1)
+        #: The stamp :meth:`wait_until_recorded` waits for [ns]; a message stamped at or after
+        #: it sets ``_reached`` (the waiting thread sleeps until then, not polling).
+        self._wanted_ns = NEVER
+        self._reached = threading.Event()
         self._clock_ns = 0
         self._clock_event = threading.Condition()
         for topic in RECORDED_TOPICS:
@@ -190,7 +200,9 @@ class SuiteClient(Node):
         def store(data: bytes) -> None:
             if self._recording:
                 buffer.append((topic, data))
-                latest[topic] = cdr_header_stamp_ns(data)
+                stamp = latest[topic] = cdr_header_stamp_ns(data)
+                if stamp >= self._wanted_ns:
+                    self._reached.set()
 
         return store
 
@@ -247,20 +259,27 @@ class SuiteClient(Node):
         last = dict(self._latest_ns)
         stalled_since = time.monotonic()
         check_at = stalled_since + CHECK_PERIOD
-        while True:
-            latest = dict(self._latest_ns)
-            behind = [t for t, ns in latest.items() if ns < end_ns]
-            now = time.monotonic()
-            if not behind:
-                return []
-            if latest != last:
-                last, stalled_since = latest, now
-            elif now - stalled_since > stall_limit:
-                return behind
-            if self.health_check is not None and now >= check_at:
-                self.health_check()
-                check_at = now + CHECK_PERIOD
-            time.sleep(0.0005)
+        self._wanted_ns = end_ns
+        try:
+            while True:
+                self._reached.clear()  # before reading: a message after this sets it again
+                latest = dict(self._latest_ns)
+                behind = [t for t, ns in latest.items() if ns < end_ns]
+                now = time.monotonic()
+                if not behind:
+                    return []
+                if latest != last:
+                    last, stalled_since = latest, now
+                elif now - stalled_since > stall_limit:
+                    return behind
+                if now >= check_at:
+                    if self.health_check is not None:
+                        self.health_check()
+                    check_at = now + CHECK_PERIOD
+                # woken by a message stamped >= end_ns, or to check for a stall or the health
+                self._reached.wait(max(0.0, check_at - time.monotonic()))
+        finally:
+            self._wanted_ns = NEVER
 
     def stop_recording(self) -> list[tuple[str, bytes]]:
         """Stop keeping messages; return (and forget) what was kept."""
