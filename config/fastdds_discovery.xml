@@ -3,8 +3,8 @@
   The Fast DDS profile of the suite's own graphs (the main job, its nodes, the tests):
   every participant announces itself every 0.25 s instead of Fast DDS's 3 s.
   When several processes start at once, a participant often misses the others' first
-  announcements and is discovered only at the next periodic one: the main job waited
-  2.7-3.7 s for its nodes after they were up, 0.3-0.9 s with this profile (measured
+  announcements and is discovered only at the next periodic one: the main job printed
+  "nodes up" about 3.8 s after its run folder, 1.3-1.5 s with this profile (measured
   2026-12-20, impact_bringup/discovery_profile.py). Only the announcement period is set;
   every other setting stays Fast DDS's and rmw_fastrtps's default (the lease, 20 s, too).
   Set FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2) or FASTDDS_DEFAULT_PROFILES_FILE (Fast

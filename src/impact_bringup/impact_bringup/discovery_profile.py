@@ -1,11 +1,12 @@
 """The Fast DDS profile of the suite's own graphs: participants announce themselves every 0.25 s.
 
-Fast DDS announces a participant five times at start-up, then every 3 s. When the main job
-starts its node processes, the job's participant often misses their first announcements and
-sees a node only at its next periodic one: measured on this 2-core machine, the job saw the
-planner 2.7–3.7 s after the nodes were up (the simulator and the controller 0.6–1 s). With
-``config/fastdds_discovery.xml`` (announcements every 0.25 s, nothing else changed) every
-node was seen 0.3–0.9 s after start in the same experiment (8 starts of the suite).
+Fast DDS announces a participant a few times at start-up, then every 3 s. When the main job
+starts its node processes, the job's participant often misses a node's first announcements and
+sees it only at its next periodic one: in 4 starts of the suite from a script, the job's client
+saw the planner 4.0–4.7 s after the start (and once every node only at 4.7 s). With
+``config/fastdds_discovery.xml`` (announcements every 0.25 s, nothing else changed) it saw
+every node 1.2–1.9 s after the start in 4 starts, and the main job printed "nodes up" 1.3–1.5 s
+after its run folder instead of about 3.8 s.
 
 :func:`with_discovery_profile` points Fast DDS at that file in an environment, unless the
 user points it at a profile of their own. The job applies it to its own process before
