@@ -217,7 +217,7 @@ def foxglove_read() -> Callable[..., tuple[list, dict]]:
 
 
 
-# --- the main job's tests (test_main_job.py, test_job_other_*.py, test_fault_job.py) ---------
+# --- the tests that run the main job ------------------------------------------------------
 
 
 @pytest.fixture(scope="session")

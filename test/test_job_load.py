@@ -18,7 +18,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results.md"
 ROW = re.compile(r"^fig4_h1_5 .*$", re.M)
 
 
-def test_two_jobs_beside_a_busy_core_print_the_quiet_rows(tmp_path) -> None:
+def test_two_jobs_beside_a_busy_core_print_the_quiet_rows(tmp_path, job_command) -> None:
     quiet = ROW.findall(RESULTS.read_text())
     assert len(quiet) == 2, quiet  # the impact row and its error-budget row
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
@@ -26,11 +26,7 @@ def test_two_jobs_beside_a_busy_core_print_the_quiet_rows(tmp_path) -> None:
     try:
         jobs = [
             subprocess.Popen(
-                [
-                    *(sys.executable, "-m", "impact_bringup.main"),
-                    *("--output", str(tmp_path / f"job{i}"), "--experiments", "fig4"),
-                    *("--fig4-h1", "5"),
-                ],
+                job_command(tmp_path / f"job{i}", "--experiments", "fig4", "--fig4-h1", "5"),
                 stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
                 text=True,

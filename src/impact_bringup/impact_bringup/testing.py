@@ -26,6 +26,7 @@ JointState stamped with that state's stamp.
 from __future__ import annotations
 
 import contextlib
+import os
 import tempfile
 import time
 import warnings
@@ -52,6 +53,7 @@ from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import ImpactPlannerNode
 from impact_sim.simulator_node import SimulatorNode
 
+from .discovery_profile import with_discovery_profile
 from .suite import PAIRED, container_process, ros_arg_value
 
 #: Executors by name: ``single_threaded``, ``hot_loop`` (the suite's own), ``multi_threaded``
@@ -196,8 +198,11 @@ class ImpactRig:
             args = [a for k, v in values.items() for a in ("-p", f"{k}:={ros_arg_value(v)}")]
             log = None if log_dir is None else Path(log_dir) / f"{executable}.log"
             return self._processes.enter_context(
-                NodeProcess(package, executable, args, log_path=log)
+                NodeProcess(package, executable, args, env=env, log_path=log)
             )
+
+        # the suite's discovery profile, as the main job's nodes get (the rest: the caller's)
+        env = with_discovery_profile(dict(os.environ))
 
         if paired and controller is not None:
             self.planner = start("impact_planner", "impact_planner", {"robot": robot})
@@ -214,6 +219,7 @@ class ImpactRig:
                 PAIRED,
                 overrides,
                 folder / "pair.params.yaml",
+                env=env,
                 log_path=None if log_dir is None else folder / "impact_container.log",
             )
             self.simulator = self.controller = self._processes.enter_context(pair)

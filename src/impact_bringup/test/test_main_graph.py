@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import re
 import subprocess
-import sys
 
 import pytest
 
@@ -24,10 +23,9 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize(("layout", "processes"), [("paired", 2), ("separate", 3)])
-def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path, layout, processes):
-    job = [sys.executable, "-m", "impact_bringup.main", "--graph-only", "--output", str(tmp_path)]
+def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path, layout, processes, job_command):
     out = subprocess.run(
-        [*job, "--processes", layout],
+        job_command(tmp_path, "--graph-only", "--processes", layout),
         capture_output=True,
         text=True,
         timeout=120,
@@ -42,17 +40,9 @@ def test_graph_only_starts_sees_and_stops_all_nodes(tmp_path, layout, processes)
     assert not any(_alive(pid) for pid in pids if os.path.exists(f"/proc/{pid}"))
 
 
-def test_bad_option_is_refused_with_a_message(tmp_path):
+def test_bad_option_is_refused_with_a_message(tmp_path, job_command):
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "impact_bringup.main",
-            "--experiments",
-            "fig9",
-            "--output",
-            str(tmp_path),
-        ],
+        job_command(tmp_path, "--experiments", "fig9"),
         capture_output=True,
         text=True,
         timeout=60,

@@ -34,7 +34,7 @@ compensation is not modelled: arms with gravity are refused. Units: θ [rad], θ
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
 
@@ -202,7 +202,7 @@ class PathImpactModel:
         return _simulate(self, dq0, approach_speed, horizon, substeps, window)
 
 
-class _Generators(Mapping[bool, np.ndarray]):
+class _Generators(dict[bool, np.ndarray]):
     """G_k free (False) and in contact (True) of one period, each computed on first look-up
     (:meth:`PathImpactModel.period_generators`)."""
 
@@ -216,21 +216,13 @@ class _Generators(Mapping[bool, np.ndarray]):
         c: np.ndarray,
         x_k: float,
     ) -> None:
+        super().__init__()
         self._model, self._q, self._dq, self._tau = model, q, dq, tau
         self._kin, self._c, self._x_k = kin, c, x_k
-        self._made: dict[bool, np.ndarray] = {}
 
-    def __getitem__(self, contact: bool) -> np.ndarray:
-        made = self._made.get(contact)
-        if made is None:
-            made = self._made[contact] = self._generator(bool(contact))
+    def __missing__(self, contact: bool) -> np.ndarray:
+        made = self[contact] = self._generator(bool(contact))
         return made
-
-    def __iter__(self) -> Iterator[bool]:
-        return iter((False, True))
-
-    def __len__(self) -> int:
-        return 2
 
     def _generator(self, contact: bool) -> np.ndarray:
         model, q, dq, tau = self._model, self._q, self._dq, self._tau
