@@ -2,10 +2,10 @@
 .PHONY: run docs study test bench lint setup clean
 
 run:    ## the main job: plan, impact, record, reproduce the paper's figures (into results/)
-	@scripts/in-env python -m impact_bringup.main $(ARGS)
+	@scripts/in-env python -m impact_bringup.job $(ARGS)
 
 docs:   ## the main job, then refresh the committed docs/ (results.md, figures, the GIF)
-	@scripts/in-env python -m impact_bringup.main --docs docs $(ARGS)
+	@scripts/in-env python -m impact_bringup.job --docs docs $(ARGS)
 
 study:  ## impact maps: plan and simulate at every point of a surface (python -m impact_bringup.study --help)
 	@scripts/in-env python -m impact_bringup.study $(ARGS)

@@ -1,31 +1,31 @@
 """Fixtures shared by every test: an isolated DDS domain, rclpy contexts, spinning helpers.
 
-Each pytest session picks its own ROS_DOMAIN_ID (unless one is set) and keeps discovery on
-localhost, so parallel runs on one machine never see each other's nodes.
+Each pytest process (each pytest-xdist worker too) takes a free DDS domain of its own, held for
+the session (:func:`impact_common.domains.lease_free_domain`, as the main job and ``impact_rig``
+take theirs: a lock per domain, and none a participant on this machine already uses), and keeps
+discovery on localhost, so runs on one machine — this checkout's, another's, a graph started by
+hand — never see each other's nodes. A ``ROS_DOMAIN_ID`` of the caller's is not used: the
+tests' graph is private (a shell's domain is often a running robot's or simulator's).
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
-import random
 from collections.abc import Callable, Iterator
 
 import pytest
 
-# Under pytest-xdist each worker has a band of domains of its own (1..116 and 117..232 for two
-# workers; Fast DDS takes 0..232): a child job's domain_env(offset) stays inside its worker's
-# band, so two workers never share a domain.
-_worker = os.environ.get("PYTEST_XDIST_WORKER", "")
-if _worker.startswith("gw"):
-    _count = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
-    _size = 232 // _count
-    os.environ["IMPACT_DOMAIN_BAND"] = f"{1 + int(_worker[2:]) * _size}:{_size}"
-_band_start, _band_size = (int(v) for v in os.environ.get("IMPACT_DOMAIN_BAND", "1:100").split(":"))
-# a user's ROS_DOMAIN_ID is kept; one picked here (and inherited by the workers) is picked anew
-if "ROS_DOMAIN_ID" not in os.environ or os.environ.get("IMPACT_DOMAIN_PICKED") == "1":
-    os.environ["ROS_DOMAIN_ID"] = str(_band_start + random.Random().randrange(_band_size))
-    os.environ["IMPACT_DOMAIN_PICKED"] = "1"
+try:
+    from impact_common.domains import TEST_DOMAINS, lease_free_domain
+
+    #: This process's domain, held until it ends (its children inherit ROS_DOMAIN_ID).
+    SESSION_DOMAIN = lease_free_domain(TEST_DOMAINS)
+    os.environ["ROS_DOMAIN_ID"] = str(SESSION_DOMAIN.domain)
+    atexit.register(SESSION_DOMAIN.release)
+except ImportError:  # collected without the install space: nothing starts a graph then
+    pass
 
 # Property tests draw the same examples on every run (CI included): a failure repeats.
 # HYPOTHESIS_PROFILE=random draws afresh (with the example database off as well).
@@ -38,11 +38,11 @@ try:
 except ImportError:  # hypothesis is in the lock; a bare environment still collects
     pass
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-# The suite's Fast DDS discovery profile (impact_bringup.discovery_profile), as the main job
+# The suite's Fast DDS discovery profile (impact_bringup.graph.discovery_profile), as the main job
 # uses it, for the test processes' participants and every process they start; a profile named
 # by the caller is kept.
 try:
-    from impact_bringup.discovery_profile import with_discovery_profile
+    from impact_bringup.graph.discovery_profile import with_discovery_profile
 
     with_discovery_profile(os.environ)
 except ImportError:  # collected without the install space: nothing starts a graph then
@@ -113,6 +113,37 @@ def spinner_factory() -> Iterator[Callable[[object], object]]:
         spinner.stop()
 
 
+def _lockstep_nodes(
+    context: object, activation: str | None = "always", **sim_params: object
+) -> tuple:
+    """The suite's controller and its simulator in lockstep, not yet in an executor.
+
+    ``activation`` is the controller's gate (``"always"`` by default: no gate whose history a
+    later impact could depend on; ``None`` keeps the node's default, ``on_contact``);
+    ``sim_params`` override the simulator's parameters (``mode`` is ``lockstep``). Returns
+    ``(controller, simulator)``; the caller destroys them.
+    """
+    from rclpy.parameter import Parameter
+
+    from impact_control.controller_node import ImpactControllerNode
+    from impact_sim.simulator_node import SimulatorNode
+
+    gate = [] if activation is None else [Parameter("activation", value=activation)]
+    controller = ImpactControllerNode(context=context, parameter_overrides=gate)
+    overrides = {"mode": "lockstep", **sim_params}
+    sim = SimulatorNode(
+        context=context,
+        parameter_overrides=[Parameter(name, value=value) for name, value in overrides.items()],
+    )
+    return controller, sim
+
+
+@pytest.fixture(scope="session")
+def lockstep_nodes() -> Callable[..., tuple]:
+    """Factory of the lockstep pair (see :func:`_lockstep_nodes`)."""
+    return _lockstep_nodes
+
+
 @contextlib.contextmanager
 def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
     """Simulator (lockstep) + controller (always on) + a test's probe node in one executor.
@@ -123,30 +154,17 @@ def _lockstep_rig(make_probe: Callable[[object], object]) -> Iterator[tuple]:
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.parameter import Parameter
 
     from impact_common.hot_loop import HotLoop
     from impact_common.testing import Spinner, wait_for
-    from impact_control.controller_node import ImpactControllerNode
-    from impact_sim.simulator_node import SimulatorNode
 
     context = Context()
     rclpy.init(context=context)
     nodes: list = []
     executor = None
     try:
-        controller = ImpactControllerNode(
-            context=context, parameter_overrides=[Parameter("activation", value="always")]
-        )
-        sim = SimulatorNode(
-            context=context,
-            parameter_overrides=[
-                Parameter("mode", value="lockstep"),
-                # runs on (the tests watch an uninterrupted loop); paused otherwise
-                Parameter("start_run_duration", value=1e4),
-                Parameter("lockstep_timeout", value=0.5),
-            ],
-        )
+        # runs on (the tests watch an uninterrupted loop); paused otherwise
+        controller, sim = _lockstep_nodes(context, start_run_duration=1e4, lockstep_timeout=0.5)
         probe = make_probe(context)
         nodes = [controller, sim, probe]
         executor = HotLoop(context=context)
@@ -227,7 +245,7 @@ def job_command() -> Callable[..., list[str]]:
     import sys
 
     def command(output: object, *options: str) -> list[str]:
-        return [sys.executable, "-m", "impact_bringup.main", "--output", str(output), *options]
+        return [sys.executable, "-m", "impact_bringup.job", "--output", str(output), *options]
 
     return command
 

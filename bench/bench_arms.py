@@ -6,9 +6,9 @@ Rows:
 
 - the controller's cycle for the Panda (:meth:`ImpactControlLaw.compute`, 7 joints, 3-D task:
   H⁻¹, J, the numpy damping cycle, saturation, indices) vs the raw Pinocchio calls it needs;
-- one planner call for the Panda's table (:meth:`NullSpacePlanner.plan` at (0.5, 0, 0.2) m,
-  normal +z, criterion a_x) in CPU time (p50), beside the 10× longer search of the same
-  planner measured in the same run, with the a_x gap between the two in the label.
+- one planner call for the Panda's table (:meth:`ImpactPlanner.plan`, searched, at
+  (0.5, 0, 0.2) m, normal +z, criterion a_x) in CPU time (p50), beside the 10× longer search
+  of the same planner measured in the same run, with the a_x gap between the two in the label.
 """
 
 from __future__ import annotations
@@ -58,12 +58,13 @@ def bench_panda_planner(quick: bool) -> list[dict]:
     search of the same planner (10× starts, refined and polished rows, 3× iterations, another
     seed) in the same run; the label gives the a_x gap between them."""
     from impact_dynamics.model.robots import ROBOTS, load_robot
-    from impact_dynamics.planning.null_space import NullSpacePlanner
+    from impact_dynamics.planning.planner import ImpactPlanner
+    from impact_dynamics.planning.planner_choice import impact_planner
 
     loaded = load_robot("panda")
-    kd, nominal = ROBOTS["panda"].kd, loaded.description.nominal_q
-    planner = NullSpacePlanner.from_arm(loaded.arm, kd, nominal=nominal)
-    longer = NullSpacePlanner.from_arm(
+    kd, nominal = np.asarray(ROBOTS["panda"].kd), np.asarray(loaded.description.nominal_q)
+    planner = impact_planner(loaded.arm, kd, nominal=nominal)
+    longer = impact_planner(
         loaded.arm,
         kd,
         nominal=nominal,
@@ -75,7 +76,7 @@ def bench_panda_planner(quick: bool) -> list[dict]:
     )
     point, normal = (0.5, 0.0, 0.2), (0.0, 0.0, 1.0)
 
-    def timed(search: NullSpacePlanner, calls: int) -> tuple[float, object]:
+    def timed(search: ImpactPlanner, calls: int) -> tuple[float, object]:
         search.plan(point, normal)  # warm-up (imports, caches)
         times = []
         for _ in range(calls):
@@ -101,9 +102,31 @@ def bench_panda_planner(quick: bool) -> list[dict]:
     ]
 
 
+def bench_panda_service(quick: bool) -> list[dict]:
+    """The Panda's /plan_impact from a planner process at the table: the first call after the
+    service appears beside the p50 of the next ones (wall time, the service included)."""
+    from bench_planner import first_call_row, service_latencies
+
+    calls = {"no_sweep": 8 if quick else 20}
+    lat = service_latencies(quick, "panda", (0.5, 0.0, 0.2), (0.0, 0.0, 1.0), calls)
+    p50 = float(np.percentile(lat["no_sweep"], 50))
+    return [
+        first_call_row("Panda", lat),
+        row(
+            "Panda planner call through /plan_impact, p50 (wall)",
+            p50,
+            "ms",
+            "refused request round trip, p50 [ms]",
+            float(np.percentile(lat["refused"], 50)),
+            "<= 150 ms",
+            p50 <= 150.0,
+        ),
+    ]
+
+
 def run(quick: bool = False) -> list[dict]:
     """All rows of the other-arm benchmark."""
-    return bench_panda_law(quick) + bench_panda_planner(quick)
+    return bench_panda_law(quick) + bench_panda_planner(quick) + bench_panda_service(quick)
 
 
 if __name__ == "__main__":

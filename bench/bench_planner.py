@@ -8,6 +8,8 @@ Rows (issue 7, "planner call latency, without and with the sweep"):
   user's script calls it), p50 and p99, without and with the sweep;
 - the round trip of a request the planner refuses at once (the service/DDS overhead alone);
 - the pure search in this process (no ROS);
+- the closed form (the mechanism chosen for d = 2, n = 3) beside the traced mechanism on the
+  same arm, in this process: the fast path measured to pay for itself;
 - the floor: a brute-force uniform grid over the same self-motion at the same accuracy
   (spacing 2e-6 rad, so every φ is within 1e-6 rad of a sample), with the same batch evaluator.
 """
@@ -16,7 +18,6 @@ from __future__ import annotations
 
 import math
 import os
-import random
 import sys
 import time
 
@@ -24,6 +25,7 @@ import numpy as np
 from bench_common import cli
 
 from impact_dynamics import ImpactConditions, paper
+from impact_dynamics.planning import closed_form_search
 
 POINT = (1.5, 0.5)
 NORMAL = paper.WALL_NORMAL
@@ -42,28 +44,40 @@ def _brute_force_ms(planner, accuracy: float) -> tuple[float, float]:
     conditions = ImpactConditions(h1=1.0, wall_stiffness=1e5, approach_speed=0.1)
     start = time.perf_counter()
     best = -math.inf
-    for lo, hi in planner.geometry.link_angle_range(point):
+    for lo, hi in planner.planar.link_angle_range(point):
         phi = np.arange(lo, hi + 2 * accuracy, 2 * accuracy)
         for chunk in np.array_split(phi, max(1, phi.size // 50_000)):
             for branch in (1, -1):
-                _, ind, valid = planner.evaluate(
-                    point, u, chunk, np.full(chunk.size, branch), conditions
+                _, ind, valid = closed_form_search.evaluate(
+                    planner, point, u, chunk, np.full(chunk.size, branch), conditions
                 )
                 if np.any(valid):
                     best = max(best, float(np.max(ind.a_x[valid])))
     return (time.perf_counter() - start) * 1e3, best
 
 
-def _service_latencies(quick: bool) -> dict[str, list[float]]:
-    """Call /plan_impact on a planner process; latencies [ms] per kind of request."""
+def service_latencies(
+    quick: bool,
+    robot: str = "paper_3r",
+    point: tuple[float, ...] = POINT,
+    normal: tuple[float, ...] = tuple(NORMAL),
+    repeats: dict[str, int] | None = None,
+) -> dict[str, list[float]]:
+    """Call /plan_impact on a planner process of ``robot`` at ``point`` [m], ``normal``;
+    latencies [ms] per kind of request; ``matching``: the very first call, a refused one sent
+    as soon as the service appears (what DDS's first request and response between a new
+    client and the service cost, no planning), and ``first``: the first plan, right after it
+    (the planner's one-time work, if any)."""
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
+    from impact_common.domains import lease_free_domain
     from impact_common.processes import NodeProcess
     from impact_interfaces.srv import PlanImpact
 
-    domain = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(101, 200))
+    lease = lease_free_domain()
+    domain = lease.domain
     env = {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     context = Context()
@@ -76,8 +90,9 @@ def _service_latencies(quick: bool) -> dict[str, list[float]]:
     def request(sweep: bool, good: bool = True) -> PlanImpact.Request:
         r = PlanImpact.Request()
         if good:
-            r.contact_point.x, r.contact_point.y = POINT
-            r.wall_normal.x, r.wall_normal.y = NORMAL
+            for vector, values in ((r.contact_point, point), (r.wall_normal, normal)):
+                for axis, value in zip("xyz", values, strict=False):
+                    setattr(vector, axis, float(value))
         r.return_sweep = sweep
         return r
 
@@ -89,14 +104,22 @@ def _service_latencies(quick: bool) -> dict[str, list[float]]:
             raise RuntimeError("planner did not answer within 30 s")
         return (time.perf_counter() - start) * 1e3, future.result()
 
-    repeats = {"no_sweep": 60 if quick else 400, "sweep": 30 if quick else 200, "refused": 60}
+    if repeats is None:
+        repeats = {"no_sweep": 60 if quick else 400, "sweep": 30 if quick else 200}
+    repeats = {**repeats, "refused": 60}
     out: dict[str, list[float]] = {k: [] for k in repeats}
-    with NodeProcess("impact_planner", "impact_planner", env=env, log_path=None):
+    args = ["-p", f"robot:={robot}"]
+    with NodeProcess("impact_planner", "impact_planner", args, env=env, log_path=None):
         deadline = time.monotonic() + 60.0
         while not client.service_is_ready():
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.005)
             if time.monotonic() > deadline:
                 raise RuntimeError("/plan_impact never appeared")
+        out["matching"] = [call(request(False, good=False))[0]]
+        ms, response = call(request(False))
+        if not response.success:
+            raise RuntimeError(f"the first plan was refused: {response.message}")
+        out["first"] = [ms]
         for _ in range(10):  # warm up both ends
             call(request(False))
         for kind, count in repeats.items():
@@ -108,15 +131,35 @@ def _service_latencies(quick: bool) -> dict[str, list[float]]:
                 out[kind].append(ms)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
+    lease.release()
     return out
+
+
+def first_call_row(arm: str, lat: dict[str, list[float]]) -> dict:
+    """The row of the first plan after /plan_impact appears beside the p50 of the rest (the
+    first request's DDS matching, measured before it, in the label)."""
+    first, p50 = lat["first"][0], _percentile(lat["no_sweep"], 50)
+    matching = lat["matching"][0]
+    return {
+        "figure": (
+            f"planner first plan after /plan_impact appears ({arm}; the very first request, "
+            f"refused, took {matching:.0f} ms: DDS matching)"
+        ),
+        "value": first,
+        "unit": "ms",
+        "floor": "the same planner's p50 of later calls",
+        "floor_value": p50,
+        "target": "<= 1.5x the p50",
+        "met": first <= 1.5 * p50,
+    }
 
 
 def run(quick: bool = False) -> list[dict]:
     """Measure; return rows {figure, value, unit, floor, floor_value, target, met}."""
     from impact_dynamics import ArmModel
-    from impact_dynamics.planning.self_motion import SelfMotionPlanner
+    from impact_dynamics.planning.planner_choice import impact_planner
 
-    planner = SelfMotionPlanner.from_arm(ArmModel(), KD)
+    planner = impact_planner(ArmModel(), np.asarray(KD), mechanism="closed_form")
     accuracy = planner.tolerance
     brute_ms, brute_best = _brute_force_ms(planner, accuracy)
     floor = f"brute-force grid at {accuracy:g} rad, same evaluator"
@@ -127,10 +170,20 @@ def run(quick: bool = False) -> list[dict]:
         plan = planner.plan(POINT, NORMAL)
         pure.append((time.perf_counter() - start) * 1e3)
     agree = abs(plan.a_x - brute_best) / abs(brute_best)
+    # the fast path pays: the same arm's self-motion traced by the general r = 1 mechanism
+    traced = impact_planner(ArmModel(), np.asarray(KD), mechanism="traced", limit_margin=0.0)
+    traced.plan(POINT, NORMAL)  # warm-up
+    traced_ms = []
+    for _ in range(3 if quick else 10):
+        start = time.perf_counter()
+        traced_plan = traced.plan(POINT, NORMAL)
+        traced_ms.append((time.perf_counter() - start) * 1e3)
+    traced_gap = abs(traced_plan.a_x - plan.a_x) / abs(plan.a_x)
 
-    lat = _service_latencies(quick)
+    lat = service_latencies(quick)
     p50 = _percentile(lat["no_sweep"], 50)
     rows = [
+        first_call_row("paper arm", lat),
         {
             "figure": "planner call latency without sweep, p50",
             "value": p50,
@@ -184,6 +237,15 @@ def run(quick: bool = False) -> list[dict]:
             "floor_value": brute_ms,
             "target": f"best a_x within 1e-9 of the grid's (got {agree:.1e})",
             "met": agree <= 1e-9 or plan.a_x >= brute_best,
+        },
+        {
+            "figure": "planner closed form (d = 2, n = 3) in-process, p50",
+            "value": _percentile(pure, 50),
+            "unit": "ms",
+            "floor": "the traced mechanism on the same arm, p50",
+            "floor_value": _percentile(traced_ms, 50),
+            "target": f"faster than traced (a_x gap {traced_gap:.1e})",
+            "met": _percentile(pure, 50) < _percentile(traced_ms, 50),
         },
     ]
     return rows

@@ -34,9 +34,9 @@ TARGET = 1.8
 
 def _study(grid: int, workers: int) -> tuple[float, list[dict[str, str]], int]:
     """(wall time [s], rows, cases) of a fresh grid × grid Panda table study."""
-    from impact_bringup.study import run_study
-    from impact_bringup.study_case import StudySpec
-    from impact_bringup.study_surface import plane_grid
+    from impact_bringup.study.case import StudySpec
+    from impact_bringup.study.cli import run_study
+    from impact_bringup.study.surface import plane_grid
 
     points = plane_grid((0.5, 0.0, 0.2), (0.0, 0.0, 1.0), (0.4, 0.4), (grid, grid))
     out = OUT / f"study-{workers}w"

@@ -275,7 +275,7 @@ def _paired(mode: str) -> Any:
     import tempfile
     from pathlib import Path
 
-    from impact_bringup.suite import PAIRED, container_process
+    from impact_bringup.graph.suite import PAIRED, container_process
 
     overrides = {
         "impact_sim": {"mode": mode, "start_run_duration": 1e4},
@@ -370,7 +370,7 @@ def main_job() -> dict:
         env["ROS_DOMAIN_ID"] = str((int(os.environ["ROS_DOMAIN_ID"]) - 100) % 200 + 1)
         start = time.monotonic()
         done = subprocess.run(
-            [sys.executable, "-m", "impact_bringup.main", "--output", out],
+            [sys.executable, "-m", "impact_bringup.job", "--output", out],
             env=env,
             capture_output=True,
             text=True,

@@ -8,7 +8,6 @@ hands ``--bare``, ``--echo <kind>`` and ``--observe`` to :mod:`system_children`.
 from __future__ import annotations
 
 import os
-import random
 import subprocess
 import sys
 import time
@@ -19,9 +18,19 @@ from pathlib import Path
 BENCH_SYSTEM = Path(__file__).with_name("bench_system.py")
 
 
+#: The domain lease of this process (held while it runs: its children inherit the domain).
+_LEASES: list = []
+
+
 def isolate() -> None:
-    """A private DDS domain on localhost for this benchmark's nodes and children."""
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(201, 230)))
+    """A private DDS domain on localhost for this benchmark's nodes and children: the user's
+    ``ROS_DOMAIN_ID`` when set, else a free one (:func:`impact_common.domains.
+    lease_free_domain`: no other graph of the machine uses it), held while this process runs."""
+    if "ROS_DOMAIN_ID" not in os.environ:
+        from impact_common.domains import lease_free_domain
+
+        _LEASES.append(lease_free_domain())
+        os.environ["ROS_DOMAIN_ID"] = str(_LEASES[-1].domain)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 

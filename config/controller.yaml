@@ -1,7 +1,7 @@
 # Parameters of `ros2 run impact_control impact_controller --ros-args --params-file config/controller.yaml`.
 # SI units. kd, h1, h2 and torque_limit can be changed while running (ros2 param set); invalid
 # values (negative, non-finite, wrong length) are refused with a reason and the old value stays.
-impact_controller:
+/**/impact_controller:  # any namespace (-r __ns:=/left)
   ros__parameters:
     robot: paper_3r                    # paper_3r | planar_4r | panda
     tip_frame: ""                      # empty: the robot's own (tip, panda_hand_tcp)
@@ -23,5 +23,5 @@ impact_controller:
     executor: hot_loop                   # hot_loop | single_threaded (rclpy's SingleThreadedExecutor)
     gravity: [0.0, 0.0, 0.0]             # [m/s^2] non-zero: gravity compensation G(q) in the command
     command_format: joint_state          # joint_state | float64_multi_array (ros2_control forward effort)
-    command_topic: /joint_commands       # topic of the torque command
-    wrench_topic: /wall/wrench           # WrenchStamped of the wall's force on the tip
+    command_topic: joint_commands        # topic of the torque command (relative: in the namespace)
+    wrench_topic: wall/wrench            # WrenchStamped of the wall's force on the tip (relative)

@@ -1,6 +1,6 @@
 # Parameters of `ros2 run impact_sim simulator --ros-args --params-file config/simulator.yaml`.
 # SI units and radians; *_deg keys are in degrees. Invalid values stop the node at start (exit 2).
-impact_sim:
+/**/impact_sim:  # any namespace (-r __ns:=/left)
   ros__parameters:
     robot: paper_3r                              # paper_3r | planar_4r | panda
     tip_frame: ""                                # empty: the robot's own (tip, panda_hand_tcp)
@@ -28,7 +28,9 @@ impact_sim:
     realtime_priority: 0                         # realtime: SCHED_FIFO priority 1..99 of the timer thread (0: normal)
     rate_report_period: 5.0                      # [s wall] realtime: how often the achieved rate is logged
     tf_rate: 50.0                                # [Hz wall] /tf of every moving URDF joint for viewers; 0: off
-    marker_rate: 50.0                            # [Hz wall] /impact_sim/markers for viewers; 0: off
+    marker_rate: 50.0                            # [Hz wall] ~/markers (/impact_sim/markers) for viewers; 0: off
+    frame_prefix: ""                             # before every frame of /tf, /tf_static, markers, wrench (e.g. left/)
+    publish_clock: true                          # /clock (sim time); false for all but one simulator of a graph
     marker_force_scale: 0.01                     # [m/N] length of the wall-force arrow per newton
     marker_path_length: 100                      # tip positions kept for the drawn path
     executor: hot_loop                           # hot_loop | single_threaded (rclpy's SingleThreadedExecutor)

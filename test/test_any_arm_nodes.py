@@ -24,7 +24,7 @@ from impact_common.params import ParameterConfigError
 from impact_common.testing import RecordingNode, Spinner, wait_for
 from impact_control.controller_node import ImpactControllerNode
 from impact_dynamics.model.robots import ROBOTS, load_robot
-from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 from impact_interfaces.msg import ContactState, ImpactControllerState
 from impact_interfaces.srv import PlanImpact, ResetSimulation
 from impact_planner.planner_node import SERVICE_NAME, ImpactPlannerNode
@@ -277,7 +277,7 @@ def test_panda_impact_in_lockstep(panda_loop) -> None:
     the limits and less penetration than no damping (h1 = h2 = 0)."""
     controller, sim, probe = panda_loop
     loaded = load_robot("panda")
-    plan = NullSpacePlanner.from_arm(loaded.arm, PANDA.kd).plan(TABLE_POINT, TABLE_NORMAL)
+    plan = impact_planner(loaded.arm, np.asarray(PANDA.kd)).plan(TABLE_POINT, TABLE_NORMAL)
     peaks = {}
     for h1 in (0.0, 1.0):
         controller.set_parameters([Parameter("h1", value=h1), Parameter("h2", value=h1)])

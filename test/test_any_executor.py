@@ -13,7 +13,6 @@ from __future__ import annotations
 import pytest
 
 from impact_bringup.testing import Impact, ImpactRig
-from impact_common.testing import domain_env
 
 CONTROLLER = {"h1": 5.0, "h2": 1.0}
 DURATION = 0.4  # 400 steps of 1 ms
@@ -69,11 +68,10 @@ def test_same_impact_under_every_executor(impact_rig, reference: float, executor
 
 
 def test_same_impact_with_every_node_in_its_own_process(
-    impact_rig, reference: float, tmp_path, monkeypatch
+    impact_rig, reference: float, tmp_path
 ) -> None:
     """Simulator, planner and controller as their executables, one process each (the probe
     in this one): the same peak as the in-process single-threaded run."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", domain_env(7)["ROS_DOMAIN_ID"])
     rig = impact_rig(controller=CONTROLLER, processes=True, log_dir=tmp_path)
     impacts, _ = _impacts(rig)
     print(f"\nseparate processes: wall {[f'{i.wall_time:.2f}' for i in impacts]} s")

@@ -16,20 +16,21 @@ from impact_common.robot_params import ROBOT_PARAMETERS
 from impact_control.controller_params import ARM_PARAMETERS as CONTROLLER_ARM
 from impact_control.controller_params import PARAMETERS as CONTROLLER_TABLE
 from impact_dynamics import paper
-from impact_planner.planner_node import PARAMETERS as PLANNER_TABLE
+from impact_planner.planner_params import ARM_PARAMETERS as PLANNER_ARM
+from impact_planner.planner_params import PARAMETERS as PLANNER_TABLE
 from impact_sim.simulator_params import ARM_PARAMETERS as SIMULATOR_ARM
 from impact_sim.simulator_params import PARAMETERS as SIMULATOR_TABLE
 
 # Every node declares the robot's parameters first, then its own arm-dependent ones.
 SIMULATOR = (*ROBOT_PARAMETERS, *SIMULATOR_ARM, *SIMULATOR_TABLE)
 CONTROLLER = (*ROBOT_PARAMETERS, *CONTROLLER_ARM, *CONTROLLER_TABLE)
-PLANNER = (*ROBOT_PARAMETERS, *PLANNER_TABLE)
+PLANNER = (*ROBOT_PARAMETERS, *PLANNER_ARM, *PLANNER_TABLE)
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 TABLES = {
-    "simulator.yaml": ("impact_sim", SIMULATOR),
-    "controller.yaml": ("impact_controller", CONTROLLER),
-    "planner.yaml": ("impact_planner", PLANNER),
+    "simulator.yaml": ("/**/impact_sim", SIMULATOR),
+    "controller.yaml": ("/**/impact_controller", CONTROLLER),
+    "planner.yaml": ("/**/impact_planner", PLANNER),
 }
 #: rclpy's own parameters that a file may set beside the table's.
 ROS_PARAMETERS = {"use_sim_time"}

@@ -8,13 +8,14 @@ reported as both of its nodes, each naming the other as sharing its process.
 
 from __future__ import annotations
 
+import re
 import subprocess
 
 import pytest
 
-from impact_bringup.container import parse_nodes
-from impact_bringup.job import dead_nodes_error
-from impact_bringup.suite import PAIRED, Suite, container_process
+from impact_bringup.graph.container import parse_nodes
+from impact_bringup.graph.suite import PAIRED, Suite, container_process
+from impact_bringup.job.run import dead_nodes_error
 from impact_bringup.testing import ImpactRig
 from impact_common.processes import executable_path
 from impact_common.testing import domain_env
@@ -72,15 +73,25 @@ def test_the_pair_in_one_process_gives_the_same_impact(
 def test_an_unknown_node_list_is_refused() -> None:
     for argv, reason in (
         ([], "no node named"),
-        (["impact_sim", "nope"], "unknown node(s) nope"),
+        (["impact_sim", "nope"], "unknown node 'nope'"),
         (["impact_sim", "impact_sim"], "named twice"),
+        (["/left/impact_sim", "/left/impact_sim"], "named twice"),
+        (["left/impact_sim"], "bad namespace 'left'"),
+        (["/left/9/impact_sim"], "bad namespace '/left/9'"),
+        (["/left/impact_simulator"], "unknown node 'impact_simulator'"),
         (["--ros-args", "-p", "x:=1"], "no node named"),
     ):
-        with pytest.raises(ValueError, match=reason.replace("(", r"\(").replace(")", r"\)")):
+        with pytest.raises(ValueError, match=re.escape(reason)):
             parse_nodes(argv)
     assert parse_nodes(["impact_controller", "impact_sim", "--ros-args"]) == [
-        "impact_controller",
-        "impact_sim",
+        ("", "impact_controller"),
+        ("", "impact_sim"),
+    ]
+    # two arms in one process: the same node kinds in two namespaces
+    assert parse_nodes(["/left/impact_sim", "/right/impact_sim", "/a/b/impact_planner"]) == [
+        ("/left", "impact_sim"),
+        ("/right", "impact_sim"),
+        ("/a/b", "impact_planner"),
     ]
     out = subprocess.run(
         [str(executable_path("impact_bringup", "impact_container")), "impact_simulator"],
@@ -88,7 +99,7 @@ def test_an_unknown_node_list_is_refused() -> None:
         text=True,
         timeout=60,
     )
-    assert out.returncode == 2 and "unknown node(s) impact_simulator" in out.stderr
+    assert out.returncode == 2 and "unknown node 'impact_simulator'" in out.stderr
 
 
 def test_a_node_refusing_its_parameters_ends_the_container_with_2(tmp_path) -> None:

@@ -97,7 +97,8 @@ def _callback(node: Node, topic: str):
 
 
 def _service(node: Node, name: str):
-    return next(s.callback for s in node.services if s.srv_name == name)
+    """The callback of the service ``name`` (its full name, as resolved in the node's namespace)."""
+    return next(s.callback for s in node.services if s.service_name == name)
 
 
 def finite(values) -> bool:
@@ -223,9 +224,18 @@ reset_vectors = st.tuples(floats, floats, floats)
     move_wall=st.booleans(),
     wall_point=reset_vectors,
     wall_normal=reset_vectors,
+    run_duration=floats,
 )
 def test_simulator_resets(
-    simulator, name, position, velocity, approach_speed, move_wall, wall_point, wall_normal
+    simulator,
+    name,
+    position,
+    velocity,
+    approach_speed,
+    move_wall,
+    wall_point,
+    wall_normal,
+    run_duration,
 ) -> None:
     on_reset = _service(simulator, "/impact_sim/reset")
     request = ResetSimulation.Request()
@@ -234,8 +244,9 @@ def test_simulator_resets(
     request.move_wall = move_wall
     request.wall_point.x, request.wall_point.y, request.wall_point.z = wall_point
     request.wall_normal.x, request.wall_normal.y, request.wall_normal.z = wall_normal
+    request.run_duration = run_duration
     s = simulator.stepper
-    before = (s.q.copy(), s.dq.copy(), s.wall, simulator.stamp_ns)
+    before = (s.q.copy(), s.dq.copy(), s.wall, simulator.stamp_ns, simulator._lockstep.pause_step)
     response = on_reset(request, ResetSimulation.Response())
     assert simulator.guard.total == 0, simulator.guard.last_error
     assert response.message and "internal error" not in response.message
@@ -243,6 +254,7 @@ def test_simulator_resets(
         np.testing.assert_array_equal(s.q, before[0])
         np.testing.assert_array_equal(s.dq, before[1])
         assert s.wall == before[2] and simulator.stamp_ns == before[3]
+        assert simulator._lockstep.pause_step == before[4]  # no run started either
     else:
         assert finite((*s.q, *s.dq, *s.wall.point, *s.wall.normal))
         assert np.all(np.abs(s.dq) <= simulator._speed_limits)

@@ -1,6 +1,6 @@
 """Fault injection on the main job: a node process dies mid-sweep, or the user presses Ctrl-C.
 
-Runs ``python -m impact_bringup.main`` (the code path of ``make run``) with a long fig6 sweep,
+Runs ``python -m impact_bringup.job`` (the code path of ``make run``) with a long fig6 sweep,
 SIGKILLs the controller process (a child of the job) after a few impacts, and checks that the job
 ends by itself with a non-zero exit and a clear error naming the dead node, that the run folder
 is marked incomplete, that its MCAP reads back with exactly the impacts finished before the kill,

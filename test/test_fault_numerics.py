@@ -44,8 +44,25 @@ def stamp_ns(msg: object) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+#: Fields whose definition gives a non-finite value a meaning (REP 117), and which it may be:
+#: an instant that did not happen in the step (NaN), a limit not known yet (NaN) or none (+inf).
+NONE_VALUES = {
+    "contact_onset_time": "nan",
+    "separation_time": "nan",
+    "h1_stable_limit": "nan or +inf",
+    "stability_margin": "nan or +inf",
+}
+
+
+def _documented_none(name: str, value: float) -> bool:
+    """True when ``value`` is the documented "none" of field ``name``."""
+    allowed = NONE_VALUES.get(name, "")
+    return (math.isnan(value) and "nan" in allowed) or (value == math.inf and "+inf" in allowed)
+
+
 def non_finite_fields(msg: object, prefix: str = "") -> list[str]:
-    """Dotted names of every float (or float array element) of ``msg`` that is not finite."""
+    """Dotted names of every float (or float array element) of ``msg`` that is not finite,
+    but for a field's documented "none" (:data:`NONE_VALUES`)."""
     bad = []
     for name in msg.get_fields_and_field_types():
         value = getattr(msg, name)
@@ -53,7 +70,7 @@ def non_finite_fields(msg: object, prefix: str = "") -> list[str]:
         if hasattr(value, "get_fields_and_field_types"):
             bad += non_finite_fields(value, path + ".")
         elif isinstance(value, float):
-            if not math.isfinite(value):
+            if not math.isfinite(value) and not _documented_none(name, value):
                 bad.append(path)
         elif hasattr(value, "__len__") and not isinstance(value, (str, bytes)):
             bad += [f"{path}[{i}]" for i, v in enumerate(value) if isinstance(v, float) and

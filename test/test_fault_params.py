@@ -112,7 +112,7 @@ RUNTIME_BAD = [
     ("impact_controller", "kd", [200.0, 150.0], "kd: must have 3 values"),
     ("impact_controller", "kd", [200.0, 0.0, 100.0], "kd: must be > 0"),
     ("impact_controller", "torque_limit", [10.0, -1.0, 10.0], "torque_limit: must be > 0"),
-    ("impact_controller", "activation", "always", "read-only"),
+    ("impact_controller", "activation", "sometimes", "activation: must be one of"),
     ("impact_sim", "wall_stiffness", 1.0, "read-only"),
     ("impact_sim", "mode", "lockstep", "read-only"),
 ]

@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from impact_bringup.client import SuiteClient, SuiteError, wait_for_answer
+from impact_bringup.graph.client import SuiteClient, SuiteError, wait_for_answer
 from impact_common.processes import NodeProcess
 from impact_common.testing import wait_for
 from impact_control.controller_node import ImpactControllerNode

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from impact_control.law import ImpactControlLaw
-from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
+from impact_dynamics import ArmModel, PlanarChain, operational_inertia
 from impact_dynamics.law.damping import scaled_damping_torque
 from impact_dynamics.law.saturation import saturate_net_first
 from impact_dynamics.linear.path_impact import PathImpactModel
@@ -78,7 +78,7 @@ def _numpy_torque(arm: ArmModel, h1: float, h2: float):
 
 def _sweep_configuration(arm: ArmModel) -> np.ndarray:
     """A configuration off the paper's, on the self-motion of the same contact point."""
-    return planar_3r_from_arm(arm).inverse(np.array([2.0, 0.0]), 0.6, 1)
+    return PlanarChain.from_arm(arm).inverse(np.array([2.0, 0.0]), 0.6, 1)
 
 
 # --- against the simulator's stepper -------------------------------------------------------
@@ -211,7 +211,9 @@ def _panda_reference(arm: ArmModel, kd: tuple, q: np.ndarray, h1: float, limits)
 
 def _panda_models(arm: ArmModel, kd: tuple, q: np.ndarray, h1: float, limits) -> tuple:
     gains = {"h1": h1, "h2": 1.0, "wall_stiffness": 1e5, "period": PERIOD}
-    path = PathImpactModel.create(arm, q, PANDA_U, kd, torque_limit=limits, **gains)
+    path = PathImpactModel.create(
+        arm, q, PANDA_U, kd, torque_limit=limits, activation="always", **gains
+    )
     frozen = SampledImpactModel.from_arm(arm, q, PANDA_U, kd, **gains)
     return path.simulate(approach_speed=0.1), frozen.simulate(approach_speed=0.1)
 
@@ -246,7 +248,7 @@ def test_path_model_carries_the_controllers_saturation(panda) -> None:
     assert frozen.peak_penetration / reference.peak_penetration - 1.0 < -5e-3
     assert path.impact.peak_penetration == pytest.approx(reference.peak_penetration, rel=5e-4)
     unlimited = PathImpactModel.create(
-        arm, q, PANDA_U, kd, h1=20.0, h2=1.0, wall_stiffness=1e5, period=PERIOD
+        arm, q, PANDA_U, kd, h1=20.0, h2=1.0, wall_stiffness=1e5, period=PERIOD, activation="always"
     ).simulate(approach_speed=0.1)
     assert unlimited.saturated_periods == 0
     assert unlimited.impact.peak_penetration == pytest.approx(frozen.peak_penetration, rel=2e-3)
@@ -256,7 +258,15 @@ def test_path_model_carries_the_controllers_saturation(panda) -> None:
 def test_path_model_matches_the_stepper_on_the_paper_arm(arm: ArmModel, h1: float) -> None:
     q = _sweep_configuration(arm)
     path = PathImpactModel.create(
-        arm, q, U, KD, h1=h1, h2=1.0, wall_stiffness=WALL.stiffness, period=PERIOD
+        arm,
+        q,
+        U,
+        KD,
+        h1=h1,
+        h2=1.0,
+        wall_stiffness=WALL.stiffness,
+        period=PERIOD,
+        activation="always",
     ).simulate(approach_speed=0.1)
     simulated = _stepper_impact(q, h1, 1.0)
     assert path.impact.peak_penetration == pytest.approx(simulated["peak"], rel=1e-4)
@@ -269,9 +279,8 @@ def test_path_model_follows_an_unstable_loop_over_the_window() -> None:
     after the first contact and the tip hits again, harder. Over the job's 0.1 s window the
     path model's largest penetration is the stepper's (the simulator and the controller's law
     in lockstep, every contact of the window) within 0.5 %; its first contact alone is not."""
-    from impact_bringup.job_config import JobConfig
-    from impact_bringup.lockstep_impact import lockstep_impact
-    from impact_bringup.prediction import ImpactPredictor
+    from impact_bringup.job.config import JobConfig
+    from impact_bringup.study.lockstep_impact import lockstep_impact
     from impact_control.law import ContactGate
     from impact_dynamics.model.robots import load_robot
     from impact_dynamics.planning.contact_configuration import onto_contact_point
@@ -280,7 +289,7 @@ def test_path_model_follows_an_unstable_loop_over_the_window() -> None:
     arm = load_robot("planar_4r").arm
     normal = np.asarray(config.wall_normal, dtype=float)
     q = onto_contact_point(arm, np.asarray(config.test_q), np.asarray(config.wall_point))
-    predictor = ImpactPredictor(arm, normal, config)
+    predictor = config.predictor(arm, normal)
     h1 = 1.03 * predictor.stability_limit(q).h1_limit
     model = predictor.path_model(q, h1, 1.0)
     window = model.simulate(approach_speed=config.approach_speed, window=config.duration)

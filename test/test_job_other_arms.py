@@ -1,6 +1,6 @@
 """Other arms' main jobs end to end, reduced: the Panda's table scenario and the planar 4R.
 
-Each runs ``python -m impact_bringup.main --robot ...`` (the code path of ``make run``) with a
+Each runs ``python -m impact_bringup.job --robot ...`` (the code path of ``make run``) with a
 few impacts through the same graph as the paper arm's (:mod:`test_main_job`), then checks the
 summary, the CSVs and the figures, and decodes the recording with Foxglove's own readers: its
 /tf, composed by a tf consumer of our own, puts the tip frame where /impact_sim/contact says the
@@ -49,7 +49,10 @@ def test_panda_job_completes_and_reduces_the_penetration(
     impact within 0.5 %, and the stability limit is where the held loop's
     spectral radius crosses 1 (stable below, growing beyond)."""
     run_dir = reduced_arm_job(
-        "panda", 14, "--experiments", "fig6,planner,stability", "--h1", "0,1"
+        # 0.1 s windows: under gravity the compensation takes part of the wrist's limits, and
+        # the loop beyond the stability limit, saturated sooner, grows past 0.5 only after 60 ms
+        "panda", 14, "--experiments", "fig6,planner,stability,other_gate,safe_speed", "--h1", "0,1",
+        "--duration", "0.1"
     )
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["complete"] is True
@@ -64,6 +67,12 @@ def test_panda_job_completes_and_reduces_the_penetration(
     (stable,) = [v for k, v in verdicts.items() if "sampled loop is stable" in k]
     assert stable == "held"
     assert any("the nominal configuration" in k for k in verdicts)
+    # the controller's default gate and the safe approach speed, through the same graph
+    (gate,) = [v for k, v in verdicts.items() if "`on_contact` gate" in k]
+    (speed,) = [v for k, v in verdicts.items() if "max_approach_speed for F_max" in k]
+    assert gate == "held" and speed == "held"
+    assert len(summary["experiments"]["other_gate"]) == 3
+    assert summary["experiments"]["safe_speed"], "no safe-speed impact ran"
     planner = {r["name"]: r for r in summary["experiments"]["planner"]}
     # a four-dimensional self-motion: a neighbour each way along each null-space direction
     assert sum(name.startswith("planner_neighbour") for name in planner) == 8

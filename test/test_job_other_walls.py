@@ -1,6 +1,6 @@
 """The main job on walls other than the paper's, end to end, reduced.
 
-Runs ``python -m impact_bringup.main --wall-point ... --wall-normal ...`` (the code path of
+Runs ``python -m impact_bringup.job --wall-point ... --wall-normal ...`` (the code path of
 ``make run``) with a few impacts and checks that the paper's test posture is brought onto the
 wall, both elbow branches of the self-motion ran, and every figure and claim is there.
 """

@@ -15,11 +15,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from impact_bringup.client import ImpactWindow, RecordedMessage
-from impact_bringup.job_config import JobConfig
-from impact_bringup.job_worker import JobWorker, serve
+from impact_bringup.graph.client import ImpactWindow, RecordedMessage
+from impact_bringup.job.config import JobConfig
+from impact_bringup.job.scene_recording import raw_window, window_scene
+from impact_bringup.job.worker import JobWorker, serve, setup_message
 from impact_bringup.prediction import ImpactPredictor, with_causes
-from impact_bringup.scene_recording import raw_window, window_scene
 from impact_dynamics import unit_direction
 from impact_dynamics.model.robots import load_robot
 from impact_interfaces.msg import ContactState
@@ -27,16 +27,20 @@ from tf2_msgs.msg import TFMessage
 
 
 def _predictor(robot: str) -> ImpactPredictor:
+    """The job's predictor of ``robot`` (its conditions: gravity for the Panda), with the job's
+    test posture as ``test_q`` for the tests."""
     config = JobConfig.for_robot(robot)
     arm = load_robot(robot).arm
     normal = unit_direction(np.asarray(config.wall_normal, dtype=float), arm.m)
-    return ImpactPredictor(arm, normal, config)
+    predictor = config.predictor(arm, normal)
+    predictor.test_q = np.asarray(config.test_q, dtype=float)  # type: ignore[attr-defined]
+    return predictor
 
 
 @pytest.mark.parametrize("robot", ["paper_3r", "panda"])
 def test_the_worker_answers_as_the_job_process_does(robot: str) -> None:
     predictor = _predictor(robot)
-    q = np.asarray(predictor.config.test_q, dtype=float)
+    q = predictor.test_q
     cases = [(q, 1.0, 1.0), (q, 5.0, 0.5), (q + 0.05, 2.0, 1.0)]
     worker = JobWorker(predictor)
     try:
@@ -70,7 +74,7 @@ def test_a_refused_configuration_is_an_error_answer_not_an_exception() -> None:
 
 def test_a_killed_worker_costs_no_prediction(capfd) -> None:
     predictor = _predictor("paper_3r")
-    q = np.asarray(predictor.config.test_q, dtype=float)
+    q = predictor.test_q
     worker = JobWorker(predictor)
     try:
         first = worker.result(worker.submit("prediction", q, 1.0, 1.0))  # the worker is up
@@ -88,10 +92,10 @@ def test_the_worker_answers_an_exception_with_the_exception() -> None:
     """serve() itself (the worker's loop) on in-memory streams: a request it cannot take is
     answered with its exception (raised again in the job) and the next one is served."""
     predictor = _predictor("paper_3r")
-    q = list(predictor.config.test_q)
+    q = list(predictor.test_q)
     requests = io.BytesIO()
     for value in (
-        (predictor.config, predictor.normal),
+        setup_message(predictor),
         ("prediction", (["x", 1, 2], 1.0, 1.0)),
         ("prediction", (q, 1.0, 1.0)),
     ):
@@ -107,7 +111,7 @@ def test_the_worker_answers_an_exception_with_the_exception() -> None:
 
 def test_in_process_needs_no_worker() -> None:
     predictor = _predictor("paper_3r")
-    q = np.asarray(predictor.config.test_q, dtype=float)
+    q = predictor.test_q
     worker = JobWorker(predictor, in_process=True)
     future = worker.submit("prediction", q, 1.0, 1.0)
     assert not worker.in_worker and future.done() and worker.pid is None

@@ -127,3 +127,43 @@ def test_the_layout_page_names_every_module() -> None:
         if path.name != "__init__.py" and name.rpartition(".")[2] not in words
     ]
     assert missing == []
+
+
+#: impact_dynamics's floors, lowest first: a module imports only from its own floor or below.
+DYNAMICS_FLOORS = ("model", "conditions", "law", "measures", "linear", "planning")
+
+
+def _floor(name: str) -> int | None:
+    parts = name.split(".")
+    if parts[0] != "impact_dynamics" or len(parts) < 2 or parts[1] not in DYNAMICS_FLOORS:
+        return None
+    return DYNAMICS_FLOORS.index(parts[1])
+
+
+def test_impact_dynamics_imports_only_downwards() -> None:
+    modules = _modules()
+    upward = []
+    for name, path in modules.items():
+        floor = _floor(name)
+        if floor is None:
+            continue
+        for imported in _imports(name, path, set(modules)):
+            other = _floor(imported)
+            if other is not None and other > floor:
+                upward.append(f"{name} -> {imported}")
+    assert _floor("impact_dynamics.planning.ascent") == 5  # the floors are found
+    assert upward == []
+
+
+#: The longest a module may grow (issue 34): a longer one holds more than one concept.
+MAX_MODULE_LINES = 400
+
+
+def test_no_module_is_longer_than_the_limit() -> None:
+    modules = _modules()
+    assert len(modules) > 100  # the modules are found
+    long = {
+        name: n for name, path in modules.items()
+        if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES
+    }  # fmt: skip
+    assert long == {}

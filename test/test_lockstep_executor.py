@@ -10,13 +10,10 @@ from __future__ import annotations
 from rcl_interfaces.srv import GetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 
 from impact_common.hot_loop import HotLoop
 from impact_common.testing import Spinner, wait_for
-from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.srv import ResetSimulation
-from impact_sim.simulator_node import SimulatorNode
 
 TIMEOUT = 30.0
 
@@ -28,17 +25,8 @@ def _call(client, request, timeout: float = TIMEOUT):
     return future.result()
 
 
-def test_hot_path_loop_steps_and_serves_services(ros_context) -> None:
-    controller = ImpactControllerNode(
-        context=ros_context, parameter_overrides=[Parameter("activation", value="always")]
-    )
-    sim = SimulatorNode(
-        context=ros_context,
-        parameter_overrides=[
-            Parameter("mode", value="lockstep"),
-            Parameter("start_run_duration", value=1e4),
-        ],
-    )
+def test_hot_path_loop_steps_and_serves_services(ros_context, lockstep_nodes) -> None:
+    controller, sim = lockstep_nodes(ros_context, start_run_duration=1e4)
     client_node = Node("test_hot_path_client", context=ros_context)
     executor = HotLoop(context=ros_context)
     executor.add_node(controller)

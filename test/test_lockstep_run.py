@@ -17,7 +17,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from impact_common.testing import Spinner, wait_for
-from impact_control.controller_node import ImpactControllerNode
 from impact_interfaces.msg import ContactState
 from impact_interfaces.srv import ResetSimulation, RunSimulation
 from impact_sim.simulator_node import SimulatorNode
@@ -31,11 +30,8 @@ QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @pytest.fixture
-def rig(ros_context):
-    controller = ImpactControllerNode(context=ros_context)
-    sim = SimulatorNode(
-        context=ros_context, parameter_overrides=[Parameter("mode", value="lockstep")]
-    )
+def rig(ros_context, lockstep_nodes):
+    controller, sim = lockstep_nodes(ros_context, activation=None)
     probe = Node("lockstep_run_probe", context=ros_context)
     contacts: list[ContactState] = []
     probe.create_subscription(ContactState, "/impact_sim/contact", contacts.append, QOS)

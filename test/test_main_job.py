@@ -1,6 +1,6 @@
 """The paper arm's main job end to end, reduced: node processes, real impacts, files checked back.
 
-Runs ``python -m impact_bringup.main`` (the code path of ``make run``) with a few impacts once
+Runs ``python -m impact_bringup.job`` (the code path of ``make run``) with a few impacts once
 for the module, then reads the MCAP back through the mcap_ros2 decoder and checks it against
 the CSVs, the figures and summary.json. The recording is also decoded with Foxglove's own
 readers, and its /tf, composed by a tf consumer of our own, puts the tip frame where

@@ -19,7 +19,8 @@ from rclpy.parameter import Parameter
 from impact_common.params import ParameterConfigError
 from impact_common.testing import wait_for
 from impact_dynamics import ArmModel
-from impact_dynamics.planning.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.planner import ImpactPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 from impact_interfaces.srv import PlanImpact
 from impact_planner.planner_node import SERVICE_NAME, ImpactPlannerNode
 
@@ -71,11 +72,11 @@ def planner(ros_context, spinner_factory):
 
 
 @pytest.fixture(scope="module")
-def reference() -> SelfMotionPlanner:
-    return SelfMotionPlanner.from_arm(ArmModel(), KD)
+def reference() -> ImpactPlanner:
+    return impact_planner(ArmModel(), np.asarray(KD))
 
 
-def test_answers_like_the_pure_search(planner: Planner, reference: SelfMotionPlanner) -> None:
+def test_answers_like_the_pure_search(planner: Planner, reference: ImpactPlanner) -> None:
     for criterion in ("", "a_x", "k_x_over_m_x", "effective_mass", "peak_penetration"):
         response = planner.call(make_request(criterion=criterion, approach_speed=0.2))
         assert response.success, response.message
@@ -106,7 +107,7 @@ def test_answers_like_the_pure_search(planner: Planner, reference: SelfMotionPla
 
 
 def test_linear_model_and_stability_margin_in_the_answer(
-    planner: Planner, reference: SelfMotionPlanner
+    planner: Planner, reference: ImpactPlanner
 ) -> None:
     """The request's h2 and control period reach the linear model and the stability limit;
     0 takes the parameters' defaults (h2 = 1, 1 ms)."""
@@ -262,7 +263,7 @@ def test_any_request_gets_an_answer(
         np.testing.assert_allclose(tip, point[:2], atol=1e-9)
 
 
-def test_several_clients_at_once(planner: Planner, reference: SelfMotionPlanner) -> None:
+def test_several_clients_at_once(planner: Planner, reference: ImpactPlanner) -> None:
     cases = [
         ((1.5, 0.5, 0.0), (-1.0, 0.0, 0.0), "a_x"),
         ((2.2, -0.4, 0.0), (-0.6, 0.8, 0.0), "peak_penetration"),

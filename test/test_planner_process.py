@@ -21,7 +21,7 @@ from impact_common.processes import NodeProcess, executable_path
 from impact_common.spin import EXIT_BAD_PARAMETERS
 from impact_common.testing import wait_for
 from impact_dynamics import ArmModel
-from impact_dynamics.planning.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 from impact_interfaces.srv import PlanImpact
 
 TIMEOUT = 60.0
@@ -76,7 +76,7 @@ def test_service_call_from_a_separate_planner_process(client, tmp_path) -> None:
         assert not wait_for(future.done, 2.0)
         future.cancel()
     assert response.success, response.message
-    plan = SelfMotionPlanner.from_arm(ArmModel(), [200.0, 150.0, 100.0]).plan(
+    plan = impact_planner(ArmModel(), np.array([200.0, 150.0, 100.0])).plan(
         (2.2, -0.4), (-0.6, 0.8), approach_speed=0.2
     )
     np.testing.assert_allclose(response.configuration.position, plan.q, atol=1e-12)

@@ -1,6 +1,6 @@
 """The study (issue 26): the in-process case against independent references, the resumable
-store, a worker really killed mid-study, a rerun that does no work, a cluster started by hand,
-and bad input.
+store, a worker really killed mid-study, a rerun that does no work, and bad input (clusters
+started by hand, over TLS, and lost mid-study: test_study_cluster.py).
 
 The engine tests share one local Dask cluster of two worker processes (module fixture); their
 studies are 3 × 3 grids on the paper's arm (a case is a few tenths of a second).
@@ -17,13 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from impact_bringup.lockstep_impact import lockstep_impact
-from impact_bringup.study import main as study_main
-from impact_bringup.study import run_study
-from impact_bringup.study_case import StudySpec, run_case
-from impact_bringup.study_engine import StudyEngine
-from impact_bringup.study_store import ResultStore
-from impact_bringup.study_surface import StudyPoint, SurfaceError, csv_points, plane_grid
+from impact_bringup.study.case import StudySpec, run_case
+from impact_bringup.study.cli import main as study_main
+from impact_bringup.study.cli import run_study
+from impact_bringup.study.engine import StudyEngine
+from impact_bringup.study.lockstep_impact import lockstep_impact
+from impact_bringup.study.store import ResultStore
+from impact_bringup.study.surface import StudyPoint, SurfaceError, csv_points, plane_grid
 from impact_control.law import ContactGate, ImpactControlLaw
 from impact_dynamics import ArmModel, operational_inertia
 from impact_dynamics.law.damping import scaled_damping_torque
@@ -159,58 +159,6 @@ def test_a_worker_killed_mid_study_loses_and_duplicates_nothing(
     assert _rows(store) == _rows(undisturbed)
     # the nanny started a new worker in place of the killed one
     assert killed[0] not in engine.worker_pids()
-
-
-def test_a_cluster_started_by_hand_gives_the_same_rows(finished: Path, tmp_path: Path) -> None:
-    """``dask scheduler`` and two ``dask worker`` processes started as a user would, the study
-    sent there by address: the rows of the local cluster's run."""
-    import json
-    import subprocess
-    import sys
-    import time
-
-    info = tmp_path / "scheduler.json"
-    common = ["--no-dashboard"]
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-m", "dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
-             "--scheduler-file", str(info), *common],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        )
-    ]  # fmt: skip
-    try:
-        deadline = time.monotonic() + 60.0
-        address = None
-        while address is None and time.monotonic() < deadline:
-            try:  # the scheduler writes the file after creating it: read it once it parses
-                address = json.loads(info.read_text())["address"]
-            except (FileNotFoundError, ValueError, KeyError):
-                time.sleep(0.1)
-        assert address is not None, "the scheduler wrote no address within 60 s"
-        for _ in range(2):
-            procs.append(
-                subprocess.Popen(
-                    [sys.executable, "-m", "dask", "worker", address, "--nworkers", "1",
-                     "--nthreads", "1", *common],
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                )
-            )  # fmt: skip
-        with StudyEngine(address) as cluster:
-            cluster.client.wait_for_workers(2, timeout=60)
-            out = tmp_path / "out"
-            store, result = run_study(PAPER, PAPER_GRID, out, engine=cluster, quiet=True)
-        assert result.computed == len(PAPER_GRID) and not result.failed
-        local = ResultStore(finished, PAPER.columns(), {"key": PAPER.key()})
-        assert store.path.read_bytes() == local.path.read_bytes()
-    finally:
-        for proc in reversed(procs):
-            proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
 
 
 # --- bad input -------------------------------------------------------------------------------

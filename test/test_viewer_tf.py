@@ -119,7 +119,7 @@ def test_live_tf_composes_to_the_contact_tip(robot, own_domain_context):
     executor.add_node(sim)
     with Spinner(executor):
         time.sleep(0.3)
-        assert sim.tf_published == 0  # nobody subscribed: no /tf built
+        assert sim.viewer.tf_published == 0  # nobody subscribed: no /tf built
         listener = TfListener(ros_context)
         executor.add_node(listener)
         started = time.monotonic()
@@ -131,7 +131,7 @@ def test_live_tf_composes_to_the_contact_tip(robot, own_domain_context):
             contact, markers = dict(listener.contact), list(listener.markers)
     executor.remove_node(listener)
     listener.destroy_node()
-    published = sim.tf_published
+    published = sim.viewer.tf_published
     sim.destroy_node()
     # only from the viewer timer: at most tf_rate per wall second, whatever the step rate
     assert published <= TF_RATE * (elapsed + 0.5) + 2

@@ -183,4 +183,4 @@ def test_describe_parameters_shows_ranges_from_the_table(suite):
     assert ">= 0" in h1.additional_constraints and "<= 1000" in h1.additional_constraints
     assert not kd.floating_point_range and "each value > 0" in kd.additional_constraints
     assert "one of: on_contact, always" in activation.additional_constraints
-    assert activation.read_only
+    assert not activation.read_only  # a run-time change starts the gate over

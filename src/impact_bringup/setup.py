@@ -32,9 +32,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "impact_experiments = impact_bringup.main:main",
-            "impact_study = impact_bringup.study:main",
-            "impact_container = impact_bringup.container:main",
+            "impact_experiments = impact_bringup.job.main:main",
+            "impact_study = impact_bringup.study.cli:main",
+            "impact_container = impact_bringup.graph.container:main",
         ],
         # the impact_rig fixture for users' own tests (impact_bringup.testing)
         "pytest11": ["impact_suite = impact_bringup.testing"],

@@ -10,6 +10,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>  <!-- matrix exponential of sampled_impact.py -->
   <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>  <!-- config/body_regions.yaml -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

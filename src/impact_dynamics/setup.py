@@ -16,7 +16,10 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (
             f"share/{PACKAGE}/config",
-            [str(ROOT_CONFIG / name) for name in ("arm.urdf", "planar_4r.urdf", "panda.urdf")],
+            [
+                str(ROOT_CONFIG / name)
+                for name in ("arm.urdf", "planar_4r.urdf", "panda.urdf", "body_regions.yaml")
+            ],
         ),
     ],
     install_requires=["setuptools"],

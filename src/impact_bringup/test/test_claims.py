@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import spearmanr
 
-from impact_bringup.claims import _rank_correlation, _ranks
+from impact_bringup.job.claims import _rank_correlation, _ranks
 
 
 def test_ranks_without_ties_are_the_order() -> None:

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
-from impact_bringup.cli import EXIT_USAGE, attach_negative_values, parse_args
-from impact_bringup.main import main
+from impact_bringup.job.cli import EXIT_USAGE, attach_negative_values, parse_args
+from impact_bringup.job.main import main
 
 
 @pytest.mark.parametrize(
@@ -40,6 +42,9 @@ def test_other_options_are_left_alone():
         (["--wall-point", "1,nan"], "--wall-point", "finite"),
         (["--test-q-deg", "-1,2"], "--test-q-deg", "needs 3 values for paper_3r"),
         (["--h1", "-1,2"], "h1", ">= 0"),
+        # the planner's range, not a wider one it would refuse later
+        (["--force-limit", "1e-7"], "--force-limit", "[1e-06, 1e+07] N"),
+        (["--force-limit", "2e7"], "--force-limit", "[1e-06, 1e+07] N"),
     ],
 )
 def test_bad_vectors_name_the_option(argv, option, text, capsys):
@@ -57,3 +62,15 @@ def test_unreachable_wall_is_refused_before_anything_starts(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "cannot touch the wall" in err and "--wall-point 5,0" in err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", [1e-7, 2e7, math.inf])
+def test_the_study_takes_the_planners_force_limits(value):
+    from impact_bringup.study.cli import parser, spec_from_args
+    from impact_dynamics.planning.plan_request import REQUEST_RANGES
+
+    with pytest.raises(ValueError, match="--force-limit must be in"):
+        spec_from_args(parser().parse_args(["--force-limit", str(value)]))
+    low, _ = REQUEST_RANGES["force_limit"]
+    spec = spec_from_args(parser().parse_args(["--force-limit", str(low)]))
+    assert spec.force_limit == low

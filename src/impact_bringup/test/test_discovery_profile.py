@@ -7,12 +7,12 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 
-from impact_bringup.discovery_profile import (
+from impact_bringup.graph.discovery_profile import (
     PROFILE_VARIABLES,
     discovery_profile_path,
     with_discovery_profile,
 )
-from impact_bringup.suite import default_env
+from impact_bringup.graph.suite import default_env
 from impact_common.testing import domain_env
 
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"

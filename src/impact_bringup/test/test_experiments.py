@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from impact_bringup import experiments
-from impact_bringup.experiments import EXPERIMENTS, REGISTRY, JobConfig, experiment
+from impact_bringup.job import experiments
+from impact_bringup.job.experiments import EXPERIMENTS, REGISTRY, JobConfig, experiment
 
 
 def test_the_job_runs_every_registered_experiment_by_default() -> None:
     assert JobConfig().experiments == EXPERIMENTS == tuple(REGISTRY)
-    assert set(EXPERIMENTS) == {"fig4", "fig5", "fig6", "fig78", "planner", "stability"}
+    names = "fig4 fig5 fig6 fig78 planner stability other_gate safe_speed"
+    assert set(EXPERIMENTS) == set(names.split())
 
 
 def test_planned_impacts_follow_the_configuration() -> None:
@@ -34,3 +35,17 @@ def test_a_registered_experiment_is_counted_and_a_name_is_taken_once() -> None:
     finally:
         del REGISTRY["extra_for_test"]
     assert "extra_for_test" not in experiments.EXPERIMENTS
+
+
+def test_delay_report_plans_for_the_gate() -> None:
+    """The delay report on the paper arm at 1 ms: the gate always costs penetration, and each
+    least-penetration plan is the best posture for the gate it was planned for."""
+    from impact_bringup.study.delay_report import delay_rows, markdown
+
+    rows = {r.plan: r for r in delay_rows("paper_3r", (1e-3,))}
+    assert set(rows) == {"a_x", "least (always)", "least (on_contact)"}
+    assert all(r.on_contact > r.always for r in rows.values())
+    assert rows["least (always)"].always <= rows["a_x"].always
+    assert rows["least (on_contact)"].on_contact <= rows["least (always)"].on_contact
+    assert rows["least (on_contact)"].on_contact < rows["a_x"].on_contact
+    assert "| paper_3r | 1 ms | a_x |" in markdown(list(rows.values()))

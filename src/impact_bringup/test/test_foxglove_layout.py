@@ -10,8 +10,8 @@ import pytest
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from impact_bringup.client import RECORDED_TOPICS
-from impact_bringup.scene_recording import SCENE_TOPICS
+from impact_bringup.graph.recorded import RECORDED_TOPICS
+from impact_bringup.job.scene_recording import SCENE_TOPICS
 from tf2_msgs.msg import TFMessage
 
 LAYOUT = Path(__file__).resolve().parents[3] / "config" / "foxglove_layout.json"

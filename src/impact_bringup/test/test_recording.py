@@ -10,7 +10,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from impact_bringup.recording import McapRecorder, message_definition, write_csv
+from impact_bringup.job.recording import McapRecorder, message_definition, write_csv
 from impact_interfaces.msg import ContactState, ImpactControllerState
 
 

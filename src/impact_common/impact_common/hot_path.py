@@ -11,7 +11,12 @@ own while the executor serves the ROS interfaces): a wait set built once, holdin
 subscriptions and a wake-up guard condition, a take and a direct call per message.
 
 The subscriptions live on a hidden helper node that no executor sees, so no executor serves
-them twice; everything else of the node (services, timers, parameters) stays with the
+them twice. Their topics are resolved by the node itself
+(:meth:`rclpy.node.Node.resolve_topic_name`: its namespace, its name for ``~``, its own
+remaps — global ones and those scoped to its name, ``impact_sim:joint_commands:=/arm/cmd``),
+and the helper takes no arguments of its own, so a hot input moves with the node's namespace
+and remaps exactly as its other topics do;
+everything else of the node (services, timers, parameters) stays with the
 user's executor. The thread serves only while the node is spun: while it is in the node list
 of the executor it was added to. Removed from it, or that executor shut down, the node's hot
 path pauses like every other callback of the node (its depth-1 queues keep the newest
@@ -73,6 +78,7 @@ class HotPath:
             context=node.context,
             start_parameter_services=False,
             enable_rosout=False,
+            use_global_arguments=False,
         )
         self._served: list[tuple[Subscription, Callable[[Any], None]]] = []
         self._wake = GuardCondition(None, None, self._context)
@@ -84,14 +90,23 @@ class HotPath:
     def subscribe(
         self, msg_type: type, topic: str, callback: Callable[[Any], None], qos: QoSProfile
     ) -> Subscription:
-        """A subscription whose messages the thread takes and passes to ``callback``."""
-        sub = self.helper.create_subscription(msg_type, topic, callback, qos)
+        """A subscription whose messages the thread takes and passes to ``callback``; ``topic``
+        resolved as the node's own (:meth:`resolved`)."""
+        sub = self.helper.create_subscription(msg_type, self.resolved(topic), callback, qos)
         self._served.append((sub, callback))
         return sub
 
     def side_input(self, msg_type: type, topic: str, qos: QoSProfile) -> Subscription:
-        """A subscription nobody waits on: a served callback takes its newest message."""
-        return self.helper.create_subscription(msg_type, topic, lambda _msg: None, qos)
+        """A subscription nobody waits on: a served callback takes its newest message
+        (``topic`` resolved as the node's own, :meth:`resolved`)."""
+        return self.helper.create_subscription(
+            msg_type, self.resolved(topic), lambda _msg: None, qos
+        )
+
+    def resolved(self, topic: str) -> str:
+        """``topic`` as the node resolves it: expanded in its namespace (``~``: its name) and
+        remapped by its own rules, the global ones and those scoped to its name."""
+        return self._node.resolve_topic_name(topic)
 
     def start(self) -> None:
         """Start serving (once)."""

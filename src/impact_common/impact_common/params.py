@@ -12,6 +12,7 @@ reason and keep the old value. The checks decide; the descriptor only describes 
 from __future__ import annotations
 
 import math
+import re
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -194,6 +195,19 @@ def one_of(*choices: str) -> Check:
 def nonzero_vector(value: Any) -> str | None:
     """A vector of norm > 1e-9."""
     return None if math.hypot(*(float(v) for v in value)) > 1e-9 else "must be non-zero"
+
+
+@constraint("empty, or letters, digits, _ and / not starting with /")
+def frame_prefix(value: Any) -> str | None:
+    """A tf frame prefix (robot_state_publisher's ``frame_prefix``): tf2 refuses frame names
+    that start with ``/``, and names are letters, digits, ``_`` and ``/``."""
+    text = str(value)
+    if text.startswith("/") or not FRAME_CHARS.fullmatch(text):
+        return f"must be letters, digits, _ and / and not start with /; got {value!r}"
+    return None
+
+
+FRAME_CHARS = re.compile(r"[A-Za-z0-9_/]*")
 
 
 # --- descriptors ---------------------------------------------------------------------------

@@ -17,9 +17,19 @@ from typing import Any
 
 from rclpy.node import Node
 
+from impact_dynamics.conditions import DEFAULT_CONTACT_FORCE_THRESHOLD, DEFAULT_RELEASE_TIME
 from impact_dynamics.model.robots import DEFAULT_ROBOT, LoadedRobot, load_robot, robot_names
 
-from .params import Check, ParameterConfigError, ParamSpec, declare_parameters, one_of
+from .params import (
+    Check,
+    ParameterConfigError,
+    ParamSpec,
+    declare_parameters,
+    finite,
+    length,
+    non_negative,
+    one_of,
+)
 
 ROBOT_PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -41,6 +51,33 @@ ROBOT_PARAMETERS: tuple[ParamSpec, ...] = (
         "panda_hand_tcp)",
     ),
 )
+
+
+def gravity_parameter(role: str) -> ParamSpec:
+    """The ``gravity`` parameter [m/s²] every node takes with the robot (it enters the arm
+    model), ``role`` saying what this node does with it."""
+    return ParamSpec(
+        "gravity", [0.0, 0.0, 0.0], f"gravity in world [m/s^2]; {role}", checks=(length(3), finite)
+    )
+
+
+def gate_parameters(role: str) -> tuple[ParamSpec, ...]:
+    """The contact gate's ``contact_force_threshold`` [N] and ``release_time`` [s] (the
+    controller's, with its defaults), ``role`` saying what this node does with them."""
+    return (
+        ParamSpec(
+            "contact_force_threshold",
+            DEFAULT_CONTACT_FORCE_THRESHOLD,
+            f"wall force magnitude that means contact [N]; {role}",
+            checks=(non_negative,),
+        ),
+        ParamSpec(
+            "release_time",
+            DEFAULT_RELEASE_TIME,
+            f"time out of contact before control stops, in state-stamp time [s]; {role}",
+            checks=(non_negative,),
+        ),
+    )
 
 
 def declare_robot(
@@ -70,18 +107,15 @@ def declare_robot(
 
 
 def for_arm(
-    specs: Sequence[ParamSpec],
-    loaded: LoadedRobot,
-    sized: Mapping[str, tuple[Any, Callable[[int], Check], int]],
+    specs: Sequence[ParamSpec], sized: Mapping[str, tuple[Any, Callable[[int], Check], int]]
 ) -> tuple[ParamSpec, ...]:
-    """``specs`` adapted to the loaded arm (unchanged for the paper's arm).
+    """``specs`` adapted to the loaded arm, whichever it is (the paper arm's sizes and defaults
+    are those the tables are written with, so its specs come out as they were).
 
     Args:
         sized: name → (default for this arm, size check factory such as ``length``, size);
             the spec's size check (its first check) is replaced, the others kept.
     """
-    if loaded.is_paper_arm:
-        return tuple(specs)
     out = []
     for spec in specs:
         if spec.name in sized:

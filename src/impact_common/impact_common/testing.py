@@ -1,9 +1,10 @@
-"""Helpers for launch-free tests: a DDS domain of a child job's own, a node that records what it
-hears, a JointState builder (and, re-exported from :mod:`impact_common.background`, a background
-spinner and a condition poll)."""
+"""Helpers for launch-free tests: a free DDS domain of a child job's own, a node that records
+what it hears, a JointState builder (and, re-exported from :mod:`impact_common.background`, a
+background spinner and a condition poll)."""
 
 from __future__ import annotations
 
+import atexit
 import threading
 from collections.abc import Iterable
 
@@ -11,25 +12,38 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from .background import Spinner, wait_for
+from .domains import TEST_DOMAINS, DomainLease, lease_free_domain
 
 __all__ = ["RecordingNode", "Spinner", "domain_env", "joint_state", "wait_for"]
 
 
+#: The domains :func:`domain_env` leased, by offset: held until the process ends.
+_CHILD_DOMAINS: dict[int, DomainLease] = {}
+
+
 def domain_env(offset: int) -> dict[str, str]:
-    """``os.environ`` with ``ROS_DOMAIN_ID`` moved by ``offset`` (1..99) from the current one,
-    wrapping within the session's band of domains (``IMPACT_DOMAIN_BAND`` = ``start:size``,
-    default 1..100; the test conftest gives each pytest-xdist worker a band of its own).
+    """``os.environ`` with ``ROS_DOMAIN_ID`` set to a free domain of ``offset``'s own: leased
+    (:func:`impact_common.domains.lease_free_domain` of ``TEST_DOMAINS``) at the first call
+    with ``offset`` and held until the process ends, so the same offset names the same domain
+    for the whole session and two offsets never one domain; never the session's own (the root
+    ``conftest.py`` holds it), nor one another graph of the machine uses.
 
     For a child job that must discover only its own nodes: no node left from another test of
-    the session (same domain) can answer its service calls or publish on its topics.
+    the session, nor anyone else's, can answer its service calls or publish on its topics.
+
+    Raises:
+        ValueError: ``offset`` not >= 1.
+        RuntimeError: no free domain left.
     """
     import os
 
-    start, size = (int(v) for v in os.environ.get("IMPACT_DOMAIN_BAND", "1:100").split(":"))
-    if not 1 <= offset < min(size, 100):
-        raise ValueError(f"offset must be in 1..{min(size, 100) - 1}, got {offset}")
-    base = int(os.environ.get("ROS_DOMAIN_ID", str(start)))
-    return {**os.environ, "ROS_DOMAIN_ID": str(start + (base - start + offset) % size)}
+    if not offset >= 1:
+        raise ValueError(f"offset must be >= 1, got {offset}")
+    lease = _CHILD_DOMAINS.get(offset)
+    if lease is None:
+        lease = _CHILD_DOMAINS[offset] = lease_free_domain(TEST_DOMAINS)
+        atexit.register(lease.release)
+    return {**os.environ, "ROS_DOMAIN_ID": str(lease.domain)}
 
 
 def joint_state(

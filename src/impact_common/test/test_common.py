@@ -115,7 +115,7 @@ def test_executables_resolve_like_ros2_run_and_stop_cleanly(tmp_path):
 
 def _all_tables():
     from impact_control.controller_params import PARAMETERS as controller
-    from impact_planner.planner_node import PARAMETERS as planner
+    from impact_planner.planner_params import PARAMETERS as planner
     from impact_sim.simulator_params import PARAMETERS as simulator
 
     return [spec for table in (controller, planner, simulator) for spec in table]

@@ -7,8 +7,8 @@ and ``/impact_controller/state`` (impact_interfaces/ImpactControllerState), one 
 valid joint state, computed in the state callback. The maths is :class:`~.law.ImpactControlLaw`;
 this module only converts messages and keeps counters.
 
-The parameters (run-time gains ``kd``, ``h1``, ``h2``, ``torque_limit``; the arm; the command
-format and topics) are the table of :mod:`.controller_params`.
+Parameters: :mod:`.controller_params` (run-time: ``kd``, ``h1``, ``h2``, ``torque_limit``,
+``activation``). G(θ) (``gravity``) is sent with every answered state, whatever the gate says.
 
 Refused at the door, counted and never fed to the maths: joint states with wrong names or
 lengths, non-finite values, positions outside the URDF limits or speeds above
@@ -72,8 +72,6 @@ OUTPUT_QOS = QoSProfile(
 
 #: Steady-clock seconds between two stability checks of the sampled loop.
 STABILITY_CHECK_PERIOD = 1.0
-
-
 STATUS_OK = "ok"
 STATUS_DAMPED = "damped pseudoinverse (near singular)"
 STATUS_TIMEOUT = "state timeout: zero torque, waiting for joint states"
@@ -142,9 +140,7 @@ class ImpactControllerNode(Node):
             values["command_topic"],
             OUTPUT_QOS,
         )
-        self.state_pub = self.create_publisher(
-            ImpactControllerState, "/impact_controller/state", OUTPUT_QOS
-        )
+        self.state_pub = self.create_publisher(ImpactControllerState, "~/state", OUTPUT_QOS)
         # The joint states are served by a thread of the node's own (impact_common.hot_path),
         # whatever executor spins the node. The wrench is taken inside the state callback (and
         # by the timeout timer), not waited on: a wake-up of its own per 1 ms cycle would cost
@@ -155,7 +151,7 @@ class ImpactControllerNode(Node):
         )
         self.hot_path.subscribe(
             JointState,
-            "/joint_states",
+            "joint_states",
             self.guard.message("joint_states", self._on_state, self._answer_failed_state),
             INPUT_QOS,
         )
@@ -185,6 +181,8 @@ class ImpactControllerNode(Node):
         for p in params:
             if p.name in ("wall_stiffness", "control_period"):
                 setattr(self.stability, p.name, float(p.value))
+            if p.name == "activation":  # one reference store: the hot path sees old or new
+                self.gate = self.gate.with_activation(str(p.value))
         if any(p.name in STABILITY_INPUTS for p in params):
             self.check_stability(force=True)
 
@@ -269,7 +267,7 @@ class ImpactControllerNode(Node):
         out = self.law.compute(q, dq, self.normal)
         command = self._command
         command.header.stamp = stamp
-        command.effort = array("d", out.tau_command) if active else self._zero
+        command.effort = array("d", out.command(active))
         self._send(command)
         self.commands_sent += 1
         self.last_output = out
@@ -302,7 +300,8 @@ class ImpactControllerNode(Node):
         latency: float,
         status: str = STATUS_TIMEOUT,
     ) -> None:
-        """Fill the reused ImpactControllerState message and publish it."""
+        """Fill the reused ImpactControllerState message and publish it (``out``: the cycle
+        :meth:`_on_state` just answered, its command the array in ``self._command``)."""
         state = self._state_msg
         state.header.stamp = stamp
         state.active = active
@@ -311,7 +310,7 @@ class ImpactControllerNode(Node):
             sat = out.saturation
             state.tau_net = array("d", out.tau_net)
             state.tau_null = array("d", out.tau_null)
-            state.tau_command = array("d", out.tau_command) if active else self._zero
+            state.tau_command = self._command.effort  # the array just sent (_on_state)
             state.saturated = sat.saturated
             state.clamped = list(sat.clamped)
             state.null_scale = sat.null_scale
@@ -328,12 +327,10 @@ class ImpactControllerNode(Node):
             state.a_x = out.a_x
             state.effective_mass = out.effective_mass
             state.effective_mass_locked = out.effective_mass_locked
+            # REP 117: NaN before the limit is known (or at a singular state), +inf for none
             limit = self.h1_stable_limit
-            known = math.isfinite(limit)
-            state.h1_stable_limit = limit if known else -1.0
-            state.stability_margin = (
-                (limit / self.law.h1 if self.law.h1 > 0 else -1.0) if known else -1.0
-            )
+            state.h1_stable_limit = limit
+            state.stability_margin = limit / self.law.h1 if self.law.h1 > 0 else math.inf
             state.compute_time = out.compute_time
             state.latency = latency
             state.status = STATUS_DAMPED if out.damped else STATUS_OK
@@ -363,11 +360,10 @@ class ImpactControllerNode(Node):
         if self._timed_out or time.monotonic() - self._last_valid < self.state_timeout:
             return
         self._timed_out = True
-        # The contact gate is left alone: it follows the states' stamps (a reset's stamp going
-        # back starts it over), so a pause of a lockstep simulator changes no later torque.
+        # The gate is left alone: it follows the states' stamps (a reset's going back starts it
+        # over). The stamp stays the last answered state's (0 before any): one of the node's
+        # clock (wall time unless use_sim_time) lies in the simulator's future, dropped there.
         command = self._command
-        # keeps the stamp of the last answered state (0 before any): a stamp of the node's clock
-        # (wall time unless use_sim_time) lies in the simulator's future and was dropped there
         command.effort = self._zero
         self._send(command)
         self.commands_sent += 1

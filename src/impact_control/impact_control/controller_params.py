@@ -31,7 +31,7 @@ from impact_common.params import (
     one_of,
     positive,
 )
-from impact_common.robot_params import for_arm
+from impact_common.robot_params import for_arm, gate_parameters, gravity_parameter
 from impact_dynamics import paper
 from impact_dynamics.model.robots import LoadedRobot
 
@@ -73,22 +73,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "activation",
         "on_contact",
-        "on_contact: zero torque until the wall force exceeds contact_force_threshold, free "
-        "again after release_time out of contact; always: control from the first state",
+        "on_contact: no damping until the wall force exceeds contact_force_threshold, none "
+        "again after release_time out of contact (gravity compensation is sent throughout); "
+        "always: damping from the first state; may change at run time (the gate starts over)",
+        read_only=False,
         checks=(one_of(*ACTIVATIONS),),
     ),
-    ParamSpec(
-        "contact_force_threshold",
-        1.0,
-        "wall force magnitude that means contact [N]",
-        checks=(non_negative,),
-    ),
-    ParamSpec(
-        "release_time",
-        0.05,
-        "time out of contact before control stops, in state-stamp time [s]",
-        checks=(non_negative,),
-    ),
+    *gate_parameters("the gate opens at the first state whose wall force exceeds it"),
     ParamSpec(
         "state_timeout",
         0.5,
@@ -138,17 +129,23 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         "forward effort controller's commands)",
         checks=(one_of(*COMMAND_FORMATS),),
     ),
-    ParamSpec("command_topic", "/joint_commands", "topic of the torque command"),
-    ParamSpec("wrench_topic", "/wall/wrench", "WrenchStamped of the wall's force on the tip"),
+    ParamSpec(
+        "command_topic",
+        "joint_commands",
+        "topic of the torque command (relative: in the node's namespace)",
+    ),
+    ParamSpec(
+        "wrench_topic",
+        "wall/wrench",
+        "WrenchStamped of the wall's force on the tip (relative: in the node's namespace)",
+    ),
 )
 
 #: Chosen with the arm, before the other parameters (impact_common.robot_params).
 ARM_PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "gravity",
-        [0.0, 0.0, 0.0],
-        "gravity in world [m/s^2]; non-zero adds gravity compensation G(q) to the command",
-        checks=(length(3), finite),
+    gravity_parameter(
+        "non-zero adds gravity compensation G(q) to the command, sent whether the contact "
+        "gate is open or not"
     ),
 )
 
@@ -162,7 +159,6 @@ def controller_parameters(loaded: LoadedRobot) -> tuple[ParamSpec, ...]:
     arm, desc = loaded.arm, loaded.description
     return for_arm(
         PARAMETERS,
-        loaded,
         {
             "kd": (list(desc.kd), length, arm.n),
             "torque_limit": (arm.effort_limits.tolist(), length, arm.n),

@@ -15,10 +15,12 @@ A spatial arm (three task axes, e.g. the Panda) takes the same law with the 3-D 
 Jacobian of the tip and a 3-D normal (:func:`impact_dynamics.law.damping_nd.damping_cycle`); a
 planar arm keeps the closed form on two axes. When the arm model has gravity, the command also
 carries the gravity torque G(θ) (compensation); the damping torque is then saturated within
-what the limits leave beside |G|.
+what the limits leave beside |G| (:func:`impact_dynamics.law.held_command.held_command`, the
+function the sampled models predict it with).
 
-:class:`ContactGate` decides when the law is applied (``activation`` = ``on_contact`` or
-``always``).
+:class:`impact_dynamics.law.gate.ContactGate` decides when the damping is applied
+(``activation`` = ``on_contact`` or ``always``); while it is closed the controller sends
+``tau_closed``, the gravity compensation alone (zero without gravity), never nothing.
 """
 
 from __future__ import annotations
@@ -32,15 +34,18 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel, paper
+from impact_dynamics.conditions import ACTIVATIONS
 from impact_dynamics.law.closed_form_2d import DampingCycle, damping_cycle_2d
 from impact_dynamics.law.damping_nd import damping_cycle
+from impact_dynamics.law.gate import ContactGate
+from impact_dynamics.law.held_command import closed_gate_command, held_command
 from impact_dynamics.law.operational import SINGULAR_CONDITION
 from impact_dynamics.law.saturation import SaturatedTorque, saturate_net_first
 
+__all__ = ["ACTIVATIONS", "ContactGate", "ControlOutput", "ImpactControlLaw", "check_gains"]
+
 #: The wall normal assumed before any contact was seen: a wall facing −x (paper Figure 3).
 DEFAULT_NORMAL: tuple[float, float] = paper.WALL_NORMAL
-
-ACTIVATIONS = ("on_contact", "always")
 
 
 class ControlOutput(NamedTuple):
@@ -49,7 +54,8 @@ class ControlOutput(NamedTuple):
     Attributes:
         tau_net: applied net damping torque α h1 τ_Dp [N m].
         tau_null: applied null damping torque β h2 τ_Dh [N m].
-        tau_command: tau_net + tau_null, within the torque limits [N m].
+        tau_command: tau_net + tau_null (+ G(θ)), within the torque limits [N m]: the
+            command while the gate is open.
         saturation: the full saturation result (scales, clamped joints).
         normal: wall normal n used for the indices (unit, task axes).
         a_x: effective damping along u = −n, h1 included [1/s] (eq. 35).
@@ -58,6 +64,8 @@ class ControlOutput(NamedTuple):
         condition: cond(J H⁻¹ Jᵀ).
         damped: a damped pseudoinverse was used (near a singularity).
         compute_time: wall time of this cycle's computation [s].
+        tau_closed: the command while the gate is closed: G(θ) within the limits (zeros
+            without gravity) [N m].
     """
 
     tau_net: tuple[float, ...]
@@ -71,6 +79,11 @@ class ControlOutput(NamedTuple):
     condition: float
     damped: bool
     compute_time: float
+    tau_closed: tuple[float, ...]
+
+    def command(self, active: bool) -> tuple[float, ...]:
+        """The torque sent for the gate's state: ``tau_command`` open, ``tau_closed`` closed."""
+        return self.tau_command if active else self.tau_closed
 
 
 def check_gains(
@@ -137,6 +150,7 @@ class ImpactControlLaw:
         # the float closed form where the maths allows it (a 2-D task, no gravity torque)
         self._closed_form = arm.m == 2 and not self.gravity_compensation
         self.n = arm.n
+        self._zero = (0.0,) * arm.n
         self.max_condition = float(max_condition)
         self._model = arm.model
         self._data = arm.data
@@ -192,7 +206,7 @@ class ImpactControlLaw:
         """
         start = time.perf_counter()
         if not self._closed_form:
-            cycle, sat, command = self._cycle_nd(q, dq, normal)
+            cycle, sat, command, closed = self._cycle_nd(q, dq, normal)
             normal = tuple(normal)
         else:
             model, data = self._model, self._data
@@ -211,6 +225,7 @@ class ImpactControlLaw:
             )
             sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
             command = sat.command
+            closed = self._zero
         return ControlOutput(
             sat.net,
             sat.null,
@@ -223,13 +238,15 @@ class ImpactControlLaw:
             cycle.condition,
             cycle.damped,
             time.perf_counter() - start,
+            closed,
         )
 
     def _cycle_nd(
         self, q: np.ndarray, dq: Sequence[float], normal: tuple[float, ...]
-    ) -> tuple[DampingCycle, SaturatedTorque, tuple[float, ...]]:
+    ) -> tuple[DampingCycle, SaturatedTorque, tuple[float, ...], tuple[float, ...]]:
         """The cycle in numpy for any task (a spatial arm, or with gravity compensation): the
-        damping cycle, its saturation, and the command (gravity torque G(θ) included)."""
+        damping cycle, its saturation, the open gate's command (gravity torque G(θ) included)
+        and the closed gate's (G(θ) alone)."""
         model, data = self._model, self._data
         H_inv = pin.computeMinverse(model, data, q)  # upper triangle filled
         lower = self._lower
@@ -245,78 +262,10 @@ class ImpactControlLaw:
             -np.asarray(normal, dtype=float),
             max_condition=self.max_condition,
         )
-        limits = self.torque_limit
-        if self.gravity_compensation:
-            gravity = pin.computeGeneralizedGravity(model, data, q).tolist()
-            # the damping gets what the limits leave beside the gravity torque
-            limits = tuple(
-                max(lim - abs(g), 1e-9 * lim) for lim, g in zip(limits, gravity, strict=True)
-            )
-        sat = saturate_net_first(cycle.net, cycle.null, limits)
-        command = sat.command
-        if self.gravity_compensation:
-            command = tuple(
-                min(lim, max(-lim, c + g))
-                for c, g, lim in zip(command, gravity, self.torque_limit, strict=True)
-            )
-        return cycle, sat, command
-
-
-class ContactGate:
-    """When impact control is applied.
-
-    ``always``: from the first state on. ``on_contact``: zero torque until the wall force exceeds
-    the threshold, then active until the tip has been out of contact for ``release_time``.
-    Times are the joint states' stamps [s], so the gate follows simulated time in lockstep; a
-    stamp earlier than the last one (a simulator reset) starts the gate over.
-
-    Args:
-        activation: "on_contact" or "always".
-        contact_force_threshold: wall force magnitude above which the tip is in contact [N].
-        release_time: time out of contact after which control stops [s].
-
-    Raises:
-        ValueError: unknown activation or negative/non-finite threshold or time.
-    """
-
-    def __init__(
-        self, activation: str, contact_force_threshold: float, release_time: float
-    ) -> None:
-        if activation not in ACTIVATIONS:
-            raise ValueError(f"activation must be one of {ACTIVATIONS}, got {activation!r}")
-        for name, value in (
-            ("contact_force_threshold", contact_force_threshold),
-            ("release_time", release_time),
-        ):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        self.activation = activation
-        self.threshold = float(contact_force_threshold)
-        self.release_time = float(release_time)
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget every contact (free motion)."""
-        self.active = self.activation == "always"
-        self._last_contact: float | None = None
-        self._last_t = -math.inf
-
-    def in_contact(self, force_norm: float) -> bool:
-        """True when the wall force magnitude [N] is above the threshold."""
-        return force_norm > self.threshold
-
-    def update(self, contact: bool, t: float) -> bool:
-        """Advance to time ``t`` [s] with the current contact flag; return whether active."""
-        if t < self._last_t:
-            self.reset()
-        self._last_t = t
-        if self.activation == "always":
-            return True
-        if contact:
-            self._last_contact = t
-            self.active = True
-        elif self.active and (
-            self._last_contact is None or t - self._last_contact > self.release_time
-        ):
-            self.active = False
-        return self.active
+        gravity = (
+            pin.computeGeneralizedGravity(model, data, q).tolist()
+            if self.gravity_compensation
+            else None
+        )
+        sat, command = held_command(cycle.net, cycle.null, self.torque_limit, gravity)
+        return cycle, sat, command, closed_gate_command(self.n, self.torque_limit, gravity)

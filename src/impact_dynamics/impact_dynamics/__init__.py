@@ -5,6 +5,10 @@ and radians. Five subpackages, one concept each: ``model`` (the arm), ``law`` (c
 Section 3), ``measures`` (the indices and eq. 35), ``linear`` (the sampled linear model and
 stability), ``planning`` (Section 4). Modules:
 
+- :mod:`.conditions`: one record of an impact's conditions (the wall, the approach and the
+  controller as it runs: K_D, h1, h2, the period, the gate, the torque limits, gravity);
+- :mod:`.law.gate`, :mod:`.law.held_command`: the controller's contact gate and the torque it
+  sends for a period (the gravity compensation whatever the gate says);
 - :mod:`.model.paper`: the paper's constants (Table 1's K_D, the test configuration, the wall);
 - :mod:`.model.arm`: the URDF arm (H, Cθ̇, J, J̇, tip position, forward dynamics);
 - :mod:`.law.operational`: task-space mass M and the inertia-weighted pseudoinverse J_H⁺ (eqs. 6–8,
@@ -17,15 +21,15 @@ stability), ``planning`` (Section 4). Modules:
   batched (2×2 closed forms or any task dimension);
 - :mod:`.measures.impact_1d`: closed-form peak penetration of ẍ + a ẋ + c x = 0 (eq. 35), also
   batched;
-- :mod:`.model.planar_ik`: inverse kinematics of the planar 3R arm with the redundancy angle,
-  batched;
-- :mod:`.model.planar_chain`: H, J and the tip of a planar revolute chain in closed form, batched;
-- :mod:`.model.planar_tip`: the planar 3R tip and wall-normal Jacobian on floats (the simulator's);
+- :mod:`.model.planar_chain`: the planar closed forms (:class:`PlanarChain`): H, J and the tip of
+  a planar revolute chain, batched; for three joints the tip and a wall-normal Jacobian row on
+  floats (the simulator's) and the inverse kinematics by the redundancy angle (the planner's);
 - :mod:`.planning.plan_request`: a planning request's criteria, accepted ranges and check;
 - :mod:`.planning.impact_plan`: a planner's answer (:class:`ImpactPlan`) and its sweep;
-- :mod:`.planning.planner_base`: the one ``plan`` entry both planners share, and their settings;
-- :mod:`.planning.self_motion`: the paper arm's planner: a grid search over the self-motion of a
-  point;
+- :mod:`.planning.planner`: the impact planner (:class:`.ImpactPlanner`: the ``plan`` entry,
+  its settings, the safe speed), its self-motion explored by one mechanism;
+- :mod:`.planning.closed_form_search`: the closed-form mechanism (a planar 3R, the paper's arm):
+  a grid search over the self-motion of a point;
 - :mod:`.linear.sampled_impact`: the sampled linear impact model (joint space, the controller's
   torque held over each control period, exact by the matrix exponential);
 - :mod:`.linear.sampled_simulation`: its time stepping (contact, peak and separation found between
@@ -40,18 +44,22 @@ stability), ``planning`` (Section 4). Modules:
 - :mod:`.measures.task_indices`: the indices of eqs. 15, 33–37 at one configuration, 2-D or 3-D
   task;
 - :mod:`.law.damping_nd`: one control cycle of eqs. 16–20 for a task of any dimension;
-- :mod:`.planning.null_space`: the impact planner for any serial arm (many-start search of the
+- :mod:`.planning.null_space`: the searched mechanism (r ≥ 2: many-start search of the
   self-motion along the null space);
+- :mod:`.planning.traced_self_motion`: the traced mechanism (r = 1 without a closed form);
+- :mod:`.planning.chain_search`: what the traced and searched mechanisms share (starts, criterion,
+  answer);
 - :mod:`.planning.null_space_search`: its local search numerics (inverse kinematics, the steppers'
   driver, the free-joint grid, shoulder flips);
 - :mod:`.planning.ascent`: its steppers (batched quasi-Newton screening, tangent-space Newton
   polish);
 - :mod:`.planning.criterion_batch`: a planner criterion and its analytic gradient for many
-  configurations; :mod:`.planning.task_batch` and :mod:`.planning.task_gradient` their task-space
-  matrices and derivatives; :mod:`.planning.batch_linalg`: small batched Cholesky solves and
+  configurations; :mod:`.measures.task_batch` and :mod:`.planning.task_gradient` their task-space
+  matrices and derivatives; :mod:`.measures.batch_linalg`: small batched Cholesky solves and
   inverses;
 - :mod:`.model.link_frames`: every URDF joint's parent → child transform (/tf, /tf_static);
-- :mod:`.planning.planner_choice`: the one planner entry, chosen by the self-motion's dimension;
+- :mod:`.planning.planner_choice`: the one planner entry (``impact_planner``), the mechanism chosen
+  by the self-motion's dimension r = n − d and the chain's geometry;
 - :mod:`.planning.contact_configuration`: inverse kinematics onto a contact point, and the
   neighbours of a configuration along the null space.
 """
@@ -78,7 +86,7 @@ from .measures.indices import (
 )
 from .model import paper
 from .model.arm import ArmModel, Kinematics, default_urdf_path
-from .model.planar_ik import Planar3R, UnreachableError, planar_3r_from_arm, wrap_angle
+from .model.planar_chain import PlanarChain, UnreachableError, wrap_angle
 
 __all__ = [
     "ArmModel",
@@ -86,7 +94,7 @@ __all__ = [
     "ImpactPrediction",
     "Kinematics",
     "OperationalInertia",
-    "Planar3R",
+    "PlanarChain",
     "SingularConfigurationError",
     "TorqueSplit",
     "UnreachableError",
@@ -102,7 +110,6 @@ __all__ = [
     "inverse_task_mass",
     "operational_inertia",
     "paper",
-    "planar_3r_from_arm",
     "predict_impact",
     "scaled_damping_torque",
     "split_net_null",

@@ -33,17 +33,21 @@ from impact_dynamics.law.closed_form_2d import damping_cycle_2d
 from impact_dynamics.law.damping_nd import damping_cycle
 from impact_dynamics.measures.indices import indices_batch
 from impact_dynamics.measures.task_indices import impact_indices
-from impact_dynamics.model.planar_chain import PlanarChainDynamics
+from impact_dynamics.model.planar_chain import PlanarChain
 from impact_dynamics.model.robots import ROBOTS, detect_task_axes, load_robot
 from impact_dynamics.model.serial_chain import SerialChain
-from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.chain_search import project, score, start_configurations
 from impact_dynamics.planning.plan_request import CRITERIA, PlanningError, check_request
-from impact_dynamics.planning.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.planner import ImpactPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 
 KE = 1e5
 V0 = 0.1
 PANDA_POINT = (0.5, 0.0, 0.2)
 TABLE_NORMAL = (0.0, 0.0, 1.0)
+
+#: The oracles here model the law on from the first instant (no gate): so do the plans.
+ALWAYS = "always"
 
 
 @pytest.fixture(scope="module")
@@ -135,20 +139,16 @@ def test_nd_indices_agree_with_planar_closed_forms(robots: dict) -> None:
     q = rng.uniform(-2.5, 2.5, (40, 3))
     q[:, 1] = np.copysign(np.maximum(np.abs(q[:, 1]), 0.3), q[:, 1])
     u = np.array([math.cos(2.1), math.sin(2.1)])
-    H, J, _ = PlanarChainDynamics.from_arm(arm).kinematics_batch(q)
+    H, J, _ = PlanarChain.from_arm(arm).kinematics_batch(q)
     planar = indices_batch(H, J, u, kd, ImpactConditions(1.3, KE, V0))
-    nd = indices_batch(
-        H, J, u, kd, ImpactConditions(1.3, KE, V0), closed_form=False
-    )
+    nd = indices_batch(H, J, u, kd, ImpactConditions(1.3, KE, V0), closed_form=False)
     for name in ("a_x", "c_x", "effective_mass", "effective_mass_locked", "k_x_over_m_x"):
         np.testing.assert_allclose(getattr(nd, name), getattr(planar, name), rtol=1e-9)
     np.testing.assert_allclose(nd.peak_penetration, planar.peak_penetration, rtol=1e-8)
     np.testing.assert_allclose(nd.condition, planar.condition, rtol=1e-6)
     for i in range(0, 40, 7):
         kin = arm.kinematics(q[i])
-        single = impact_indices(
-            kin.J, kin.H_inv, u, kd, ImpactConditions(1.3, KE, V0)
-        )
+        single = impact_indices(kin.J, kin.H_inv, u, kd, ImpactConditions(1.3, KE, V0))
         assert single.a_x == pytest.approx(planar.a_x[i], rel=1e-9)
         assert single.effective_mass == pytest.approx(planar.effective_mass[i], rel=1e-9)
         assert single.prediction.peak_penetration == pytest.approx(
@@ -162,9 +162,7 @@ def test_nd_indices_on_the_panda_match_reference_functions(robots: dict) -> None
     q = np.random.default_rng(8).uniform(arm.lower_limits, arm.upper_limits, (12, 7))
     u = np.array([0.2, -0.3, -0.9]) / np.linalg.norm([0.2, -0.3, -0.9])
     H, _, J = SerialChain.from_arm(arm).dynamics(q)
-    nd = indices_batch(
-        H, J, u, kd, ImpactConditions(1.0, KE, V0), closed_form=False
-    )
+    nd = indices_batch(H, J, u, kd, ImpactConditions(1.0, KE, V0), closed_form=False)
     for i in range(q.shape[0]):
         kin = arm.kinematics(q[i])
         op = operational_inertia(kin.J, kin.H_inv)
@@ -219,8 +217,8 @@ def test_damping_cycle_on_the_panda_splits_like_the_reference(robots: dict) -> N
 # --- the planner on the planar 4R against a dense grid ----------------------------------------
 def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, count: int):
     """Every valid configuration of a (q1, φ) grid × both elbow branches of the middle 2R,
-    by closed-form inverse kinematics; indices by PlanarChainDynamics + indices_batch."""
-    chain = PlanarChainDynamics.from_arm(arm)
+    by closed-form inverse kinematics; indices by PlanarChain + indices_batch."""
+    chain = PlanarChain.from_arm(arm)
     l1, l2, l3 = chain.link_lengths
     l4 = chain.tip_length
     q1, phi = np.meshgrid(
@@ -240,7 +238,7 @@ def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, co
         q4 = np.remainder(phi - q1 - q2 - q3 + math.pi, 2 * math.pi) - math.pi
         configurations.append(np.stack((q1, q2, q3, q4), axis=1)[ok])
     q = np.concatenate(configurations)
-    margin = 0.1  # the planner's DEFAULT_LIMIT_MARGIN
+    margin = 0.1  # the planner's LIMIT_MARGIN
     q = q[np.all((q >= arm.lower_limits + margin) & (q <= arm.upper_limits - margin), axis=1)]
     H, J, tip = chain.kinematics_batch(q)
     np.testing.assert_allclose(tip, np.broadcast_to(point, tip.shape), atol=1e-9)
@@ -253,18 +251,20 @@ def _grid_4r(arm: ArmModel, point: np.ndarray, u: np.ndarray, kd: np.ndarray, co
     ("point", "normal"),
     [((1.6, 0.0), (-1.0, 0.0)), ((0.9, 1.1), (-0.6, -0.8)), ((-1.2, 0.5), (1.0, 0.0))],
 )
-@pytest.mark.parametrize("criterion", list(CRITERIA))
+# the indices' criteria (the safe speed needs a force limit: test_safe_speed)
+@pytest.mark.parametrize("criterion", [c for c in CRITERIA if not CRITERIA[c].needs_force_limit])
 def test_4r_planner_within_half_a_percent_of_a_dense_grid(
     robots: dict, point, normal, criterion: str
 ) -> None:
     loaded = robots["planar_4r"]
     arm, kd = loaded.arm, np.asarray(loaded.description.kd)
-    planner = NullSpacePlanner.from_arm(arm, kd, nominal=loaded.description.nominal_q)
-    plan = planner.plan((*point, 0.0), (*normal, 0.0), criterion=criterion)
+    planner = impact_planner(arm, kd, nominal=np.asarray(loaded.description.nominal_q))
+    assert planner.mechanism == "searched"  # r = 2
+    plan = planner.plan((*point, 0.0), (*normal, 0.0), criterion=criterion, activation=ALWAYS)
     u = -np.asarray(normal) / np.linalg.norm(normal)
     _, ind, valid = _grid_4r(arm, np.asarray(point), u, kd, 500)
     values = getattr(ind, criterion)[valid]
-    if CRITERIA[criterion] > 0:
+    if CRITERIA[criterion].sense > 0:
         best = float(np.max(values))
         assert plan.criterion_value >= best * (1 - 0.005), (plan.criterion_value, best)
     else:
@@ -279,14 +279,18 @@ def test_4r_planner_within_half_a_percent_of_a_dense_grid(
 
 # --- the planner on the Panda ----------------------------------------------------------------
 @pytest.fixture(scope="module")
-def panda_planner(robots: dict) -> NullSpacePlanner:
+def panda_planner(robots: dict) -> ImpactPlanner:
     loaded = robots["panda"]
-    return NullSpacePlanner.from_arm(
-        loaded.arm, loaded.description.kd, nominal=loaded.description.nominal_q
+    planner = impact_planner(
+        loaded.arm,
+        np.asarray(loaded.description.kd),
+        nominal=np.asarray(loaded.description.nominal_q),
     )
+    assert planner.mechanism == "searched"  # r = 4
+    return planner
 
 
-def test_panda_plan_of_the_done_when_case(robots: dict, panda_planner: NullSpacePlanner) -> None:
+def test_panda_plan_of_the_done_when_case(robots: dict, panda_planner: ImpactPlanner) -> None:
     arm = robots["panda"].arm
     plan = panda_planner.plan(PANDA_POINT, TABLE_NORMAL)
     assert plan.q.shape == (7,)
@@ -300,7 +304,8 @@ def test_panda_plan_of_the_done_when_case(robots: dict, panda_planner: NullSpace
     # net-only approach: J θ̇ = v₀ u with u = −n
     np.testing.assert_allclose(arm.jacobian(plan.q) @ plan.dq, (0, 0, -V0), atol=1e-12)
     # the nominal configuration's IK solution is worse than the optimum
-    nominal = panda_planner.project(np.asarray(ROBOTS["panda"].nominal_q)[None], PANDA_POINT)[0]
+    nominal_q = np.asarray(ROBOTS["panda"].nominal_q)[None]
+    nominal = project(panda_planner, nominal_q, np.asarray(PANDA_POINT))[0]
     kin = arm.kinematics(nominal[0])
     a_nominal = impact_indices(kin.J, kin.H_inv, (0, 0, -1), ROBOTS["panda"].kd).a_x
     assert plan.a_x > a_nominal
@@ -312,29 +317,30 @@ def test_panda_plan_of_the_done_when_case(robots: dict, panda_planner: NullSpace
 )
 @pytest.mark.parametrize("criterion", ["a_x", "peak_penetration"])
 def test_panda_planner_covers_a_much_longer_search(
-    robots: dict, panda_planner: NullSpacePlanner, point, normal, criterion: str
+    robots: dict, panda_planner: ImpactPlanner, point, normal, criterion: str
 ) -> None:
     """Within 0.5 % of the same search with 4× the starts, 4× the seeds and 6× the ascent
     iterations, and never worse than the best of its own 1024 projected samples."""
     arm = robots["panda"].arm
-    plan = panda_planner.plan(point, normal, criterion=criterion)
-    longer = NullSpacePlanner.from_arm(
+    plan = panda_planner.plan(point, normal, criterion=criterion, activation=ALWAYS)
+    longer = impact_planner(
         arm,
-        ROBOTS["panda"].kd,
+        np.asarray(ROBOTS["panda"].kd),
         starts=4096,
         refine=64,
         iterations=60,
         polish=8,
         seed=7,
-    ).plan(point, normal, criterion=criterion)
-    sign = CRITERIA[criterion]
+    ).plan(point, normal, criterion=criterion, activation=ALWAYS)
+    sign = CRITERIA[criterion].sense
     assert sign * plan.criterion_value >= sign * longer.criterion_value - 0.005 * abs(
         longer.criterion_value
     ), (plan.criterion_value, longer.criterion_value)
     u = -np.asarray(normal, float) / np.linalg.norm(normal)
     conditions = ImpactConditions(1.0, KE, V0)
-    q, err = panda_planner.project(panda_planner._starts(4096), np.asarray(point, float))
-    sampled = panda_planner.score(q[err <= 1e-9], u, criterion, conditions)
+    starts = start_configurations(panda_planner, 4096)
+    q, err = project(panda_planner, starts, np.asarray(point, float))
+    sampled = score(panda_planner, q[err <= 1e-9], u, criterion, conditions)
     assert sign * plan.criterion_value >= float(np.max(sampled)) - 1e-12
 
 
@@ -354,7 +360,7 @@ def test_request_checks_name_the_field() -> None:
     np.testing.assert_allclose(u, (0, 0, -1))
 
 
-def test_unreachable_point_is_refused(panda_planner: NullSpacePlanner) -> None:
+def test_unreachable_point_is_refused(panda_planner: ImpactPlanner) -> None:
     with pytest.raises(PlanningError, match="unreachable"):
         panda_planner.plan((2.0, 0.0, 0.3), TABLE_NORMAL)
 
@@ -363,8 +369,10 @@ def test_paper_arm_planner_is_unchanged(robots: dict) -> None:
     """The paper's arm keeps its grid search; the n-joint planner agrees with it there."""
     arm = robots["paper_3r"].arm
     kd = ROBOTS["paper_3r"].kd
-    grid = SelfMotionPlanner.from_arm(arm, np.asarray(kd)).plan((2.0, 0.0), (-1.0, 0.0))
-    nd = NullSpacePlanner.from_arm(arm, kd).plan((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    grid = impact_planner(arm, np.asarray(kd)).plan((2.0, 0.0), (-1.0, 0.0))
+    searched = impact_planner(arm, np.asarray(kd), mechanism="searched")
+    nd = searched.plan((2.0, 0.0, 0.0), (-1.0, 0.0, 0.0))
+    assert grid.branch != 0 and nd.branch == 0  # the closed form's answer, and the search's
     assert nd.a_x == pytest.approx(grid.a_x, rel=1e-6)
 
 

@@ -1,7 +1,8 @@
 """The batch closed forms (many configurations per numpy pass) against their references, no ROS.
 
 The planar chain's H, J and tip against Pinocchio; the batch inverse kinematics against
-:meth:`Planar3R.inverse`; the batch eq. 35 against :func:`predict_impact`; the batch indices
+:meth:`PlanarChain.inverse` and Pinocchio's forward kinematics; the batch eq. 35 against
+:func:`predict_impact`; the batch indices
 and :func:`configuration_indices` against the single-matrix functions on Pinocchio's H⁻¹.
 """
 
@@ -12,10 +13,9 @@ import math
 import numpy as np
 import pytest
 
-from impact_dynamics import ArmModel, ImpactConditions, Planar3R, paper, predict_impact
+from impact_dynamics import ArmModel, ImpactConditions, PlanarChain, paper, predict_impact
 from impact_dynamics.measures.impact_1d import peak_penetration_batch
 from impact_dynamics.measures.indices import configuration_indices, indices_batch
-from impact_dynamics.model.planar_chain import PlanarChainDynamics
 
 KD = np.asarray(paper.KD)
 KE = paper.WALL_STIFFNESS
@@ -23,7 +23,7 @@ V0 = paper.APPROACH_SPEED
 
 
 def test_closed_form_chain_matches_pinocchio(arm: ArmModel) -> None:
-    dyn = PlanarChainDynamics.from_arm(arm)
+    dyn = PlanarChain.from_arm(arm)
     q = np.random.default_rng(3).uniform(-math.pi, math.pi, (40, 3))
     H, J, tip = dyn.kinematics_batch(q)
     for i in range(q.shape[0]):
@@ -33,8 +33,8 @@ def test_closed_form_chain_matches_pinocchio(arm: ArmModel) -> None:
         np.testing.assert_allclose(tip[i], kin.tip, atol=1e-12)
 
 
-def test_batch_inverse_kinematics_matches_planar3r() -> None:
-    geometry = Planar3R()
+def test_batch_inverse_kinematics_matches_the_single_one(arm: ArmModel) -> None:
+    geometry = PlanarChain.from_arm(arm)
     point = np.array([1.3, -0.7])
     lo, hi = geometry.link_angle_range(point)[0]
     phi = np.linspace(lo + 1e-3, hi - 1e-3, 50)
@@ -43,7 +43,7 @@ def test_batch_inverse_kinematics_matches_planar3r() -> None:
         assert ok.all()
         for k in range(phi.size):
             np.testing.assert_allclose(q[k], geometry.inverse(point, phi[k], branch), atol=1e-12)
-            np.testing.assert_allclose(geometry.forward(q[k]), point, atol=1e-12)
+            np.testing.assert_allclose(arm.tip_position(q[k]), point, atol=1e-12)
     _, ok = geometry.inverse_batch(point, np.array([lo - 0.3]), np.array([1]))
     assert not ok[0]
 

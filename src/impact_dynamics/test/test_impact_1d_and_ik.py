@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from impact_dynamics import ArmModel, Planar3R, UnreachableError, planar_3r_from_arm, predict_impact
+from impact_dynamics import ArmModel, PlanarChain, UnreachableError, predict_impact
 
 
 def _integrate(a: float, c: float, v0: float, t_end: float):
@@ -90,12 +90,12 @@ def arm() -> ArmModel:
 
 
 def test_geometry_read_from_urdf(arm):
-    assert planar_3r_from_arm(arm).lengths == pytest.approx((1.0, 1.0, 1.0))
+    assert PlanarChain.from_arm(arm).lengths == pytest.approx((1.0, 1.0, 1.0))
 
 
 @pytest.mark.parametrize("branch", [1, -1])
 def test_ik_round_trips_through_pinocchio_fk(arm, branch):
-    ik = planar_3r_from_arm(arm)
+    ik = PlanarChain.from_arm(arm)
     rng = np.random.default_rng(42)
     done = 0
     while done < 30:
@@ -114,12 +114,12 @@ def test_ik_round_trips_through_pinocchio_fk(arm, branch):
 
 
 def test_paper_configuration_is_on_the_elbow_up_branch():
-    q = Planar3R().inverse(np.array([2.0, 0.0]), math.radians(-60.0), -1)
+    q = PlanarChain.from_lengths().inverse(np.array([2.0, 0.0]), math.radians(-60.0), -1)
     np.testing.assert_allclose(np.rad2deg(q), [60.0, -60.0, -60.0], atol=1e-9)
 
 
 def test_link_angle_range_bounds_are_tight():
-    ik = Planar3R()
+    ik = PlanarChain.from_lengths()
     point = np.array([2.0, 0.5])
     (lo, hi), *_ = ik.link_angle_range(point)
     ik.inverse(point, lo + 1e-9, 1)
@@ -131,7 +131,7 @@ def test_link_angle_range_bounds_are_tight():
 
 
 def test_unreachable_and_bad_inputs_raise():
-    ik = Planar3R()
+    ik = PlanarChain.from_lengths()
     with pytest.raises(UnreachableError, match="out of reach"):
         ik.link_angle_range(np.array([3.5, 0.0]))
     with pytest.raises(UnreachableError):
@@ -140,3 +140,8 @@ def test_unreachable_and_bad_inputs_raise():
         ik.inverse(np.array([1.0, 0.0]), 0.0, 0)
     with pytest.raises(ValueError, match="finite"):
         ik.inverse(np.array([math.nan, 0.0]), 0.0, 1)
+
+
+def test_3r_inverse_kinematics_needs_three_joints():
+    with pytest.raises(ValueError, match="3 joints"):
+        PlanarChain.from_lengths((1.0, 1.0, 0.5, 0.5)).inverse(np.array([1.0, 0.0]), 0.0, 1)

@@ -21,21 +21,24 @@ from impact_dynamics import ArmModel, ImpactConditions
 from impact_dynamics.law.operational import SingularConfigurationError
 from impact_dynamics.measures.task_indices import impact_indices
 from impact_dynamics.model.robots import load_robot
-from impact_dynamics.planning.null_space import NullSpacePlanner
 from impact_dynamics.planning.plan_request import CRITERIA
+from impact_dynamics.planning.planner import ImpactPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 
 #: Relative gap allowed between the default search and the reference.
 GAP = 1e-3
 
 
-def planner(name: str, **settings: int) -> NullSpacePlanner:
+def planner(name: str, **settings: int) -> ImpactPlanner:
     loaded = load_robot(name)
-    return NullSpacePlanner.from_arm(
-        loaded.arm, loaded.description.kd, nominal=loaded.description.nominal_q, **settings
-    )
+    d = loaded.description
+    kd, nominal = np.asarray(d.kd), np.asarray(d.nominal_q)
+    planned = impact_planner(loaded.arm, kd, nominal=nominal, **settings)
+    assert planned.mechanism == "searched"
+    return planned
 
 
-def ten_times_longer(name: str) -> NullSpacePlanner:
+def ten_times_longer(name: str) -> ImpactPlanner:
     """10× the starts, refined and polished rows, 3× the iterations, another seed."""
     default = planner(name)
     return planner(
@@ -57,7 +60,7 @@ def planners() -> dict:
 
 def assert_within(value: float, reference: float, criterion: str) -> None:
     """value no worse than reference by more than GAP (relative), in the criterion's sense."""
-    sign = CRITERIA[criterion]
+    sign = CRITERIA[criterion].sense
     assert sign * value >= sign * reference - GAP * abs(reference), (value, reference)
 
 

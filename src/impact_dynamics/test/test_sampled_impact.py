@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from impact_dynamics import ArmModel, operational_inertia, planar_3r_from_arm
+from impact_dynamics import ArmModel, PlanarChain, operational_inertia
 from impact_dynamics.linear.error_budget import error_budget
 from impact_dynamics.linear.hermite import (
     hermite_peak,
@@ -195,7 +195,7 @@ def test_contact_onset_from_a_distance(arm: ArmModel) -> None:
 
 def test_continuous_net_only_model_is_the_task_space_model(arm: ArmModel) -> None:
     """Period 0, h2 = 0: θ̇ stays net (θ̇ = J_H⁺ ẋ) and the tip obeys ẍ = −A ẋ + M⁻¹ n K_e x."""
-    q = planar_3r_from_arm(arm).inverse(np.array([2.0, 0.0]), 0.6, 1)
+    q = PlanarChain.from_arm(arm).inverse(np.array([2.0, 0.0]), 0.6, 1)
     model = _model(arm, q, h1=2.0, h2=0.0, period=0.0)
     kin = arm.kinematics(q)
     op = operational_inertia(kin.J, kin.H_inv)
@@ -228,7 +228,7 @@ def test_error_budget_telescopes(arm: ArmModel) -> None:
 
 
 def test_batch_peaks_match_the_exact_ones(arm: ArmModel) -> None:
-    planar = planar_3r_from_arm(arm)
+    planar = PlanarChain.from_arm(arm)
     qs = [PAPER_Q] + [planar.inverse(np.array([2.0, 0.0]), phi, 1) for phi in (0.3, 0.6, -0.4)]
     H = np.array([arm.mass_matrix(q) for q in qs])
     J = np.array([arm.jacobian(q) for q in qs])

@@ -1,4 +1,4 @@
-"""Tests of the impact planner's search (impact_dynamics.planning.self_motion), no ROS.
+"""Tests of the planner's closed-form search (impact_dynamics.planning.closed_form_search), no ROS.
 
 The batch closed forms are checked against Pinocchio and the single-configuration functions;
 the search is checked against brute-force grids evaluated by those independent functions.
@@ -16,7 +16,7 @@ import pytest
 from impact_dynamics import (
     ArmModel,
     ImpactConditions,
-    Planar3R,
+    PlanarChain,
     SingularConfigurationError,
     UnreachableError,
     operational_inertia,
@@ -24,8 +24,10 @@ from impact_dynamics import (
     predict_impact,
 )
 from impact_dynamics.linear.sampled_impact import SampledImpactModel
+from impact_dynamics.planning import closed_form_search
 from impact_dynamics.planning.plan_request import CRITERIA, PlanningError
-from impact_dynamics.planning.self_motion import SelfMotionPlanner
+from impact_dynamics.planning.planner import ImpactPlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 
 KD = np.asarray(paper.KD)
 KE = paper.WALL_STIFFNESS
@@ -38,20 +40,25 @@ CASES = [
     ((-1.2, -1.6), (1.0, 1.0)),
 ]
 
+#: The oracles here model the law on from the first instant (no gate): so do the plans.
+ALWAYS = "always"
+
 
 @pytest.fixture(scope="module")
-def planner(arm: ArmModel) -> SelfMotionPlanner:
-    return SelfMotionPlanner.from_arm(arm, KD)
+def planner(arm: ArmModel) -> ImpactPlanner:
+    chosen = impact_planner(arm, KD)
+    assert chosen.mechanism == "closed_form"  # d = 2, n = 3: the closed form, chosen by the maths
+    return chosen
 
 
 # --- the search against brute force ----------------------------------------------------------
 def _brute_force(
     arm: ArmModel, reference, point, normal, per_turn: int, *, linear: bool = False
 ) -> dict[str, list]:
-    """Every criterion on a uniform φ grid, from Planar3R.inverse + Pinocchio + indices.py;
-    ``peak_penetration`` from the exact single-configuration linear model when ``linear``
-    (the planner's criterion), else eq. 35."""
-    geometry = Planar3R()
+    """Every criterion on a uniform φ grid, from the 3R inverse kinematics on Table 1's lengths,
+    Pinocchio and indices.py; ``peak_penetration`` from the exact single-configuration linear
+    model when ``linear`` (the planner's criterion), else eq. 35."""
+    geometry = PlanarChain.from_lengths()  # Table 1: (1, 1, 1) m
     u = -np.asarray(normal, float) / np.linalg.norm(normal)
     rows: dict[str, list] = {"phi": [], "branch": [], **{c: [] for c in CRITERIA}}
     for lo, hi in geometry.link_angle_range(np.asarray(point)):
@@ -87,15 +94,19 @@ def _brute_force(
 
 @pytest.mark.parametrize(("point", "normal"), CASES)
 def test_search_finds_the_brute_force_global_optimum(
-    arm: ArmModel, reference, planner: SelfMotionPlanner, point, normal
+    arm: ArmModel, reference, planner: ImpactPlanner, point, normal
 ) -> None:
     fine = _brute_force(arm, reference, point, normal, per_turn=3000)
     # the linear model costs ~1 ms per configuration: a coarser grid of its own
     coarse = _brute_force(arm, reference, point, normal, per_turn=360, linear=True)
-    for criterion, sense in CRITERIA.items():
+    # the indices' criteria (the safe speed needs a force limit: test_safe_speed)
+    indices = ((name, c.sense) for name, c in CRITERIA.items() if not c.needs_force_limit)
+    for criterion, sense in indices:
         linear = criterion == "peak_penetration"
         grid, per_turn = (coarse, 360) if linear else (fine, 3000)
-        plan = planner.plan(point, normal, criterion=criterion, approach_speed=V0)
+        plan = planner.plan(
+            point, normal, criterion=criterion, activation=ALWAYS, approach_speed=V0
+        )
         values = sense * np.asarray(grid[criterion])
         best = int(np.argmax(values))
         got = sense * plan.criterion_value
@@ -113,14 +124,14 @@ def test_search_finds_the_brute_force_global_optimum(
             assert abs(dphi) < 3 * spacing, criterion
 
 
-def test_refinement_reaches_the_tolerance(planner: SelfMotionPlanner) -> None:
+def test_refinement_reaches_the_tolerance(planner: ImpactPlanner) -> None:
     point, normal = CASES[0]
     plan = planner.plan(point, normal)
     u = -np.asarray(normal) / np.linalg.norm(normal)
     conditions = ImpactConditions(h1=1.0, wall_stiffness=KE, approach_speed=0.1)
     phi = plan.link_angle + np.linspace(-1e-4, 1e-4, 2001)  # 1e-7 rad spacing
-    _, ind, valid = planner.evaluate(
-        np.asarray(point), u, phi, np.full(phi.size, plan.branch), conditions
+    _, ind, valid = closed_form_search.evaluate(
+        planner, np.asarray(point), u, phi, np.full(phi.size, plan.branch), conditions
     )
     assert valid.all()
     assert abs(phi[int(np.argmax(ind.a_x))] - plan.link_angle) <= 1.1e-6
@@ -128,7 +139,7 @@ def test_refinement_reaches_the_tolerance(planner: SelfMotionPlanner) -> None:
 
 
 def test_answer_is_on_the_contact_point_with_net_only_approach(
-    arm: ArmModel, reference, planner: SelfMotionPlanner
+    arm: ArmModel, reference, planner: ImpactPlanner
 ) -> None:
     point, normal = CASES[1]
     plan = planner.plan(point, normal, approach_speed=0.25, h1=2.0)
@@ -150,7 +161,7 @@ def test_answer_is_on_the_contact_point_with_net_only_approach(
     assert plan.effective_mass <= plan.effective_mass_locked + 1e-12
 
 
-def test_sweep_holds_the_valid_grid(planner: SelfMotionPlanner) -> None:
+def test_sweep_holds_the_valid_grid(planner: ImpactPlanner) -> None:
     point, normal = CASES[0]
     plan = planner.plan(point, normal, return_sweep=True)
     sweep = plan.sweep
@@ -174,7 +185,7 @@ def test_sweep_holds_the_valid_grid(planner: SelfMotionPlanner) -> None:
     assert planner.plan(point, normal).sweep is None
 
 
-def test_concurrent_plans_agree_with_serial_ones(planner: SelfMotionPlanner) -> None:
+def test_concurrent_plans_agree_with_serial_ones(planner: ImpactPlanner) -> None:
     expected = [planner.plan(p, n).q for p, n in CASES]
     results: dict[int, list] = {}
 
@@ -211,20 +222,46 @@ def test_concurrent_plans_agree_with_serial_ones(planner: SelfMotionPlanner) -> 
     ],
 )
 def test_bad_requests_raise_planning_error_naming_the_field(
-    planner: SelfMotionPlanner, kwargs: dict, words: str
+    planner: ImpactPlanner, kwargs: dict, words: str
 ) -> None:
     request = {"contact_point": (1.5, 0.5, 0.0), "wall_normal": (-1.0, 0.0, 0.0), **kwargs}
     with pytest.raises(PlanningError, match=re.escape(words)):
         planner.plan(request.pop("contact_point"), request.pop("wall_normal"), **request)
 
 
-def test_empty_criterion_means_a_x(planner: SelfMotionPlanner) -> None:
+def test_empty_criterion_means_a_x(planner: ImpactPlanner) -> None:
     point, normal = CASES[0]
     assert planner.plan(point, normal, criterion="").criterion == "a_x"
 
 
 def test_planner_refuses_bad_settings(arm: ArmModel) -> None:
     with pytest.raises(ValueError, match="kd"):
-        SelfMotionPlanner.from_arm(arm, [200.0, -1.0, 100.0])
+        impact_planner(arm, [200.0, -1.0, 100.0])
     with pytest.raises(ValueError, match="samples"):
-        SelfMotionPlanner.from_arm(arm, KD, samples=3)
+        impact_planner(arm, KD, samples=3)
+    with pytest.raises(ValueError, match="samples"):  # a changed setting is checked too
+        impact_planner(arm, KD).with_settings(samples=3)
+
+
+def test_a_conditions_record_plans_as_its_fields_and_its_controller(
+    arm: ArmModel, planner: ImpactPlanner
+) -> None:
+    """``plan_for`` (the study's entry: one record of the impact's conditions) gives the plan
+    that the same numbers give by name, and a record with its own K_D and torque limits the
+    plan of a planner built with them; a record of another gravity is refused."""
+    point, normal = CASES[1]
+    by_name = planner.plan(point, normal, approach_speed=0.25, h1=2.0, h2=0.5, force_limit=90.0)
+    record = ImpactConditions(h1=2.0, approach_speed=0.25, h2=0.5, force_limit=90.0)
+    by_record = planner.plan_for(point, normal, record)
+    np.testing.assert_array_equal(by_record.q, by_name.q)
+    assert by_record.linear.peak_penetration == by_name.linear.peak_penetration
+    assert by_record.safe_speed == by_name.safe_speed
+    own = {"kd": tuple(2.0 * KD), "torque_limit": (40.0, 30.0, 20.0)}
+    built = impact_planner(arm, 2.0 * KD).with_settings(torque_limit=own["torque_limit"])
+    expected = built.plan(point, normal, criterion="peak_penetration")
+    paper_record = ImpactConditions(**own)  # the paper's h1, h2, K_e and v0
+    answer = planner.plan_for(point, normal, paper_record, criterion="peak_penetration")
+    np.testing.assert_array_equal(answer.q, expected.q)
+    assert answer.linear.peak_penetration == expected.linear.peak_penetration
+    with pytest.raises(PlanningError, match="gravity"):
+        planner.plan_for(point, normal, record.with_values(gravity=(0.0, -9.81, 0.0)))

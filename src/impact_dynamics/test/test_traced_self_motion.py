@@ -2,7 +2,7 @@
 
 Two oracles (issue 23):
 
-- on the paper's planar 3R arm the closed-form planner (:mod:`.self_motion`: the planar IK's
+- on the paper's planar 3R arm the closed-form mechanism (:mod:`.closed_form_search`: the IK's
   two elbow branches over every reachable φ) is an independent implementation of the same
   global search; the generic tracer, on Pinocchio-read kinematics only, must find its optimum
   (criterion and configuration) to tight tolerance;
@@ -23,10 +23,9 @@ from impact_dynamics import ArmModel, ImpactConditions, paper
 from impact_dynamics.law.operational import SingularConfigurationError
 from impact_dynamics.measures.task_indices import impact_indices
 from impact_dynamics.model.robots import load_robot
-from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.planner import ImpactPlanner
 from impact_dynamics.planning.planner_choice import impact_planner
-from impact_dynamics.planning.self_motion import SelfMotionPlanner
-from impact_dynamics.planning.traced_self_motion import TracedSelfMotionPlanner
+from impact_dynamics.planning.traced_self_motion import DEFAULT_CURVE_TOLERANCE, curves
 
 #: Relative gap allowed against the brute force.
 GAP = 1e-3
@@ -81,10 +80,14 @@ def spatial_arm(tmp_path_factory: pytest.TempPathFactory) -> ArmModel:
 
 
 @pytest.fixture(scope="module")
-def paper_planners(arm: ArmModel) -> tuple[SelfMotionPlanner, TracedSelfMotionPlanner]:
+def paper_planners(arm: ArmModel) -> tuple[ImpactPlanner, ImpactPlanner]:
+    """The paper arm's closed form (the oracle) and its traced curves, forced."""
     kd = np.asarray(paper.KD)
-    closed = SelfMotionPlanner.from_arm(arm, kd)
-    return closed, TracedSelfMotionPlanner.from_arm(arm, kd, limit_margin=0.0)
+    closed = impact_planner(arm, kd, mechanism="closed_form")
+    traced = impact_planner(
+        arm, kd, mechanism="traced", limit_margin=0.0, tolerance=DEFAULT_CURVE_TOLERANCE
+    )
+    return closed, traced
 
 
 @pytest.mark.parametrize(("point", "normal"), PAPER_CASES)
@@ -114,10 +117,10 @@ def test_other_criteria_match_the_closed_form(paper_planners: tuple) -> None:
 def test_traced_curves_stay_on_the_point_and_are_continuous(paper_planners: tuple) -> None:
     _, traced = paper_planners
     point = np.asarray(PAPER_CASES[2][0])
-    curves, on_point = traced.curves(point)
-    assert on_point > 0 and len(curves) >= 1
+    traced_curves, on_point = curves(traced, point)
+    assert on_point > 0 and len(traced_curves) >= 1
     lower, upper = np.asarray(traced.lower_limits), np.asarray(traced.upper_limits)
-    for curve in curves:
+    for curve in traced_curves:
         tip, _ = traced.chain.tip_and_jacobian(curve.q)
         assert np.max(np.linalg.norm(tip - point, axis=1)) <= 1e-9
         assert np.all(curve.q >= lower - 1e-12) and np.all(curve.q <= upper + 1e-12)
@@ -206,7 +209,7 @@ def test_tracer_on_a_spatial_4r_beats_a_dense_brute_force(
 ) -> None:
     kd = np.full(4, 20.0)
     planner = impact_planner(spatial_arm, kd)
-    assert isinstance(planner, TracedSelfMotionPlanner)  # r = 1, no closed form: traced
+    assert planner.mechanism == "traced"  # r = 1, no closed form: traced
     plan = planner.plan(point, normal, criterion=criterion)
     p = np.asarray(point, dtype=float)
     u = -np.asarray(normal, dtype=float) / np.linalg.norm(normal)
@@ -223,10 +226,16 @@ def test_planner_choice_follows_the_self_motion_dimension(
 ) -> None:
     """r = 1 with the planar 3R's closed form: closed form; r = 1 without: traced;
     r ≥ 2: searched."""
-    assert isinstance(impact_planner(arm, np.asarray(paper.KD)), SelfMotionPlanner)
-    assert isinstance(impact_planner(spatial_arm, np.full(4, 20.0)), TracedSelfMotionPlanner)
+    assert impact_planner(arm, np.asarray(paper.KD)).mechanism == "closed_form"
+    assert impact_planner(spatial_arm, np.full(4, 20.0)).mechanism == "traced"
     planar_4r = load_robot("planar_4r")
-    chosen = impact_planner(planar_4r.arm, np.asarray(planar_4r.description.kd))
-    assert type(chosen) is NullSpacePlanner
+    kd_4r = np.asarray(planar_4r.description.kd)
+    assert impact_planner(planar_4r.arm, kd_4r).mechanism == "searched"
     with pytest.raises(ValueError, match="r = 1"):
-        TracedSelfMotionPlanner.from_arm(planar_4r.arm, np.asarray(planar_4r.description.kd))
+        impact_planner(planar_4r.arm, kd_4r, mechanism="traced")
+    with pytest.raises(ValueError, match="closed-form"):  # a planar 4R has no 3R closed form
+        impact_planner(planar_4r.arm, kd_4r, mechanism="closed_form")
+    with pytest.raises(ValueError, match="closed-form"):  # nor a spatial 4R
+        impact_planner(spatial_arm, np.full(4, 20.0), mechanism="closed_form")
+    with pytest.raises(ValueError, match="mechanism must be one of"):
+        impact_planner(arm, np.asarray(paper.KD), mechanism="grid")

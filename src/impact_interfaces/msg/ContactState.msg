@@ -22,8 +22,9 @@ float64 peak_force              # [N]: exact for the ideal spring (f at the pene
                                 # rate-dependent walls: the largest of that and the substeps
 float64 peak_force_time         # [s], the clock of header.stamp
 float64 contact_onset_time      # when the penetration turned > 0 within the step [s], the
-                                # clock of header.stamp; -1 when it did not in this step
-float64 separation_time         # when it turned <= 0 within the step [s]; -1 when it did not
+                                # clock of header.stamp; NaN when it did not in this step
+                                # (REP 117: no such instant)
+float64 separation_time         # when it turned <= 0 within the step [s]; NaN when it did not
 
 bool diverged                   # the divergence guard stopped integration
 string status                   # human-readable state ("ok", or why integration stopped)

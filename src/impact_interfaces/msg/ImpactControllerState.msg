@@ -1,12 +1,13 @@
 # Diagnostics of the impact controller (paper Section 3), published once per control cycle.
 std_msgs/Header header          # stamp = stamp of the joint state answered
 
-bool active                     # impact control is applied (else zero torque)
+bool active                     # the contact gate is open: the damping is applied (else only
+                                # the gravity compensation G(q), zero without gravity)
 bool in_contact                 # the measured wall force is above contact_force_threshold
 
 float64[] tau_net               # h1-scaled net damping torque (eq. 18) after saturation [N m]
 float64[] tau_null              # h2-scaled null damping torque (eq. 19) after saturation [N m]
-float64[] tau_command           # the published torque (eq. 20, saturated) [N m]
+float64[] tau_command           # the published torque (eq. 20, saturated, + G(q)) [N m]
 
 bool saturated                  # some joint torque had to be limited
 bool[] clamped                  # per joint: its limit was reached
@@ -23,8 +24,10 @@ float64 effective_mass_locked   # u^T M u (eq. 15): tangential motion locked [kg
 # Stability of the sampled loop (torque held over control_period; impact_dynamics.sampled_impact)
 # at the configuration of the last check (refreshed every second and on gain changes), for the
 # K_D, h2, wall_stiffness and control_period parameters. Beyond the limit the node warns.
-float64 h1_stable_limit         # largest stable h1 in contact (-1: not known yet / no limit)
-float64 stability_margin        # h1_stable_limit / h1: > 1 stable (-1: not known / no limit)
+float64 h1_stable_limit         # largest stable h1 in contact (NaN: not known yet; +inf: no
+                                # limit, REP 117)
+float64 stability_margin        # h1_stable_limit / h1: > 1 stable (NaN: not known; +inf: no
+                                # limit or h1 = 0)
 
 float64 compute_time            # control-law compute time of this cycle [s]
 float64 latency                 # state callback entry -> command published, in this process

@@ -5,11 +5,14 @@ the configuration on the self-motion of p that is best for the requested criteri
 net-only approach rates θ̇ = J_H⁺ v₀ u (u = −n) ready for `/impact_sim/reset`, the 1-D and the
 sampled linear model's predictions and the stability limit of the sampled loop there. The
 search is :func:`impact_dynamics.planning.planner_choice.impact_planner`'s, chosen by the
-dimension r = n − m of
-the self-motion (r = 1: traced, by its closed form for a planar 3R such as the paper's arm, by
-continuation from many starts otherwise; r ≥ 2, the planar 4R and the Panda: searched from many
-starts, the answer saying how many distinct local optima it found: ``local_optima``); this
-module only declares parameters and converts messages.
+dimension r = n − m of the self-motion (r = 1: traced, by its closed form for a planar 3R such
+as the paper's arm, by continuation otherwise; r ≥ 2: searched from many starts, the answer
+saying how many distinct local optima it found); this module declares and converts.
+
+The predictions are for the controller as it runs (:mod:`impact_dynamics.conditions`): the
+request's ``activation`` and ``contact_phase``, the node's ``gravity`` (compensated),
+``torque_limit``, ``contact_force_threshold`` and ``release_time`` (the controller's defaults);
+with ``force_limit`` also the fastest approach whose predicted peak force stays under it.
 
 Any serial arm: ``robot`` = ``paper_3r`` | ``planar_4r`` | ``panda``, or ``urdf_path`` and
 ``tip_frame``; ``kd`` then has the arm's n values (default: the robot's).
@@ -35,27 +38,32 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from impact_common.guard import CallbackGuard
 from impact_common.params import (
     ParameterConfigError,
-    ParamSpec,
-    at_least,
-    at_most,
     declare_parameters,
-    greater_than,
     length,
-    positive,
 )
-from impact_common.robot_params import declare_robot, for_arm
+from impact_common.robot_params import (
+    declare_robot,
+    for_arm,
+)
 from impact_common.spin import run_node
-from impact_dynamics import ArmModel, paper
+from impact_dynamics import ArmModel
 from impact_dynamics.model.robots import LoadedRobot
 from impact_dynamics.planning.impact_plan import ImpactPlan
-from impact_dynamics.planning.null_space import DEFAULT_STARTS
-from impact_dynamics.planning.plan_request import PLANNING_MAX_CONDITION, PlanningError
-from impact_dynamics.planning.planner_base import ContactPlanner
+from impact_dynamics.planning.plan_request import PlanningError
+from impact_dynamics.planning.planner import ImpactPlanner
 from impact_dynamics.planning.planner_choice import impact_planner
-from impact_dynamics.planning.self_motion import DEFAULT_SAMPLES, DEFAULT_TOLERANCE
 from impact_interfaces.srv import PlanImpact
 
-SERVICE_NAME = "/plan_impact"
+from .planner_params import (
+    ARM_PARAMETERS,
+    CONTROLLER_SETTINGS,
+    PARAMETERS,
+    or_default,
+    planner_settings,
+)
+
+#: The service, relative: in the node's namespace (``/plan_impact`` in the root one).
+SERVICE_NAME = "plan_impact"
 #: Requests the service's reader keeps before taking them. rclpy's default service QoS keeps
 #: the last 10, so a burst of more than 10 concurrent requests lost the oldest ones (found by
 #: test_several_clients_at_once: 20 requests in flight, 10 answered).
@@ -65,93 +73,6 @@ SERVICE_QOS = QoSProfile(
     depth=REQUEST_QUEUE_DEPTH,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
-)
-
-#: Largest accepted ``samples`` and ``starts``: a bound on one request's work.
-MAX_COUNT = 100000
-
-
-def _count_parameter(name: str, default: int, description: str, *, minimum: int) -> ParamSpec:
-    """A run-time count parameter accepted from ``minimum`` to :data:`MAX_COUNT`."""
-    return ParamSpec(
-        name, default, description, read_only=False, checks=(at_least(minimum), at_most(MAX_COUNT))
-    )
-
-
-PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "kd",
-        list(paper.KD),
-        "K_D diagonal [N m s/rad] (Table 1) used for a_x and k_x/m_x",
-        read_only=False,
-        checks=(length(3), positive),
-    ),
-    ParamSpec(
-        "wall_stiffness",
-        paper.WALL_STIFFNESS,
-        "default wall stiffness K_e [N/m] when a request gives 0",
-        read_only=False,
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "approach_speed",
-        paper.APPROACH_SPEED,
-        "default approach speed v0 along -n [m/s] when a request gives 0",
-        read_only=False,
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "h1",
-        paper.H1,
-        "default net damping scale h1 (eq. 18) when a request gives 0",
-        read_only=False,
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "h2",
-        1.0,
-        "default null damping scale h2 (eq. 19) for the linear model and the stability limit "
-        "when a request gives 0",
-        read_only=False,
-        checks=(at_least(0.0),),
-    ),
-    ParamSpec(
-        "control_period",
-        1e-3,
-        "default controller period [s] for the linear model and the stability limit when a "
-        "request gives 0 (0: the continuous law)",
-        read_only=False,
-        checks=(at_least(0.0),),
-    ),
-    _count_parameter(
-        "samples",
-        DEFAULT_SAMPLES,
-        "closed-form traced self-motion (a planar 3R, the paper's arm): grid samples per elbow "
-        "branch over a full turn of the last link's angle",
-        minimum=16,
-    ),
-    ParamSpec(
-        "tolerance",
-        DEFAULT_TOLERANCE,
-        "traced self-motion (r = 1): refinement tolerance on the last link's angle or on the "
-        "curve parameter [rad]",
-        read_only=False,
-        checks=(positive,),
-    ),
-    ParamSpec(
-        "max_condition",
-        PLANNING_MAX_CONDITION,
-        "configurations with cond(J H^-1 J^T) above this are excluded as singular",
-        read_only=False,
-        checks=(greater_than(1.0),),
-    ),
-    _count_parameter(
-        "starts",
-        DEFAULT_STARTS,
-        "searched self-motion (r >= 2: the planar 4R, the Panda) and a continuation-traced one "
-        "(r = 1 without a closed form): starts on the contact point",
-        minimum=1,
-    ),
 )
 
 
@@ -169,7 +90,7 @@ class ImpactPlannerNode(Node):
 
     def __init__(self, arm: ArmModel | None = None, **node_kwargs: Any) -> None:
         super().__init__("impact_planner", **node_kwargs)
-        loaded, _ = declare_robot(self)
+        loaded, _ = declare_robot(self, ARM_PARAMETERS, gravity_name="gravity")
         if arm is not None:  # an arm given by the caller replaces the robot's
             loaded = LoadedRobot(
                 arm, loaded.description, custom=arm.urdf_path != loaded.arm.urdf_path
@@ -178,7 +99,13 @@ class ImpactPlannerNode(Node):
         self._arm = loaded.arm
         self._values = declare_parameters(
             self,
-            for_arm(PARAMETERS, loaded, {"kd": (list(self._default_kd()), length, self._arm.n)}),
+            for_arm(
+                PARAMETERS,
+                {
+                    "kd": (list(self._default_kd()), length, self._arm.n),
+                    "torque_limit": (self._arm.effort_limits.tolist(), length, self._arm.n),
+                },
+            ),
         )
         self._joint_names = list(self._arm.joint_names)
         self._planner = self._build_planner(self._values)
@@ -188,6 +115,7 @@ class ImpactPlannerNode(Node):
         )
         self.calls = 0
         self.failures = 0
+        self._warm_up()  # before the service appears: no caller pays the one-time work
         self._service = self.create_service(
             PlanImpact,
             SERVICE_NAME,
@@ -196,23 +124,37 @@ class ImpactPlannerNode(Node):
             callback_group=ReentrantCallbackGroup(),
         )
         self.get_logger().info(
-            f"serving {SERVICE_NAME} for joints {self._joint_names} with parameters {self._values}"
+            f"serving {self.resolve_service_name(SERVICE_NAME)} for joints {self._joint_names} "
+            f"with parameters {self._values}"
         )
+
+    def _warm_up(self) -> None:
+        """One plan at the robot's own wall: the lazy imports, the first matrix exponentials
+        and the search's set-up happen here, not in the first caller's answer (measured: the
+        first call took 395 ms on the paper arm and 1.2 s on the Panda against 35 and 150 ms)."""
+        desc = self._loaded.description
+        try:
+            plan = self._planner.plan(desc.wall_point, desc.wall_normal)
+        except (PlanningError, ValueError) as exc:  # e.g. a custom arm's wall out of reach
+            self.get_logger().info(f"no warm-up plan at the robot's wall ({exc})")
+            return
+        self._fill(PlanImpact.Response(), plan)  # the answer's message code, once
 
     # --- parameters ------------------------------------------------------------------------
     def _default_kd(self) -> tuple[float, ...]:
         kd = self._loaded.description.kd
         return kd if len(kd) == self._arm.n else (100.0,) * self._arm.n
 
-    def _build_planner(self, values: dict[str, Any]) -> ContactPlanner:
-        settings = _settings(values)
+    def _build_planner(self, values: dict[str, Any]) -> ImpactPlanner:
+        settings = planner_settings(values)
+        controller = {key: settings.pop(key) for key in CONTROLLER_SETTINGS}
         try:
             return impact_planner(
                 self._arm,
                 np.asarray(settings.pop("kd")),
                 nominal=np.asarray(self._loaded.description.nominal_q),
                 **settings,
-            )
+            ).with_settings(**controller)
         except ValueError as exc:
             raise ParameterConfigError(f"invalid parameters: {exc}") from exc
 
@@ -222,7 +164,7 @@ class ImpactPlannerNode(Node):
         for param in params:
             if param.name in values:
                 values[param.name] = param.value
-        planner = self._planner.with_settings(**_settings(values))
+        planner = self._planner.with_settings(**planner_settings(values))
         # two attribute stores; a concurrent call sees either the old or the new planner
         self._planner, self._values = planner, values
 
@@ -237,18 +179,22 @@ class ImpactPlannerNode(Node):
         self.calls += 1
         values, planner = self._values, self._planner
         sampled = {  # the sampled linear model's and the stability limit's settings
-            "h2": _or_default(request.h2, values["h2"]),
-            "control_period": _or_default(request.control_period, values["control_period"]),
+            "h2": or_default(request.h2, values["h2"]),
+            "control_period": or_default(request.control_period, values["control_period"]),
         }
         try:
             plan = planner.plan(
                 (request.contact_point.x, request.contact_point.y, request.contact_point.z),
                 (request.wall_normal.x, request.wall_normal.y, request.wall_normal.z),
                 criterion=request.criterion,
-                approach_speed=_or_default(request.approach_speed, values["approach_speed"]),
-                h1=_or_default(request.h1, values["h1"]),
-                wall_stiffness=_or_default(request.wall_stiffness, values["wall_stiffness"]),
+                approach_speed=or_default(request.approach_speed, values["approach_speed"]),
+                h1=or_default(request.h1, values["h1"]),
+                wall_stiffness=or_default(request.wall_stiffness, values["wall_stiffness"]),
                 return_sweep=request.return_sweep,
+                activation=request.activation,
+                contact_phase=request.contact_phase,
+                force_limit=request.force_limit if request.force_limit != 0.0 else math.nan,
+                body_mass=request.body_mass if request.body_mass != 0.0 else math.inf,
                 **sampled,
             )
         except PlanningError as exc:
@@ -303,39 +249,26 @@ class ImpactPlannerNode(Node):
 
 
 def _fill_linear(response: PlanImpact.Response, plan: ImpactPlan) -> None:
-    """The linear model's prediction and the stability margin at the plan's h1 (-1 for
-    "none" / "no limit")."""
+    """The sampled model's prediction, the safe speed and the stability margin (REP 117)."""
     linear, stability = plan.linear, plan.stability
     if linear is not None:
         response.predicted_linear_peak_penetration = linear.peak_penetration
         response.predicted_linear_time_to_peak = linear.time_of_peak
         response.predicted_linear_peak_force = linear.peak_force
         duration = linear.contact_duration
-        response.predicted_linear_contact_duration = duration if math.isfinite(duration) else -1.0
-    if stability is not None and math.isfinite(stability.h1_limit):
+        response.predicted_linear_contact_duration = duration  # +inf: it does not separate
+    safe = plan.safe_speed
+    response.max_approach_speed = safe.speed if safe else math.nan
+    response.max_approach_speed_peak_force = safe.peak_force if safe else math.nan
+    response.max_approach_speed_searched = bool(safe and safe.searched)
+    response.max_approach_speed_limited_by = safe.limited_by if safe else ""
+    response.max_approach_speed_joint_limit = safe.joint_speed_limit if safe else math.nan
+    response.max_approach_speed_effective_mass = plan.safe_speed_effective_mass
+    if stability is not None:  # +inf: no limit (REP 117)
         response.h1_stable_limit = stability.h1_limit
         response.stability_margin = stability.margin()
     else:
-        response.h1_stable_limit = response.stability_margin = -1.0
-
-
-def _settings(values: dict[str, Any]) -> dict[str, Any]:
-    """The planner settings among the node's parameter values, typed."""
-    return {
-        "kd": tuple(float(k) for k in values["kd"]),
-        "samples": int(values["samples"]),
-        "tolerance": float(values["tolerance"]),
-        "starts": int(values["starts"]),
-        "max_condition": float(values["max_condition"]),
-    }
-
-
-def _or_default(value: float, default: float) -> float:
-    """The request's value, or the parameter's default when the request leaves it 0.
-
-    Non-finite and negative values pass through so the planner can refuse them by name.
-    """
-    return float(default) if value == 0.0 else float(value)
+        response.h1_stable_limit = response.stability_margin = math.nan
 
 
 def main(args: list[str] | None = None) -> int:

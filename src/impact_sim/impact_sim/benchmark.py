@@ -208,11 +208,12 @@ rclpy.spin(node)
 """
 
 #: The simulator's viewer topics a benchmark can switch: kind → (rate parameter, publisher,
-#: timer, published counter, timer callback) attribute names of the node.
+#: timer, published counter, timer callback) attribute names of its ``viewer``
+#: (:class:`impact_sim.viewer_topics.ViewerTopics`).
 VIEWER_TOPICS: dict[str, tuple[str, str, str, str, str]] = {
-    "markers": ("marker_rate", "_pub_markers", "_marker_timer", "markers_published",
-                "_on_marker_timer"),
-    "tf": ("tf_rate", "_pub_tf", "_tf_timer", "tf_published", "_on_tf_timer"),
+    "markers": ("marker_rate", "marker_publisher", "marker_timer", "markers_published",
+                "on_marker_timer"),
+    "tf": ("tf_rate", "tf_publisher", "tf_timer", "tf_published", "on_tf_timer"),
 }  # fmt: skip
 
 
@@ -267,14 +268,15 @@ def marker_overhead(
 
             def spin() -> None:
                 deadline = time.monotonic() + 30.0
-                while getattr(node, pub_name).get_subscription_count() == 0:  # viewer matched
+                # until the viewer matched
+                while getattr(node.viewer, pub_name).get_subscription_count() == 0:
                     executor.spin_once(timeout_sec=0.01)
                     if time.monotonic() > deadline:
                         raise RuntimeError("the viewer process never subscribed")
                 if rate == 0:
-                    node.destroy_timer(getattr(node, timer_name))
+                    node.destroy_timer(getattr(node.viewer, timer_name))
                 steps, late = node.stepper.steps, node.late_steps
-                count = getattr(node, count_name)
+                count = getattr(node.viewer, count_name)
                 cpu, t0 = time.thread_time(), time.monotonic()
                 while time.monotonic() - t0 < seconds:
                     executor.spin_once(timeout_sec=0.01)
@@ -283,11 +285,11 @@ def marker_overhead(
                     cpu=time.thread_time() - cpu,
                     steps=node.stepper.steps - steps,
                     late=node.late_steps - late,
-                    markers=getattr(node, count_name) - count,
+                    markers=getattr(node.viewer, count_name) - count,
                 )
                 if rate > 0:
                     cpu = time.thread_time()
-                    callback = getattr(node, callback_name)
+                    callback = getattr(node.viewer, callback_name)
                     for _ in range(calls):
                         callback()
                     measured["per_call"] = (time.thread_time() - cpu) / calls

@@ -20,31 +20,49 @@ from typing import Generic, TypeVar
 Torque = TypeVar("Torque")
 
 
+#: The latest sim time a state can have [ns]: its stamp (builtin_interfaces/Time) holds whole
+#: seconds in an int32, so a run may not pause past 2³¹ − 1 s + 999 999 999 ns (68 years).
+MAX_STAMP_NS = 2**31 * 1_000_000_000 - 1
+
+
 def steps_for(
     period_ns: int, now_step: int, *, steps: int = 0, duration: float = 0.0, until: float = 0.0
 ) -> int:
     """The step a run request pauses at: ``steps`` more, or ``duration`` [s] more sim time
-    (rounded to the nearest step), or up to sim time ``until`` [s] (rounded up to a step; at or
-    before now: pause now). All zero: pause now.
+    (rounded to the nearest step, at least one), or up to sim time ``until`` [s] (rounded up to
+    a step; at or before now: pause now). All zero (−0.0 too): pause now.
 
     Raises:
-        ValueError: more than one given, or a negative or non-finite value.
+        ValueError: more than one given, a negative or non-finite value, or a pause past
+            :data:`MAX_STAMP_NS` (the latest sim time a stamp holds, 2³¹ − 1 s + 999 999 999 ns).
     """
     given = [name for name, v in (("steps", steps), ("duration", duration), ("until", until)) if v]
     if len(given) > 1:
         raise ValueError(f"give at most one of steps, duration, until (got {', '.join(given)})")
+    latest = MAX_STAMP_NS * 1e-9  # [s]
     for name, value in (("duration", duration), ("until", until)):
         if not (math.isfinite(value) and value >= 0.0):
             raise ValueError(f"{name} must be finite and >= 0 s, got {value!r}")
+        if value > latest:  # refused before it is rounded to an int: 1e308 s would overflow
+            raise ValueError(
+                f"{name} {value!r} s is past the latest sim time a stamp holds ({latest:.0f} s)"
+            )
     if steps < 0:
         raise ValueError(f"steps must be >= 0, got {steps}")
     if steps:
-        return now_step + int(steps)
-    if duration:
-        return now_step + max(1, round(duration * 1e9 / period_ns))
-    if until:
-        return max(now_step, math.ceil(round(until * 1e9) / period_ns))
-    return now_step
+        name, pause = "steps", now_step + int(steps)
+    elif duration:
+        name, pause = "duration", now_step + max(1, round(duration * 1e9 / period_ns))
+    elif until:
+        name, pause = "until", max(now_step, math.ceil(round(until * 1e9) / period_ns))
+    else:
+        return now_step
+    if pause * period_ns > MAX_STAMP_NS:
+        raise ValueError(
+            f"{name} would pause at t = {pause * period_ns * 1e-9:.0f} s, past the latest sim "
+            f"time a stamp holds ({latest:.0f} s)"
+        )
+    return pause
 
 
 class LockstepRun(Generic[Torque]):

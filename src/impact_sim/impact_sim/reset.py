@@ -104,6 +104,7 @@ def validate_reset(
     x = wall.penetration(arm.tip_position(q))
     if x > contact_tolerance:
         raise ValueError(f"the tip would start {x:.6g} m inside the wall")
+    given = dq is not None
     if dq is None:
         if not 0.0 <= approach_speed <= MAX_APPROACH_SPEED:  # also NaN
             raise ValueError(
@@ -120,8 +121,9 @@ def validate_reset(
         if not np.all(np.isfinite(dq)):
             raise ValueError(f"velocity must be finite, got {dq.tolist()}")
     if speed_limits is not None and not np.all(np.abs(dq) <= speed_limits):
+        source = "velocity" if given else f"the net-only rates of approach_speed {approach_speed!r}"
         raise ValueError(
-            f"joint rates {np.asarray(dq).tolist()} rad/s exceed the speed limits "
+            f"{source}: joint rates {np.asarray(dq).tolist()} rad/s exceed the speed limits "
             f"{np.asarray(speed_limits).tolist()} rad/s (max_joint_speed)"
         )
     return q.copy(), np.array(dq, dtype=float)

@@ -5,11 +5,13 @@ node's); the bookkeeping of which command steps the simulation and when it pause
 :class:`impact_sim.lockstep.LockstepRun`. State k is published, the first command stamped with
 state k takes the step k → k+1 — never anything else; a wait longer than ``lockstep_timeout``
 (wall clock) is reported as a stall and the state is sent again. ``/impact_sim/run``
-(RunSimulation) runs a number of steps, a sim duration, or up to a sim time.
+(RunSimulation) runs a number of steps, a sim duration, or up to a sim time; a reset's
+``run_duration`` is checked here too (:meth:`LockstepMode._reset_pause`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 from builtin_interfaces.msg import Time
@@ -54,12 +56,33 @@ class LockstepMode:
             self.get_logger().warning(f"lockstep resumed after waiting {waited:.2f} s")
 
     # --- runs ----------------------------------------------------------------------------
+    def _reset_pause(self, run_duration: float, step: int) -> int:
+        """The step a lockstep run from the reset state ``step`` pauses at: ``run_duration``
+        [s] of sim time (0 or −0.0: ``reset_run_duration``; < 0: stay paused); ``step`` in
+        realtime mode, which ignores it.
+
+        Raises:
+            ValueError: a non-finite run_duration, or one past the latest stamp.
+        """
+        if self._mode != "lockstep":
+            return step
+        if not math.isfinite(run_duration):
+            raise ValueError(
+                f"run_duration must be finite [s] (0: reset_run_duration, < 0: stay paused), "
+                f"got {run_duration!r}"
+            )
+        run = run_duration if run_duration else self._reset_run_duration
+        try:
+            return steps_for(self._period_ns, step, duration=max(run, 0.0))
+        except ValueError as exc:
+            raise ValueError(f"run_duration: {exc}") from exc
+
     def _on_run(
         self, request: RunSimulation.Request, response: RunSimulation.Response
     ) -> RunSimulation.Response:
         steps = self._stepper.steps
         write_stamp(self.stamp_ns, response.header.stamp)
-        response.header.frame_id = "world"
+        response.header.frame_id = self._world_frame
         try:
             if self._mode != "lockstep":
                 raise ValueError("the simulator runs in realtime mode (the wall clock runs it)")

@@ -83,7 +83,7 @@ from .stepper import DivergenceError, Stepper
 from .viewer_topics import ViewerTopics
 
 
-class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
+class SimulatorNode(RealtimeMode, LockstepMode, Node):
     """The `impact_sim` node (see the module docstring for its interface).
 
     Args:
@@ -132,35 +132,40 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
         self._command_stamp_ns = -1
         self._last_drop_reason = ""
 
-        self._pub_joints = self.create_publisher(JointState, "/joint_states", OUTPUT_QOS)
-        self._pub_wrench = self.create_publisher(WrenchStamped, "/wall/wrench", OUTPUT_QOS)
-        self._pub_contact = self.create_publisher(ContactState, "/impact_sim/contact", OUTPUT_QOS)
-        self._pub_clock = self.create_publisher(Clock, "/clock", OUTPUT_QOS)
+        self._pub_joints = self.create_publisher(JointState, "joint_states", OUTPUT_QOS)
+        self._pub_wrench = self.create_publisher(WrenchStamped, "wall/wrench", OUTPUT_QOS)
+        self._pub_contact = self.create_publisher(ContactState, "~/contact", OUTPUT_QOS)
+        # /clock global (the sim-time convention); one simulator of a graph owns it
+        self._pub_clock = (
+            self.create_publisher(Clock, "/clock", OUTPUT_QOS) if p["publish_clock"] else None
+        )
+        self._world_frame = p["frame_prefix"] + "world"
         # served by a thread of the node's own, whatever executor spins the node
         self.hot_path = HotPath(self)
         self.hot_path.subscribe(
             JointState,
-            "/joint_commands",
+            "joint_commands",
             self.guard.message(
                 "joint_commands", self._on_command, lambda _msg, reason: self._drop(reason)
             ),
             command_qos(p["command_reliability"]),
         )
-        self.create_service(
-            ResetSimulation, "/impact_sim/reset", self.guard.service("reset", self._on_reset)
-        )
-        self.create_service(
-            RunSimulation, "/impact_sim/run", self.guard.service("run", self._on_run)
-        )
+        self.create_service(ResetSimulation, "~/reset", self.guard.service("reset", self._on_reset))
+        self.create_service(RunSimulation, "~/run", self.guard.service("run", self._on_run))
         self._lockstep = LockstepRun(p["lockstep_timeout"])
         self._reset_run_duration = float(p["reset_run_duration"])
         if self._mode == "lockstep":
-            self._lockstep.run_until(
-                steps_for(self._period_ns, 0, duration=p["start_run_duration"]), 0, time.monotonic()
-            )
+            try:
+                start = steps_for(self._period_ns, 0, duration=p["start_run_duration"])
+            except ValueError as exc:
+                raise ParameterConfigError(f"invalid start_run_duration: {exc}") from exc
+            self._lockstep.run_until(start, 0, time.monotonic())
         self._init_messages()
 
-        self._init_viewer_topics(p)
+        #: robot_description, /tf_static, /tf and the markers (impact_sim.viewer_topics)
+        self.viewer = ViewerTopics(
+            self, self._arm, self._stepper, self.guard, lambda: self.stamp_ns, p
+        )
         self._publish()
         if self._mode == "realtime":
             self._wall_period = p["publish_period"] / p["real_time_factor"]
@@ -211,9 +216,9 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
         self._msg_joints = JointState()
         self._msg_joints.name = list(self._arm.joint_names)
         self._msg_wrench = WrenchStamped()
-        self._msg_wrench.header.frame_id = "world"
+        self._msg_wrench.header.frame_id = self._world_frame
         self._msg_contact = ContactState()
-        self._msg_contact.header.frame_id = "world"
+        self._msg_contact.header.frame_id = self._world_frame
         self._msg_clock = Clock()
 
     def _publish(self) -> None:
@@ -256,8 +261,8 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
         contact.peak_force = peak.force
         contact.peak_force_time = peak.force_time
         onset, separation = peak.onset_time, peak.separation_time
-        contact.contact_onset_time = onset if onset == onset else -1.0  # NaN: none
-        contact.separation_time = separation if separation == separation else -1.0
+        contact.contact_onset_time = onset  # NaN: none in this step (REP 117)
+        contact.separation_time = separation
         contact.diverged = s.diverged
         contact.status = s.status
         contact.dropped_commands = self.dropped_commands
@@ -275,7 +280,8 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
         self._pub_wrench.publish(wrench)
         self._pub_joints.publish(joints)
         self._pub_contact.publish(contact)
-        self._pub_clock.publish(self._msg_clock)
+        if self._pub_clock is not None:
+            self._pub_clock.publish(self._msg_clock)
         self.steps_published += 1
 
     # --- stepping ------------------------------------------------------------------------
@@ -340,6 +346,7 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
                 self._arm, wall, q, dq, request.approach_speed, speed_limits=self._speed_limits
             )
             self._check_substep(wall, q)
+            pause = self._reset_pause(request.run_duration, s.steps + 1)  # + the reset's step
         except (ValueError, InvalidMessage) as exc:
             response.success = False
             response.message = f"reset refused, nothing changed: {exc}"
@@ -347,23 +354,18 @@ class SimulatorNode(RealtimeMode, LockstepMode, ViewerTopics, Node):
             return response
         s.wall = wall
         s.reset(q, dq)  # the reset state gets a stamp of its own: one step, not integrated
-        self._tip_path.clear()
+        self.viewer.clear_path()
         self._command = self._zero
         self._command_stamp_ns = -1
         if self._mode == "realtime":
             self._schedule.use_slot()
         else:
-            run = request.run_duration if request.run_duration else self._reset_run_duration
-            self._lockstep.run_until(
-                steps_for(self._period_ns, s.steps, duration=max(run, 0.0)),
-                s.steps,
-                time.monotonic(),
-            )
+            self._lockstep.run_until(pause, s.steps, time.monotonic())
         self._publish()
         self._lockstep.new_state(s.steps, time.monotonic())
         response.success = True
         write_stamp(self.stamp_ns, response.header.stamp)
-        response.header.frame_id = "world"
+        response.header.frame_id = self._world_frame
         response.message = (
             f"reset at t = {self.stamp_ns * 1e-9:.6f} s: q = {q.tolist()} rad, "
             f"dq = {dq.tolist()} rad/s"

@@ -19,7 +19,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from impact_common import params
 from impact_common.hot_loop import EXECUTOR_PARAMETER
 from impact_common.params import ParamSpec, between, finite, length, non_negative, one_of, positive
-from impact_common.robot_params import declare_robot, for_arm
+from impact_common.robot_params import declare_robot, for_arm, gravity_parameter
 from impact_dynamics import ArmModel, paper
 from impact_dynamics.model.robots import LoadedRobot
 
@@ -166,6 +166,18 @@ PARAMETERS: tuple[ParamSpec, ...] = (
         checks=(between(0.0, 1000.0),),
     ),
     ParamSpec(
+        "frame_prefix",
+        "",
+        "put before every frame name of /tf, /tf_static, the markers and the wrench (as "
+        "robot_state_publisher's frame_prefix: e.g. left/ for two arms in one /tf)",
+        checks=(params.frame_prefix,),
+    ),
+    ParamSpec(
+        "publish_clock",
+        True,
+        "publish /clock (sim time); false for all but one simulator of a graph (one clock)",
+    ),
+    ParamSpec(
         "marker_force_scale",
         0.01,
         "length of the force arrow per newton of wall force [m/N]",
@@ -183,9 +195,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
 
 
 #: Chosen with the arm, before the other parameters (impact_common.robot_params).
-ARM_PARAMETERS: tuple[ParamSpec, ...] = (
-    ParamSpec("gravity", [0.0, 0.0, 0.0], "gravity in world [m/s^2]", checks=(length(3), finite)),
-)
+ARM_PARAMETERS: tuple[ParamSpec, ...] = (gravity_parameter("zero, as in the paper (Section 5.2)"),)
 
 
 def declare_simulator_parameters(node: Node) -> tuple[LoadedRobot, dict[str, Any]]:
@@ -205,7 +215,7 @@ def declare_simulator_parameters(node: Node) -> tuple[LoadedRobot, dict[str, Any
         "wall_point": (list(desc.wall_point), length, m),
         "wall_normal": (list(desc.wall_normal), length, m),
     }
-    values = params.declare_parameters(node, for_arm(PARAMETERS, loaded, sized))
+    values = params.declare_parameters(node, for_arm(PARAMETERS, sized))
     values.update(arm_values)
     return loaded, values
 

@@ -14,18 +14,18 @@ which :mod:`impact_sim.step_peak` finds the largest penetration and force *withi
 
 Two implementations of the same RK4 period: for a planar 3R chain (the paper's arm) the stage
 arithmetic runs on Python floats, the tip and nᵀJ come from the closed form of
-:class:`impact_dynamics.model.planar_tip.PlanarTip3R`, and only ``aba`` goes through Pinocchio, with
-reused argument arrays; on vectors of three, every numpy operation costs more than its
-arithmetic (bench/README.md, "Why the simulator's RK4 runs on floats"). Any other arm uses
-the numpy version (:meth:`Stepper.acceleration` with RK4 on arrays), which is also the
-reference the tests compare the float version with. A spatial arm (three task axes, e.g. the
-Panda) meets a plane wall of any point and normal in 3-D; gravity (the arm model's) enters
-``aba`` and :meth:`Stepper.energy`.
+:class:`impact_dynamics.model.planar_chain.PlanarChain` (chosen by d = 2 and n = 3 and the chain's
+geometry, :func:`~impact_dynamics.model.planar_chain.planar_3r`), and only
+``aba`` goes through Pinocchio, with reused argument arrays; on vectors of three, every numpy
+operation costs more than its arithmetic (bench/README.md, "Why the simulator's RK4 runs on
+floats"). Any other arm uses the numpy version (:meth:`Stepper.acceleration` with RK4 on
+arrays), which is also the reference the tests compare the float version with. A spatial arm
+(three task axes, e.g. the Panda) meets a plane wall of any point and normal in 3-D; gravity
+(the arm model's) enters ``aba`` and :meth:`Stepper.energy`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass
 
@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from impact_dynamics import ArmModel
-from impact_dynamics.model.planar_tip import PlanarTip3R
+from impact_dynamics.model.planar_chain import PlanarChain, planar_3r
 
 from .contact import Wall
 from .step_peak import StepPeak, peak_of_samples
@@ -129,10 +129,8 @@ class Stepper:
         self._ax0, self._ax1 = arm.task_axes[:2]
         self._rows = list(arm.task_axes)  # the task rows of positions and Jacobians
         self._gravity = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
-        self._planar: PlanarTip3R | None = None
-        if closed_form:
-            with contextlib.suppress(ValueError):  # not a planar 3R chain: the numpy version
-                self._planar = PlanarTip3R.from_arm(arm)
+        # d = 2, n = 3: the float version
+        self._planar: PlanarChain | None = planar_3r(arm) if closed_form else None
         # argument arrays of aba, refilled in place by the float version
         self._q_arg = np.zeros(arm.n)
         self._dq_arg = np.zeros(arm.n)
@@ -161,9 +159,7 @@ class Stepper:
     @wall.setter
     def wall(self, wall: Wall) -> None:
         if len(wall.normal) != self.arm.m:
-            raise ValueError(
-                f"a {len(wall.normal)}-D wall for an arm with {self.arm.m} task axes"
-            )
+            raise ValueError(f"a {len(wall.normal)}-D wall for an arm with {self.arm.m} task axes")
         self._wall = wall
         self._w0, self._w1 = wall.point[:2]
         self._n0, self._n1 = wall.normal[:2]
@@ -231,7 +227,7 @@ class Stepper:
         model, data, aba = self._model, self._data, pin.aba
         q_arg, dq_arg, tau_arg = self._q_arg, self._dq_arg, self._tau_arg
         planar = self._planar
-        tip, tip_and_jn = planar.position, planar.position_and_projected_jacobian
+        tip, tip_and_jn = planar.tip_3r, planar.tip_and_projected_jacobian_3r
         w0, w1, n0, n1 = self._w0, self._w1, self._n0, self._n1
         wall_force, uses_rate = self._wall.force, self._uses_rate
         t0, t1, t2 = tau.tolist()

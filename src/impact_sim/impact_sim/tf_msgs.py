@@ -29,11 +29,14 @@ def _stamped(parent: str, child: str) -> TransformStamped:
     return ts
 
 
-def static_message(transforms: tuple[FrameTransform, ...], stamp: Time) -> TFMessage:
-    """A TFMessage of ``transforms`` (the fixed joints: ``/tf_static``) stamped ``stamp``."""
+def static_message(
+    transforms: tuple[FrameTransform, ...], stamp: Time, prefix: str = ""
+) -> TFMessage:
+    """A TFMessage of ``transforms`` (the fixed joints: ``/tf_static``) stamped ``stamp``,
+    every frame name after ``prefix`` (robot_state_publisher's ``frame_prefix``)."""
     out = []
     for f in transforms:
-        ts = _stamped(f.parent, f.child)
+        ts = _stamped(prefix + f.parent, prefix + f.child)
         ts.header.stamp = stamp
         _fill(ts, f.translation, f.rotation)
         out.append(ts)
@@ -47,15 +50,20 @@ class TfMessageBuilder:
 
     Args:
         frames: the arm's :class:`LinkFrames` (its own Pinocchio data).
+        prefix: put before every frame name (robot_state_publisher's ``frame_prefix``: two
+            arms in one ``/tf``, e.g. ``left/``); empty: the URDF's names.
     """
 
-    def __init__(self, frames: LinkFrames) -> None:
+    def __init__(self, frames: LinkFrames, prefix: str = "") -> None:
         self.frames = frames
-        self._msg = TFMessage(transforms=[_stamped(p, c) for p, c in frames.moving])
+        self.prefix = prefix
+        self._msg = TFMessage(
+            transforms=[_stamped(prefix + p, prefix + c) for p, c in frames.moving]
+        )
 
     def static(self, stamp: Time) -> TFMessage:
         """The ``/tf_static`` message (a new one) of the arm's fixed joints."""
-        return static_message(self.frames.static, stamp)
+        return static_message(self.frames.static, stamp, self.prefix)
 
     def build(self, q: np.ndarray, stamp: Time) -> TFMessage:
         """The moving joints' transforms at θ = ``q`` [rad], stamped ``stamp``."""

@@ -61,3 +61,38 @@ def test_a_stall_is_a_running_wait_past_the_timeout_counted_once_per_state() -> 
     assert run.take(0) == "late"
     run.new_state(1, now=20.0)
     assert run.stalled(now=21.5) is not None and run.stalls == 2
+
+
+def test_a_run_never_pauses_past_the_latest_stamp() -> None:
+    """builtin_interfaces/Time holds 2^31 - 1 s + 999 999 999 ns: the last 1 ms step is
+    2 147 483 647 999; one more, or any float that would overflow an int, is refused."""
+    last = (2**31 * 1_000_000_000 - 1) // NS
+    assert last == 2_147_483_647_999
+    assert steps_for(NS, 0, steps=last) == last
+    assert steps_for(NS, 7, steps=last - 7) == last
+    assert steps_for(NS, 0, until=2_147_483_647.999) == last
+    assert steps_for(NS, 0, steps=2**32) == 2**32  # 49.7 days of 1 ms steps: a run like any
+    for bad in (
+        {"steps": last + 1},
+        {"steps": 2**64 - 1},
+        {"steps": 2**63},
+        {"duration": 1e308},
+        {"duration": 1.7976931348623157e308},
+        {"until": 1e308},
+        {"until": 2_147_483_648.0},
+        {"duration": 2_147_483_647.9995},  # rounds to the step after the last
+    ):
+        with pytest.raises(ValueError, match="past the latest sim time a stamp holds"):
+            steps_for(NS, 0, **bad)
+    with pytest.raises(ValueError, match="past the latest"):
+        steps_for(NS, last, steps=1)
+
+
+def test_the_smallest_and_signed_zero_values_are_runs_like_any() -> None:
+    assert steps_for(NS, 7, duration=5e-324) == 8  # any positive duration: at least one step
+    assert steps_for(NS, 7, duration=-0.0) == 7  # -0.0 is 0: pause now
+    assert steps_for(NS, 7, until=-0.0) == 7
+    assert steps_for(NS, 7, until=5e-324) == 7  # 0 ns, before now: pause now
+    for bad in ({"duration": -5e-324}, {"until": -1e308}, {"duration": math.inf}):
+        with pytest.raises(ValueError, match="finite and >= 0"):
+            steps_for(NS, 0, **bad)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from impact_dynamics.model.robots import ROBOTS, load_robot
-from impact_dynamics.planning.null_space import NullSpacePlanner
+from impact_dynamics.planning.planner_choice import impact_planner
 from impact_sim.accuracy import reference_impact, simulated_impact
 from impact_sim.contact import Wall
 from impact_sim.reset import net_motion_velocity, validate_reset
@@ -29,7 +29,7 @@ def panda():
 )
 def test_panda_impact_matches_dop853(panda, point, normal) -> None:
     wall = Wall(point, normal)
-    plan = NullSpacePlanner.from_arm(panda, PANDA.kd, starts=128).plan(point, normal)
+    plan = impact_planner(panda, np.asarray(PANDA.kd), starts=128).plan(point, normal)
     dq = net_motion_velocity(panda, plan.q, 0.1, wall)
     reference = reference_impact(panda, wall, plan.q, dq, t_end=0.05)
     simulated = simulated_impact(panda, wall, plan.q, dq, t_end=0.05)
@@ -75,7 +75,7 @@ def test_panda_within_step_peak_is_the_reference_peak(panda) -> None:
     arm: the largest within-step peak over the impact equals DOP853's peak."""
     point, normal = (0.5, 0.0, 0.2), (0.0, 0.0, 1.0)
     wall = Wall(point, normal)
-    plan = NullSpacePlanner.from_arm(panda, PANDA.kd, starts=128).plan(point, normal)
+    plan = impact_planner(panda, np.asarray(PANDA.kd), starts=128).plan(point, normal)
     dq = net_motion_velocity(panda, plan.q, 0.1, wall)
     reference = reference_impact(panda, wall, plan.q, dq, t_end=0.05)
     stepper = Stepper(panda, wall)

@@ -26,9 +26,23 @@ solution, as in :mod:`.sampled_simulation`. The result is the same :class:`Linea
 
 What is left is of second order within one period (δθ over 1 ms) instead of over the whole
 contact, and the saturated impacts are modelled too: the held torque is clipped per period by
-the same function, so the model is piecewise linear in time. The controller's gravity
-compensation is not modelled: arms with gravity are refused. Units: θ [rad], θ̇ [rad/s],
-τ [N m], x [m], times [s].
+the same function, so the model is piecewise linear in time.
+
+The controller as it runs (:mod:`impact_dynamics.conditions`):
+
+- **the gate**: at each sample the wall force K_e max(x_k, 0) goes through the controller's own
+  :class:`..law.gate.ContactGate`; while it is closed (``on_contact`` before the first sample in
+  contact, and after ``release_time`` out of contact) the damping is zero;
+- **gravity**: an arm with gravity gets the controller's compensation G(θ_k) held over the
+  period, whether the gate is open or not, the damping saturated within what the limits leave
+  beside |G| (:func:`..law.held_command.held_command`, the controller's function); the wall
+  and gravity both enter ``aba`` and its derivatives;
+- **the onset's phase** φ: the contact begins at t = 0, the sample before it was at −φ T (it saw
+  no wall), so the first held period lasts (1 − φ) T and the samples follow at (1 − φ) T + k T.
+  Under ``always`` the first period's torque is the law at the onset's state (the approach's
+  own damping before it is not modelled: the suite's impacts start at the wall).
+
+Units: θ [rad], θ̇ [rad/s], τ [N m], x [m], times [s].
 """
 
 from __future__ import annotations
@@ -37,16 +51,19 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import expm
 
+from ..conditions import ImpactConditions
 from ..law.damping_nd import damping_cycle
+from ..law.gate import ContactGate
+from ..law.held_command import closed_gate_command, held_command
 from ..law.operational import operational_inertia, unit_direction
-from ..law.saturation import saturate_net_first
 from ..model.arm import ArmModel, Kinematics
 from .contact_events import ContactEvents, LinearImpact
+from .held_period import HeldPeriod, PeriodGenerators, PeriodSteps
 from .sampled_simulation import DEFAULT_HORIZON, DEFAULT_SUBSTEPS
 
 
@@ -57,37 +74,64 @@ class PathImpact:
     Attributes:
         impact: the :class:`LinearImpact` (times from the start of the simulation).
         saturated_periods: control periods whose command was saturated (net or null part cut).
+        peak_joint_rates: the largest |θ̇_i| of each joint from the start to the end of the
+            simulation (the approach and the impact, at every substep) [rad/s].
     """
 
     impact: LinearImpact
     saturated_periods: int
+    peak_joint_rates: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class PathImpactModel:
     """The impact of ``arm`` from θ₀ against a wall through its tip with normal −u, under the
-    1 kHz held law, linearised at every period (see the module docstring).
+    held law, linearised at every period (see the module docstring).
 
     Attributes:
-        arm: the arm (no gravity); its Pinocchio ``data`` is used as scratch.
+        arm: the arm (its gravity, compensated by the controller); its Pinocchio ``data`` is
+            used as scratch.
         q0: the contact configuration θ₀ [rad] (the tip on the wall).
         u: unit impact direction (= −n, into the wall), m values.
-        kd: diagonal of K_D [N m s/rad].
-        h1, h2: net and null scales (eqs. 18–19).
-        wall_stiffness: K_e [N/m] (ideal spring wall).
-        period: control period T [s], > 0.
-        torque_limit: per-joint limits [N m] of the saturation; None: no limit.
+        conditions: the impact's conditions (:class:`~impact_dynamics.conditions.
+            ImpactConditions`): K_D (given), h1, h2, K_e [N/m] (ideal spring wall), the control
+            period T > 0 [s], the torque limits, the gate (activation, its force threshold
+            [N] and release time [s]) and the onset's phase φ; their gravity is the arm's.
     """
 
     arm: ArmModel
     q0: np.ndarray
     u: np.ndarray
-    kd: tuple[float, ...]
-    h1: float
-    h2: float
-    wall_stiffness: float
-    period: float
-    torque_limit: tuple[float, ...] | None = None
+    conditions: ImpactConditions
+
+    @classmethod
+    def for_conditions(
+        cls, arm: ArmModel, q0: np.ndarray, u: Sequence[float], conditions: ImpactConditions
+    ) -> PathImpactModel:
+        """The model of ``arm`` at θ₀ for an impact's conditions (they must give K_D, and their
+        gravity must be the arm model's; the record checked its own values).
+
+        Raises:
+            ValueError: q0 not n finite values; K_D or the torque limits not n values; K_D
+                missing; gravity other than the arm's; a continuous law (control period 0).
+        """
+        n = arm.n
+        q = np.array(q0, dtype=float)
+        if q.shape != (n,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q0 must be {n} finite values")
+        if conditions.kd is None or len(conditions.kd) != n:
+            raise ValueError(f"the conditions must give K_D (kd), {n} values, for the path model")
+        limits = conditions.torque_limit
+        if limits is not None and len(limits) != n:
+            raise ValueError(f"torque_limit must be {n} values, got {list(limits)}")
+        if conditions.control_period <= 0.0:
+            raise ValueError("the path model is of the held law: control_period must be > 0")
+        if not np.array_equal(arm.model.gravity.linear, conditions.gravity):
+            raise ValueError(
+                f"the conditions' gravity {list(conditions.gravity)} is not the arm model's "
+                f"{arm.model.gravity.linear.tolist()}: load the arm with the same gravity"
+            )
+        return cls(arm, q, unit_direction(np.asarray(u, dtype=float), arm.m), conditions)
 
     @classmethod
     def create(
@@ -97,49 +141,20 @@ class PathImpactModel:
         u: Sequence[float],
         kd: Sequence[float],
         *,
-        h1: float,
-        h2: float,
-        wall_stiffness: float,
         period: float,
-        torque_limit: Sequence[float] | None = None,
+        **conditions: Any,
     ) -> PathImpactModel:
-        """The model, its arguments checked.
+        """The model for K_D ``kd`` [N m s/rad], the control ``period`` [s] and the other
+        fields of :class:`~impact_dynamics.conditions.ImpactConditions` by name (h1, h2,
+        wall_stiffness, torque_limit, activation, …; the rest the record's defaults, which
+        are the controller's), the arm's gravity.
 
         Raises:
-            ValueError: an arm with gravity, wrong sizes, non-finite or out-of-range values
-                (h1, h2 ≥ 0, K_e > 0, T > 0, K_D > 0, limits > 0).
+            ValueError: a value the record or :meth:`for_conditions` refuses.
         """
-        if np.any(np.asarray(arm.model.gravity.linear) != 0.0):
-            raise ValueError("the path model leaves out gravity compensation: zero gravity only")
-        q = np.array(q0, dtype=float)
-        n = arm.n
-        kd_t = tuple(float(v) for v in kd)
-        if q.shape != (n,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"q0 must be {n} finite values")
-        if len(kd_t) != n or not all(math.isfinite(v) and v > 0.0 for v in kd_t):
-            raise ValueError(f"kd must be {n} finite values > 0, got {list(kd)}")
-        for name, value in (("h1", h1), ("h2", h2)):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-        for name, value in (("wall_stiffness", wall_stiffness), ("period", period)):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        limits = None if torque_limit is None else tuple(float(v) for v in torque_limit)
-        if limits is not None and (
-            len(limits) != n or not all(math.isfinite(v) and v > 0.0 for v in limits)
-        ):
-            raise ValueError(f"torque_limit must be {n} finite values > 0, got {torque_limit}")
-        return cls(
-            arm=arm,
-            q0=q,
-            u=unit_direction(np.asarray(u, dtype=float), arm.m),
-            kd=kd_t,
-            h1=float(h1),
-            h2=float(h2),
-            wall_stiffness=float(wall_stiffness),
-            period=float(period),
-            torque_limit=limits,
-        )
+        gravity = tuple(float(g) for g in arm.model.gravity.linear)
+        values = {"kd": kd, "control_period": period, "gravity": gravity, **conditions}
+        return cls.for_conditions(arm, q0, u, ImpactConditions().with_values(**values))
 
     def net_approach(self, speed: float) -> np.ndarray:
         """θ̇ = J_H⁺ (v u) [rad/s] at θ₀: tip speed v [m/s] along u, net motion only."""
@@ -148,17 +163,38 @@ class PathImpactModel:
 
     # --- one period ----------------------------------------------------------------------
     def held_command(
-        self, q: np.ndarray, dq: np.ndarray, kin: Kinematics | None = None
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        kin: Kinematics | None = None,
+        active: bool = True,
     ) -> tuple[np.ndarray, bool]:
-        """The controller's command at (θ, θ̇): eqs. 16–20 saturated net-first, and whether
-        it was saturated (no limit: the unsaturated sum). ``kin``: ``arm.kinematics(q)``, when
-        the caller has it."""
+        """The controller's command at (θ, θ̇): eqs. 16–20 saturated net-first with the
+        gravity compensation G(θ) (the gate open), or G(θ) alone (closed), and whether the
+        damping was saturated (no limit: never). ``kin``: ``arm.kinematics(q)``, when the
+        caller has it."""
+        gravity, c = self._gravity_torque(q), self.conditions
+        if not active:
+            return np.asarray(closed_gate_command(self.arm.n, c.torque_limit, gravity)), False
         kin = self.arm.kinematics(q) if kin is None else kin
-        cycle = damping_cycle(kin.J, kin.H_inv, np.asarray(self.kd), dq, self.h1, self.h2, self.u)
-        if self.torque_limit is None:
-            return np.add(cycle.net, cycle.null), False
-        sat = saturate_net_first(cycle.net, cycle.null, self.torque_limit)
-        return np.asarray(sat.command), sat.saturated
+        cycle = damping_cycle(kin.J, kin.H_inv, np.asarray(c.kd), dq, c.h1, c.h2, self.u)
+        sat, command = held_command(cycle.net, cycle.null, c.torque_limit, gravity)
+        return np.asarray(command), sat is not None and sat.saturated
+
+    def _gravity_torque(self, q: np.ndarray) -> list[float] | None:
+        """G(θ) [N m] of the arm's gravity, None without gravity."""
+        if not self._has_gravity:
+            return None
+        return pin.computeGeneralizedGravity(self.arm.model, self.arm.data, q).tolist()
+
+    @cached_property
+    def _has_gravity(self) -> bool:
+        return bool(np.any(np.asarray(self.arm.model.gravity.linear) != 0.0))
+
+    def gate(self) -> ContactGate:
+        """A new gate of this model's controller (free motion)."""
+        c = self.conditions
+        return ContactGate(c.activation, c.contact_force_threshold, c.release_time)
 
     def period_generators(
         self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, kin: Kinematics | None = None
@@ -172,7 +208,7 @@ class PathImpactModel:
         kin = self.arm.kinematics(q) if kin is None else kin
         c = self.u @ kin.J
         x_k = float(self.u @ (kin.tip - self._tip0))
-        return _Generators(self, q, dq, tau, kin, c, x_k), c, x_k
+        return PeriodGenerators(self, q, dq, tau, kin, c, x_k), c, x_k
 
     @cached_property
     def _tip0(self) -> np.ndarray:
@@ -202,89 +238,6 @@ class PathImpactModel:
         return _simulate(self, dq0, approach_speed, horizon, substeps, window)
 
 
-class _Generators(dict[bool, np.ndarray]):
-    """G_k free (False) and in contact (True) of one period, each computed on first look-up
-    (:meth:`PathImpactModel.period_generators`)."""
-
-    def __init__(
-        self,
-        model: PathImpactModel,
-        q: np.ndarray,
-        dq: np.ndarray,
-        tau: np.ndarray,
-        kin: Kinematics,
-        c: np.ndarray,
-        x_k: float,
-    ) -> None:
-        super().__init__()
-        self._model, self._q, self._dq, self._tau = model, q, dq, tau
-        self._kin, self._c, self._x_k = kin, c, x_k
-
-    def __missing__(self, contact: bool) -> np.ndarray:
-        made = self[contact] = self._generator(bool(contact))
-        return made
-
-    def _generator(self, contact: bool) -> np.ndarray:
-        model, q, dq, tau = self._model, self._q, self._dq, self._tau
-        arm, n, c = model.arm, model.arm.n, self._c
-        wall = -model.wall_stiffness * self._x_k * c if contact else np.zeros(n)
-        a_q, a_v, _ = pin.computeABADerivatives(arm.model, arm.data, q, dq, tau + wall)
-        a_q, a_v = np.array(a_q), np.array(a_v)
-        acc = np.array(pin.aba(arm.model, arm.data, q, dq, tau + wall))
-        if contact:
-            a_q = a_q - model.wall_stiffness * np.outer(self._kin.H_inv @ c, c)
-        G = np.zeros((2 * n + 1, 2 * n + 1))
-        G[:n, n : 2 * n] = np.eye(n)
-        G[n : 2 * n, :n] = a_q
-        G[n : 2 * n, n : 2 * n] = a_v
-        G[n : 2 * n, 2 * n] = acc - a_v @ dq
-        return G
-
-
-class _Steps(dict[bool, np.ndarray]):
-    """expm(G_k h) of one period, free and in contact, each computed on first look-up."""
-
-    def __init__(self, generators: Mapping[bool, np.ndarray], h: float) -> None:
-        super().__init__()
-        self._generators, self._h = generators, h
-
-    def __missing__(self, inside: bool) -> np.ndarray:
-        step = self[inside] = expm(self._generators[inside] * self._h)
-        return step
-
-
-@dataclass(frozen=True)
-class _Period:
-    """One held period of the path model: G_k free and in contact, c = uᵀ J(θ_k) [m/rad],
-    x_k [m], the substep h [s] and n; z = (δθ, θ̇, 1) as in the module docstring."""
-
-    generators: Mapping[bool, np.ndarray]
-    c: np.ndarray
-    x_k: float
-    h: float
-    n: int
-
-    def observe(self, z: np.ndarray) -> tuple[float, float]:
-        """x [m] and ẋ [m/s] at z."""
-        n = self.n
-        return self.x_k + float(self.c @ z[:n]), float(self.c @ z[n : 2 * n])
-
-    def advance(self, z: np.ndarray, inside: bool, sigma: float) -> np.ndarray:
-        """z after σ [s], in contact (``inside``) or free: expm(G σ) z."""
-        return expm(self.generators[inside] * sigma) @ z
-
-    def find(self, z: np.ndarray, inside: bool, which: int) -> float:
-        """σ ∈ (0, h] [s] where x (``which`` 0) or ẋ (1) crosses zero from z."""
-        from scipy.optimize import brentq  # lazily, as in .sampled_simulation
-
-        return brentq(
-            lambda sigma: self.observe(self.advance(z, inside, sigma))[which],
-            0.0,
-            self.h,
-            xtol=1e-16,
-        )
-
-
 def _simulate(
     model: PathImpactModel,
     dq0: np.ndarray | None,
@@ -300,7 +253,8 @@ def _simulate(
         raise ValueError(f"dq0 must be {n} finite values")
     if substeps < 1 or not (math.isfinite(horizon) and horizon > 0.0):
         raise ValueError("substeps must be >= 1 and horizon > 0")
-    T, h = model.period, model.period / substeps
+    T, phase = model.conditions.control_period, model.conditions.contact_phase
+    stiffness = model.conditions.wall_stiffness
     q = model.q0.copy()
     t, saturated = 0.0, 0
     events: ContactEvents | None = None
@@ -308,23 +262,35 @@ def _simulate(
     if window is not None and not (math.isfinite(window) and window > 0.0):
         raise ValueError(f"window must be > 0 s, got {window!r}")
     periods = math.ceil(horizon / T) if window is None else round(window / T)
-    for _ in range(periods):
+    rates = np.abs(dq)  # the largest joint rates seen, from the approach's on
+    gate = model.gate()
+    # the sample before the onset, φ T earlier, saw no wall (the gate's state for period 0)
+    active = gate.update(False, -phase * T)
+    for k in range(periods):
         kin = model.arm.kinematics(q)
-        tau, cut = model.held_command(q, dq, kin)
+        if k == 0:
+            length = (1.0 - phase) * T
+        else:  # a sample: the wall force of this instant through the controller's gate
+            length = T
+            x_now = float(model.u @ (kin.tip - model._tip0))
+            active = gate.update(gate.in_contact(stiffness * max(x_now, 0.0)), t)
+        h = length / substeps
+        tau, cut = model.held_command(q, dq, kin, active)
         saturated += cut
-        period = _Period(*model.period_generators(q, dq, tau, kin), h, n)
+        period = HeldPeriod(*model.period_generators(q, dq, tau, kin), h, n)
         flows = (period.observe, period.advance, period.find)
         if events is None:
-            events = ContactEvents(model.wall_stiffness, period.x_k, float(period.c @ dq))
-        steps = _Steps(period.generators, h)
+            events = ContactEvents(stiffness, period.x_k, float(period.c @ dq))
+        steps = PeriodSteps(period.generators, h)
         z = np.zeros(2 * n + 1)
         z[n : 2 * n] = dq
         z[2 * n] = 1.0
         for _ in range(substeps):
             z, impact = events.substep(z, steps[events.contact] @ z, t, h, flows)
+            np.maximum(rates, np.abs(z[n : 2 * n]), out=rates)
             if impact is not None:
                 if window is None:
-                    return PathImpact(impact, saturated)
+                    return PathImpact(impact, saturated, rates)
                 first = first or impact
                 events.leave_wall()
             t += h
@@ -332,7 +298,7 @@ def _simulate(
     if events is None:  # not reached: horizon > 0 gives at least one period
         raise ValueError(f"horizon {horizon} s holds no control period")
     if first is None:
-        return PathImpact(events.unseparated(horizon), saturated)
+        return PathImpact(events.unseparated(horizon), saturated, rates)
     peak = {"peak_penetration": events.peak, "time_of_peak": events.t_peak}
-    peak["peak_force"] = model.wall_stiffness * events.peak
-    return PathImpact(replace(first, **peak), saturated)
+    peak["peak_force"] = stiffness * events.peak
+    return PathImpact(replace(first, **peak), saturated, rates)

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol, TypedDict
+from typing import NamedTuple, Protocol, TypedDict
 
 import numpy as np
 from scipy.linalg import expm
 
+from ..conditions import ImpactConditions
 from .contact_events import ContactEvents, LinearImpact
 from .hermite import hermite_peak_batch
 
@@ -155,6 +156,7 @@ def peak_penetration_sampled_batch(
     period: float,
     substeps: int = DEFAULT_SUBSTEPS,
     horizon: float = DEFAULT_HORIZON,
+    gate: BatchGate | None = None,
 ) -> np.ndarray:
     """Peak penetration [m] of the linear model for N configurations at once (net-only approach).
 
@@ -163,6 +165,12 @@ def peak_penetration_sampled_batch(
     the cubic Hermite through the two substeps around it (error ≈ (ωh)⁴/384 of the peak,
     ~1e-7 here) instead of the exact root search. Configurations whose peak is not reached
     within ``horizon``, or that are singular, give NaN.
+
+    With ``gate`` (:class:`BatchGate`) the held torque is the controller's as it runs: zero
+    damping until the first sample whose wall force K_e x exceeds the threshold
+    (``on_contact``), the first period (1 − φ) T long, and the damping saturated net-first
+    within the limits left beside the gravity torque (which the compensation cancels in the
+    dynamics). Without it (or for period 0) the law is always on and unlimited.
 
     Args:
         H: N×n×n joint inertia; J: N×m×n tip Jacobians; u: unit impact direction (m).
@@ -184,6 +192,8 @@ def peak_penetration_sampled_batch(
         P = np.swapaxes(J, 1, 2) @ np.swapaxes(J_H_pinv, 1, 2)
         eye = np.eye(n)[None]
         D = (h1 * P + h2 * (eye - P)) * kd_arr[None, None, :]
+        D_net = h1 * P * kd_arr[None, None, :]  # the parts, for the saturation
+        D_null = h2 * (eye - P) * kd_arr[None, None, :]
         c = np.einsum("i,kij->kj", u, J)
     ok = np.all(np.isfinite(D.reshape(count, -1)), axis=1) & np.all(
         np.isfinite(H_inv.reshape(count, -1)), axis=1
@@ -192,8 +202,10 @@ def peak_penetration_sampled_batch(
     if idx.size == 0:
         return out
     H_inv, D, c, J_H_pinv = H_inv[idx], D[idx], c[idx], J_H_pinv[idx]
+    D_net, D_null = D_net[idx], D_null[idx]
     k = idx.size
     held = period > 0.0
+    gate = gate if held else None
     h = period / substeps if held else CONTINUOUS_STEP
     size = 2 * n + 1
     G = np.zeros((k, size, size))
@@ -203,19 +215,36 @@ def peak_penetration_sampled_batch(
         G[:, 1 : n + 1, 1 : n + 1] = -H_inv @ D
     G[:, 1 : n + 1, n + 1 :] = H_inv
     E = expm(G * h)
+    first = gate is not None and gate.contact_phase > 0.0
+    h0 = (1.0 - gate.contact_phase) * h if first and gate is not None else h
+    E0 = expm(G * h0) if first else E
+    limits = None if gate is None else gate.damping_limits(idx, n)
+    active = np.full(k, gate is None or gate.activation == "always")
     w = np.zeros((k, size))
     w[:, 1 : n + 1] = J_H_pinv @ (approach_speed * u)
     peaks = np.full(k, np.nan)
     todo = np.ones(k, dtype=bool)
     for i in range(math.ceil(horizon / h)):
         if held and i % substeps == 0:
-            w[:, n + 1 :] = -np.einsum("kij,kj->ki", D, w[:, 1 : n + 1])
-        w_next = np.einsum("kij,kj->ki", E, w)
+            if gate is not None and i > 0:
+                active |= wall_stiffness * w[:, 0] > gate.contact_force_threshold
+            dq = w[:, 1 : n + 1]
+            if limits is None:
+                tau = -np.einsum("kij,kj->ki", D, dq)
+            else:
+                tau = _saturate_net_first_batch(
+                    -np.einsum("kij,kj->ki", D_net, dq),
+                    -np.einsum("kij,kj->ki", D_null, dq),
+                    limits,
+                )
+            w[:, n + 1 :] = np.where(active[:, None], tau, 0.0)
+        step, dt = (E0, h0) if i < substeps and first else (E, h)
+        w_next = np.einsum("kij,kj->ki", step, w)
         v0 = np.einsum("kj,kj->k", c, w[:, 1 : n + 1])
         v1 = np.einsum("kj,kj->k", c, w_next[:, 1 : n + 1])
         turn = todo & (v0 > 0.0) & (v1 <= 0.0)
         if np.any(turn):
-            _, x_peak = hermite_peak_batch(w[turn, 0], v0[turn], w_next[turn, 0], v1[turn], h)
+            _, x_peak = hermite_peak_batch(w[turn, 0], v0[turn], w_next[turn, 0], v1[turn], dt)
             peaks[turn] = x_peak
             todo &= ~turn
             if not np.any(todo):
@@ -223,3 +252,54 @@ def peak_penetration_sampled_batch(
         w = w_next
     out[idx] = peaks
     return out
+
+
+class BatchGate(NamedTuple):
+    """The controller as it runs, for :func:`peak_penetration_sampled_batch`: its gate
+    (``activation``, the contact force threshold [N]), the onset phase φ ∈ [0, 1), the torque
+    limits [N m] (None: none) and the gravity torque G(θ) of each configuration (N×n [N m],
+    None: no gravity), whose compensation uses up part of the limits."""
+
+    activation: str
+    contact_force_threshold: float
+    contact_phase: float = 0.0
+    torque_limit: tuple[float, ...] | None = None
+    gravity_torque: np.ndarray | None = None
+
+    @classmethod
+    def for_conditions(
+        cls, conditions: ImpactConditions, gravity_torque: np.ndarray | None = None
+    ) -> BatchGate:
+        """The gate, phase and limits of an impact's conditions, with the gravity torque of
+        each configuration (N×n [N m]; None: no gravity)."""
+        return cls(
+            conditions.activation,
+            conditions.contact_force_threshold,
+            conditions.contact_phase,
+            conditions.torque_limit,
+            gravity_torque,
+        )
+
+    def damping_limits(self, rows: np.ndarray, n: int) -> np.ndarray | None:
+        """The limits left for the damping beside |G| at the configurations ``rows`` (k×n),
+        as the controller's :func:`..law.held_command.damping_limits`; None without limits."""
+        if self.torque_limit is None:
+            return None
+        limits = np.broadcast_to(np.asarray(self.torque_limit, dtype=float), (rows.size, n))
+        if self.gravity_torque is None:
+            return np.array(limits)
+        return np.maximum(limits - np.abs(self.gravity_torque[rows]), 1e-9 * limits)
+
+
+def _saturate_net_first_batch(net: np.ndarray, null: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """The command of :func:`..law.saturation.saturate_net_first` for k rows at once (k×n
+    torques and limits [N m]): the null part scaled down first, then the net part."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.minimum(
+            1.0, np.min(np.where(np.abs(net) > limits, limits / np.abs(net), 1.0), axis=1)
+        )
+        up = (null > 0.0) & (net + null > limits)
+        down = (null < 0.0) & (net + null < -limits)
+        beta_j = np.where(up, (limits - net) / null, np.where(down, (limits + net) / -null, 1.0))
+    beta = np.where(alpha < 1.0, 0.0, np.min(beta_j, axis=1))
+    return np.clip(alpha[:, None] * net + beta[:, None] * null, -limits, limits)

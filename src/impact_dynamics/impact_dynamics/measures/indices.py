@@ -21,39 +21,20 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
+from ..conditions import PAPER_CONDITIONS, ImpactConditions
 from ..law.operational import (
     SINGULAR_CONDITION,
     OperationalInertia,
     operational_inertia,
     unit_direction,
 )
-from ..model import paper
-from ..planning.batch_linalg import inverse_spd
-from ..planning.task_batch import TaskBatch
+from .batch_linalg import inverse_spd
 from .impact_1d import peak_penetration_batch
+from .task_batch import TaskBatch
 
 #: cond(J H⁻¹ Jᵀ) from which :func:`indices_batch` (any m) gives NaN indices: the planners'
 #: own limit (:data:`.plan_request.PLANNING_MAX_CONDITION`) is far below.
 BATCH_SINGULAR_CONDITION = 1e15
-
-
-@dataclass(frozen=True)
-class ImpactConditions:
-    """The impact the indices are judged for, besides the arm and K_D (defaults: the paper's).
-
-    Attributes:
-        h1: the controller's net damping scale (eq. 18), in A = h1 J H⁻¹ K_D J_H⁺ (eq. 33).
-        wall_stiffness: K_e [N/m], in c_x = K_e uᵀ M⁻¹ u (eq. 35).
-        approach_speed: v₀ ≥ 0 [m/s], the tip's speed along u at contact (eq. 35's ẋ(0)).
-    """
-
-    h1: float = paper.H1
-    wall_stiffness: float = paper.WALL_STIFFNESS
-    approach_speed: float = paper.APPROACH_SPEED
-
-
-#: The paper's conditions (Section 5: h1 = 1, K_e = 1e5 N/m, v₀ = 0.1 m/s).
-PAPER_CONDITIONS = ImpactConditions()
 
 
 def _kd_matrix(kd: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ paper's planar arm uses x and y, m = 2, n = 3).
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -120,6 +121,36 @@ class ArmModel:
         self.upper_limits = np.array(self.model.upperPositionLimit, dtype=float)
         self.effort_limits = np.array(self.model.effortLimit, dtype=float)
         self.velocity_limits = np.array(self.model.velocityLimit, dtype=float)
+
+    def scratch_copy(self) -> ArmModel:
+        """This arm with scratch ``data`` of its own (the model shared, read only): one per
+        thread, without reading the URDF again."""
+        other = copy.copy(self)
+        other.data = self.model.createData()
+        return other
+
+    def with_gravity(self, gravity: Sequence[float]) -> ArmModel:
+        """This arm under ``gravity`` [m/s²] (a model of its own; the URDF is not read again).
+
+        Raises:
+            ValueError: not 3 finite numbers.
+        """
+        vec = np.asarray(gravity, dtype=float)
+        if vec.shape != (3,) or not np.all(np.isfinite(vec)):
+            raise ValueError(f"gravity must be 3 finite numbers, got {gravity!r}")
+        other = copy.copy(self)
+        other.model = pin.Model(self.model)
+        other.model.gravity.linear = vec
+        other.data = other.model.createData()
+        return other
+
+    def gravity_torques(self, q: np.ndarray) -> np.ndarray | None:
+        """G(θ) [N m] at each row of q (N×n) [rad], N×n; None when the arm has no gravity."""
+        if not np.any(np.asarray(self.model.gravity.linear) != 0.0):
+            return None
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        model, data = self.model, self.model.createData()
+        return np.array([pin.computeGeneralizedGravity(model, data, row) for row in q])
 
     def speed_limits(self, max_joint_speed: float = 0.0) -> np.ndarray:
         """Largest plausible |θ̇| of each joint [rad/s].

@@ -52,6 +52,9 @@ class RobotDescription:
             (the baseline the planner's configurations are judged against).
         docs_folder: where ``make docs`` writes this arm's results, under ``docs/`` ("" for
             the paper's arm: ``docs/`` itself; another arm: its name).
+        job_gravity: gravity [m/s²] of this arm's main job and study (the nodes' ``gravity``
+            parameter stays zero by default): zero for a planar arm moving in a horizontal
+            plane, as in the paper (Section 5.2); 9.81 m/s² along −z for the Panda on its table.
     """
 
     name: str
@@ -65,6 +68,7 @@ class RobotDescription:
     description: str
     baseline_name: str = "the nominal configuration"
     docs_folder: str = ""
+    job_gravity: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def planar(self) -> bool:
@@ -142,6 +146,7 @@ ROBOTS: dict[str, RobotDescription] = {
             wall_normal=(0.0, 0.0, 1.0),
             description="Franka Emika Panda (7 joints, spatial; tip panda_hand_tcp)",
             docs_folder="panda",
+            job_gravity=(0.0, 0.0, -9.81),
         ),
     )
 }

@@ -1,4 +1,5 @@
-"""Impact planning (Section 4): the request and the answer, the one planner entry chosen by the
-self-motion's dimension, the traced (r = 1) and the searched (r ≥ 2) self-motion and its
-numerics, moves on the self-motion.
+"""Impact planning (Section 4): the request and the answer, the one planner (``ImpactPlanner``,
+built by ``planner_choice.impact_planner``) whose self-motion is explored by one mechanism
+chosen by r = n − d (the planar 3R's closed form, traced curves for r = 1, a many-start search
+for r ≥ 2) and their numerics, moves on the self-motion.
 """

@@ -1,7 +1,8 @@
 """A planner's answer: the chosen configuration, its impact indices and the optional sweep.
 
-Both impact planners (:mod:`.self_motion`, :mod:`.null_space`) answer with an
-:class:`ImpactPlan` (the n-joint planner with its subclass :class:`NullSpacePlan`):
+Every mechanism of the impact planner answers with an :class:`ImpactPlan` (the closed form,
+:mod:`.closed_form_search`) or its subclass :class:`NullSpacePlan` (the traced and searched
+ones, :mod:`.chain_search`):
 the joint angles q [rad] and net-only approach rates dq = J_H⁺ (v₀ u) [rad/s] (eq. 30), the
 indices of eqs. 15 and 33–37 there, and the 1-D model's prediction (eq. 35). With a sweep they
 add the samples they searched (:class:`SelfMotionSweep`, for the paper's Figures 7 and 8), built
@@ -10,16 +11,23 @@ by :func:`with_sweep`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
+from ..law.operational import operational_inertia
+from ..linear.path_impact import PathImpactModel
+from ..linear.safe_speed import SafeSpeed, effective_mass_speed, max_approach_speed
 from ..linear.sampled_impact import SampledImpactModel
 from ..linear.sampled_simulation import LinearImpact
 from ..linear.sampled_stability import StabilityLimit, stable_h1_limit
-from ..measures.impact_1d import ImpactPrediction
+from ..measures.impact_1d import ImpactPrediction, predict_impact
 from ..measures.indices import ImpactConditions, IndicesBatch
+
+if TYPE_CHECKING:
+    from ..model.arm import ArmModel
 
 
 @dataclass(frozen=True)
@@ -57,7 +65,9 @@ class ImpactPlan:
         prediction: the 1-D model's peak penetration, time to peak and separation (eq. 35).
         peak_force: K_e × peak penetration [N].
         sweep: the grid samples when requested, else None.
-        linear: the sampled linear model's impact at q (h1, h2, control period of the plan).
+        linear: the sampled model's impact at q for the controller as it runs (the request's
+            conditions: its gate, h1, h2, period, the torque limits and gravity; see
+            :func:`linear_outcome`).
         stability: the h1 limit of the sampled loop at q (its h2, K_D, wall and period).
     """
 
@@ -80,6 +90,10 @@ class ImpactPlan:
     stability: StabilityLimit | None = None
     #: distinct local optima the search ended on (0: the grid search does not count them)
     local_optima: int = 0
+    #: with a force limit: the fastest approach whose predicted peak force stays under it
+    safe_speed: SafeSpeed | None = None
+    #: with a force limit: ISO/TS 15066's effective-mass speed at q [m/s] (NaN without)
+    safe_speed_effective_mass: float = math.nan
 
 
 PlanT = TypeVar("PlanT", bound=ImpactPlan)
@@ -121,28 +135,86 @@ def linear_outcome(
     H: np.ndarray,
     J: np.ndarray,
     u: np.ndarray,
-    kd: np.ndarray,
     conditions: ImpactConditions,
     *,
-    h2: float,
-    control_period: float,
+    arm: ArmModel | None = None,
+    q: np.ndarray | None = None,
 ) -> tuple[LinearImpact | None, StabilityLimit]:
-    """What every planner's answer reports from the sampled linear model at its configuration
+    """What every planner's answer reports from the sampled models at its configuration q
     (H n×n [kg m²], J m×n [m/rad], u m): the impact (None for approach speed 0) and the h1
-    limit of the sampled loop (h2, K_D, the wall, ``control_period`` [s])."""
+    limit of the sampled loop (h2, K_D, the wall, the control period of ``conditions``).
+
+    The impact is the controller's as it runs (:class:`..linear.path_impact.PathImpactModel`
+    for ``conditions``: the gate, the torque limits, the held gravity compensation of the
+    ``arm``'s gravity, linearised at every period); without an ``arm``, or for the continuous
+    law (period 0), the model linearised once at q (the law always on, no limits).
+    """
+    kd = conditions.kd
+    if kd is None:
+        raise ValueError("the conditions must give K_D")
     model = SampledImpactModel.from_matrices(
         H,
         J,
         u,
         kd,
         h1=conditions.h1,
-        h2=h2,
+        h2=conditions.h2,
         wall_stiffness=conditions.wall_stiffness,
-        period=control_period,
+        period=conditions.control_period,
     )
     speed = conditions.approach_speed
-    linear = model.simulate(approach_speed=speed) if speed > 0 else None
-    return linear, stable_h1_limit(model, tolerance=1e-5)
+    stability = stable_h1_limit(model, tolerance=1e-5)
+    if not speed > 0:
+        return None, stability
+    if arm is None or q is None or not conditions.held:
+        return model.simulate(approach_speed=speed), stability
+    # a scratch copy: the planner answers from any thread (the model is shared, read only)
+    path = PathImpactModel.for_conditions(arm.scratch_copy(), q, u, conditions)
+    return path.simulate(approach_speed=speed).impact, stability
+
+
+def at_approach_speed(
+    plan: PlanT, arm: ArmModel, u: np.ndarray, conditions: ImpactConditions
+) -> PlanT:
+    """``plan``, searched at another approach speed, answered at that of ``conditions``: its
+    net-only approach rates J_H⁺ (v₀ u), eq. 35's prediction and the sampled model's impact
+    (the sweep stays the search's)."""
+    kin = arm.kinematics(plan.q)
+    speed = conditions.approach_speed
+    op = operational_inertia(kin.J, kin.H_inv)
+    prediction = predict_impact(max(plan.a_x, 0.0), plan.c_x, speed)
+    linear, _ = linear_outcome(kin.H, kin.J, u, conditions, arm=arm, q=plan.q)
+    return replace(
+        plan,
+        dq=op.J_H_pinv @ (speed * u),
+        prediction=prediction,
+        peak_force=prediction.peak_force(conditions.wall_stiffness),
+        linear=linear,
+    )
+
+
+def with_safe_speed(
+    plan: PlanT,
+    arm: ArmModel,
+    u: np.ndarray,
+    conditions: ImpactConditions,
+    force_limit: float,
+    body_mass: float = math.inf,
+) -> PlanT:
+    """``plan`` with the fastest approach whose predicted peak force stays at most
+    ``force_limit`` [N] at its configuration (:func:`..linear.safe_speed.max_approach_speed`
+    on the path model of ``conditions``, from their approach speed) and ISO/TS 15066's
+    effective-mass speed there (``body_mass`` [kg]: the body region's, inf for a fixed wall).
+
+    Raises:
+        ValueError: the model refuses the configuration or the values.
+    """
+    model = PathImpactModel.for_conditions(arm.scratch_copy(), plan.q, u, conditions)
+    speed = max_approach_speed(model, force_limit, conditions.approach_speed)
+    baseline = effective_mass_speed(
+        plan.effective_mass, conditions.wall_stiffness, force_limit, body_mass
+    )
+    return replace(plan, safe_speed=speed, safe_speed_effective_mass=baseline)
 
 
 @dataclass(frozen=True)

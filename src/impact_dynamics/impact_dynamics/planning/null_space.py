@@ -1,4 +1,4 @@
-"""The impact planner for any serial arm: the best configuration on the self-motion of a point.
+"""The searched mechanism of the impact planner: the self-motion of r = n − d ≥ 2 dimensions.
 
 For a contact point p the self-motion set S(p) = {θ : tip(θ) = p, θ within the joint limits}
 has n − m dimensions (4 for the Panda, 2 for the planar 4R). On it the planner maximises one
@@ -15,40 +15,39 @@ starts and much on few:
 3. the ``polish`` best, with their spherical-shoulder twins (:meth:`.NullSpaceSearch.flipped`)
    and a grid over any joint that does not move the tip (the Panda's joint 7), take
    4 × ``iterations`` Newton steps on the tangent space (:class:`.ascent.Newton`). Steps 2–3
-   climb the criterion of :data:`SCREENED_ON` when it names one (peak_penetration: a_x), and
+   climb the criterion's ``screened_on`` when it names one (peak_penetration: a_x), and
    then the polished rows take 4 × ``iterations`` Newton steps of the requested criterion;
 4. those of the :data:`CONTINUED` best distinct rows not converged yet take 4 × ``iterations``
    more (:meth:`.NullSpaceSearch.polished`): on a narrow ridge near a singular configuration
    the steps, limited to ``MAX_STEP`` and halved when refused, climb slowly along it;
 5. the end points, merged when closer than :data:`DISTINCT_OPTIMUM` rad, are the local optima;
    the best is the answer, its indices recomputed by :func:`.task_indices.impact_indices` on
-   Pinocchio's H and J (:class:`.chain_planner.ChainPlanner`, what it shares with the traced
+   Pinocchio's H and J (:func:`.chain_search.finished_plan`, what it shares with the traced
    self-motion of :mod:`.traced_self_motion`).
 
 Numerics: :mod:`.null_space_search`, :mod:`.ascent`, :mod:`.criterion_batch` (batched H, J:
 :class:`.serial_chain.SerialChain`; indices: :class:`.task_batch.TaskBatch`); the request and
-``plan``: :mod:`.planner_base`. Deterministic (fixed seed), pure and thread-safe (no Pinocchio
-``data`` or cache is shared).
+``plan``: :mod:`.planner`. Functions over the planner's data (:class:`.planner.ImpactPlanner`:
+``starts``, ``refine``, ``polish``, ``iterations``, ``seed``); deterministic (fixed seed), pure
+and thread-safe (no Pinocchio ``data`` or cache is shared).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..measures.indices import ImpactConditions
-from .chain_planner import DEFAULT_LIMIT_MARGIN, ChainPlanner
+from .chain_search import finished_plan, on_point, score
 from .criterion_batch import signed_criterion_and_gradient
 from .impact_plan import LocalOptimum, NullSpacePlan
-from .linear_refinement import refine_on_linear_model
+from .linear_refinement import SampledModel
 from .null_space_search import DISTINCT_OPTIMUM, NullSpaceSearch, diverse_best
-from .plan_request import CRITERIA, PLANNING_MAX_CONDITION, PlanningError, check_sampled_settings
-from .planner_base import PlanRequest
+from .plan_request import CRITERIA, PlanningError, PlanRequest, check_sampled_settings
 
 if TYPE_CHECKING:
-    from ..model.arm import ArmModel
+    from .planner import ImpactPlanner
 
 #: Random starts per call (plus the nominal configuration), brought onto the self-motion.
 DEFAULT_STARTS = 512
@@ -66,150 +65,106 @@ CONTINUED = 2
 #: (eq. 35) falls as a_x rises; near singular configurations its optima sit on narrow ridges
 #: (on the Panda a Newton ascent from 0.2 rad away in the null space reaches one from half the
 #: starts) inside a_x's wider basins (half from 0.5 rad), so the starts climb a_x first.
-SCREENED_ON: dict[str, str] = {"peak_penetration": "a_x"}
 
 
-@dataclass(frozen=True, kw_only=True)
-class NullSpacePlanner(ChainPlanner):
-    """Many-start search of the self-motion of a contact point for any serial arm.
+def value_and_gradient(
+    planner: ImpactPlanner,
+    q: np.ndarray,
+    u: np.ndarray,
+    criterion: str,
+    conditions: ImpactConditions,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`.chain_search.score` of q (K×n) [rad] without the limit test, its analytic
+    gradient (K×n) [criterion unit/rad], J (K×m×n) [m/rad] and the tip (K×m) [m]
+    (:func:`.criterion_batch.signed_criterion_and_gradient`)."""
+    kd = np.asarray(planner.kd)
+    return signed_criterion_and_gradient(
+        planner.chain, q, u, kd, criterion, conditions, planner.max_condition
+    )
 
-    Immutable and thread-safe for :meth:`plan`; build it with :meth:`from_arm`. The fields of
-    :class:`.chain_planner.ChainPlanner` and:
 
-    Attributes:
-        starts, refine, polish, iterations: search settings (see the module).
+def stages(planner: ImpactPlanner, seeds: int) -> list[tuple[int, int, str]]:
+    """The screening's stages (rows kept, steps, method) from ``seeds`` starts on the point
+    (step 2 of the module)."""
+    return [
+        (seeds, SCREEN_ITERATIONS, "quasi-newton"),
+        (planner.refine, planner.iterations, "quasi-newton"),
+    ]
+
+
+def search_space(
+    planner: ImpactPlanner,
+    point: np.ndarray,
+    u: np.ndarray,
+    criterion: str,
+    conditions: ImpactConditions,
+) -> NullSpaceSearch:
+    """The local search on the self-motion of ``point`` [m] for ``criterion`` along u."""
+    return NullSpaceSearch(
+        planner.chain,
+        point,
+        *planner.limits,
+        score=lambda x: score(planner, x, u, criterion, conditions),
+        gradient=lambda x: value_and_gradient(planner, x, u, criterion, conditions),
+    )
+
+
+def explore_searched(
+    planner: ImpactPlanner,
+    request: PlanRequest,
+    return_sweep: bool,
+    *,
+    starts: int | None = None,
+    h2: float = 1.0,
+    control_period: float = 1e-3,
+) -> NullSpacePlan:
+    """The many-start search (see the module) for a request of
+    :meth:`.planner.ImpactPlanner.plan`; with ``return_sweep`` the sweep holds the starts
+    brought onto the self-motion and the local optima, by a_x.
+
+    Args:
+        starts: random starts of this call (default: the planner's).
+        h2, control_period: the null damping scale (eq. 19) and the controller's period
+            [s] of the answer's linear model and stability limit.
+
+    Raises:
+        PlanningError: no start reaches the point inside the limits, or all are singular,
+            or a bad h2 / control_period.
     """
-
-    starts: int = DEFAULT_STARTS
-    refine: int = DEFAULT_REFINE
-    polish: int = DEFAULT_POLISH
-    iterations: int = DEFAULT_ITERATIONS
-
-    @classmethod
-    def from_arm(
-        cls,
-        arm: ArmModel,
-        kd: np.ndarray,
-        *,
-        nominal: np.ndarray | None = None,
-        starts: int = DEFAULT_STARTS,
-        refine: int = DEFAULT_REFINE,
-        polish: int = DEFAULT_POLISH,
-        iterations: int = DEFAULT_ITERATIONS,
-        seed: int = 0,
-        max_condition: float = PLANNING_MAX_CONDITION,
-        limit_margin: float = DEFAULT_LIMIT_MARGIN,
-    ) -> NullSpacePlanner:
-        """Planner for ``arm`` with damping diagonal ``kd`` [N m s/rad].
-
-        The search keeps ``limit_margin`` [rad] from every joint limit (at most a quarter of
-        the joint's range).
-
-        Raises:
-            ValueError: not a chain of revolute joints, fewer joints than task axes, or bad
-                kd / starts / iterations / max_condition.
-        """
-        common = cls._chain_fields(
-            arm,
-            kd,
-            nominal=nominal,
-            starts=starts,
-            seed=seed,
-            max_condition=max_condition,
-            limit_margin=limit_margin,
+    check_sampled_settings(h2, control_period)
+    point, u, criterion = request.point, request.u, request.criterion
+    conditions = request.conditions
+    samples = on_point(planner, point, planner.starts if starts is None else int(starts))
+    search = screening = search_space(planner, point, u, criterion, conditions)
+    screened_on = CRITERIA[criterion].screened_on
+    if screened_on is not None:
+        screening = search_space(planner, point, u, screened_on, conditions)
+    q, f = screening.ascend(samples, stages(planner, samples.shape[0]))
+    if q.shape[0] == 0:
+        raise PlanningError(
+            "no valid configuration reaches contact_point: every one found is singular"
         )
-        if min(starts, refine, polish, iterations) < 1:
-            raise ValueError("starts, refine, polish and iterations must be >= 1")
-        return cls(
-            **common, refine=int(refine), polish=int(polish), iterations=int(iterations)
-        )
-
-    def value_and_gradient(
-        self, q: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`score` of q (K×n) [rad] without the limit test, its analytic gradient (K×n)
-        [criterion unit/rad], J (K×m×n) [m/rad] and the tip (K×m) [m]
-        (:func:`.criterion_batch.signed_criterion_and_gradient`)."""
-        kd = np.asarray(self.kd)
-        return signed_criterion_and_gradient(
-            self.chain, q, u, kd, criterion, conditions, self.max_condition
-        )
-
-    def stages(self, seeds: int) -> list[tuple[int, int, str]]:
-        """The screening's stages (rows kept, steps, method) from ``seeds`` starts on the point
-        (step 2 of the module)."""
-        return [
-            (seeds, SCREEN_ITERATIONS, "quasi-newton"),
-            (self.refine, self.iterations, "quasi-newton"),
-        ]
-
-    # --- search --------------------------------------------------------------------------
-    def _search_space(
-        self, point: np.ndarray, u: np.ndarray, criterion: str, conditions: ImpactConditions
-    ) -> NullSpaceSearch:
-        """The local search on the self-motion of ``point`` [m] for ``criterion`` along u."""
-        return NullSpaceSearch(
-            self.chain,
-            point,
-            np.asarray(self.lower_limits),
-            np.asarray(self.upper_limits),
-            score=lambda x: self.score(x, u, criterion, conditions),
-            gradient=lambda x: self.value_and_gradient(x, u, criterion, conditions),
-        )
-
-    def _search(
-        self,
-        request: PlanRequest,
-        return_sweep: bool,
-        *,
-        starts: int | None = None,
-        h2: float = 1.0,
-        control_period: float = 1e-3,
-    ) -> NullSpacePlan:
-        """The many-start search (see the module) for a request of :meth:`plan`; with
-        ``return_sweep`` the sweep holds the starts brought onto the self-motion and the local
-        optima, by a_x.
-
-        Args:
-            starts: random starts of this call (default: the planner's).
-            h2, control_period: the null damping scale (eq. 19) and the controller's period
-                [s] of the answer's linear model and stability limit.
-
-        Raises:
-            PlanningError: no start reaches the point inside the limits, or all are singular,
-                or a bad h2 / control_period.
-        """
-        check_sampled_settings(h2, control_period)
-        point, u, criterion = request.point, request.u, request.criterion
-        conditions = request.conditions
-        samples = self._on_point(point, self.starts if starts is None else int(starts))
-        search = screening = self._search_space(point, u, criterion, conditions)
-        if criterion in SCREENED_ON:
-            screening = self._search_space(point, u, SCREENED_ON[criterion], conditions)
-        q, f = screening.ascend(samples, self.stages(samples.shape[0]))
-        if q.shape[0] == 0:
-            raise PlanningError(
-                "no valid configuration reaches contact_point: every one found is singular"
-            )
-        q = q[: self.polish]
-        q = np.concatenate((q, screening.flipped(q)))
-        q, f = screening.free_joint_grid(q, screening.score(q))
-        best = diverse_best(q, f, self.polish)
-        steps = 4 * self.iterations
-        if screening is not search:
-            q, f = screening.polished(q[best], steps)
-            best = np.arange(q.shape[0])
-        q, f = search.polished(q[best], steps, CONTINUED)
-        distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
-        optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion] * f[i])) for i in distinct]
-        if criterion == "peak_penetration":  # ranked by eq. 35: the linear model's least near it
-            limits, kd = (np.asarray(self.lower_limits), np.asarray(self.upper_limits)), self.kd
-            sampled = {"h2": h2, "control_period": control_period}
-            q_best, peak = refine_on_linear_model(
-                self.chain, optima[0].q, point, limits, u, np.asarray(kd), conditions, **sampled
-            )
-            optima[0] = LocalOptimum(q_best, peak)
-        sampled = {"h2": h2, "control_period": control_period}
-        return self._finished_plan(
-            request, optima, samples, samples.shape[0], return_sweep, **sampled
-        )
+    q = q[: planner.polish]
+    q = np.concatenate((q, screening.flipped(q)))
+    q, f = screening.free_joint_grid(q, screening.score(q))
+    best = diverse_best(q, f, planner.polish)
+    steps = 4 * planner.iterations
+    if screening is not search:
+        q, f = screening.polished(q[best], steps)
+        best = np.arange(q.shape[0])
+    q, f = search.polished(q[best], steps, CONTINUED)
+    distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
+    optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion].sense * f[i])) for i in distinct]
+    sampled = {"h2": h2, "control_period": control_period}
+    if CRITERIA[criterion].sampled:  # ranked by eq. 35: the sampled model's least near it
+        # eq. 35 knows no gate and no limits: the optima ranked again by the sampled model
+        # of the controller as it runs, the best of them refined
+        model = SampledModel.of(planner, u, conditions, h2, control_period)
+        peaks = model.peaks(np.array([o.q for o in optima]))
+        order = np.argsort(np.where(np.isfinite(peaks), peaks, np.inf), kind="stable")
+        optima = [optima[i] for i in order]
+        q_best, peak = model.refine(optima[0].q, point, planner.limits)
+        optima[0] = LocalOptimum(q_best, peak)
+    return finished_plan(
+        planner, request, optima, samples, samples.shape[0], return_sweep, **sampled
+    )

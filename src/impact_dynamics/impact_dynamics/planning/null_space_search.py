@@ -1,6 +1,6 @@
 """The local search of the n-joint planner on the self-motion S(p) of a contact point p.
 
-The numerics behind :class:`.null_space.NullSpacePlanner` (paper Section 4.3): for one request
+The numerics behind the searched mechanism, :mod:`.null_space` (paper Section 4.3): for one request
 the criterion is a function ``score`` of configurations θ (N×n [rad] → N values, larger is
 better, −inf where invalid), maximised over S(p) = {θ : tip(θ) = p, θ within the joint limits}:
 
@@ -27,9 +27,9 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..measures.batch_linalg import solve_spd
 from ..model.serial_chain import SerialChain
 from .ascent import Newton, QuasiNewton
-from .batch_linalg import solve_spd
 
 #: Grid values of a joint that does not move the tip (:meth:`NullSpaceSearch.free_joint_grid`).
 FREE_JOINT_SAMPLES = 24
@@ -175,7 +175,7 @@ class NullSpaceSearch:
         point: the contact point p (m values) [m].
         lower, upper: joint limits of the search [rad].
         score: the criterion of each row of a configuration batch, larger is better, −inf
-            where invalid (the planner's :meth:`.NullSpacePlanner.score` for this request).
+            where invalid (:func:`.chain_search.score` for this request).
         gradient: the same criterion (K), its joint-space gradient (K×n) [criterion unit/rad],
             the tip Jacobian (K×m×n) [m/rad] and the tip (K×m) [m] of each row of a batch
             (K×n) [rad].

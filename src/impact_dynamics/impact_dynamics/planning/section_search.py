@@ -1,13 +1,13 @@
 """A batched section search: the maximum of many scalar functions on their brackets at once.
 
-Both planners of a self-motion of one dimension refine the best samples of their sweep with it:
-the closed-form one along the last link's angle φ [rad] (:mod:`.self_motion`), the traced one
-along the curve's local parameter s [rad] (:mod:`.traced_self_motion`). Each stage samples every
-bracket uniformly (:data:`SECTION_POINTS` points, one batch evaluation for all brackets) and
-keeps ± one spacing around its best sample, shrinking the bracket by (SECTION_POINTS − 1)/2 per
-stage (golden section: 1.618 per evaluation, so ~20 sequential evaluations instead of 4 for a
-tolerance of 1e-6 of a bracket of 0.02). Like golden section it converges to the maximum of a
-bracket on which the function is unimodal.
+Both mechanisms of a self-motion of one dimension refine the best samples of their sweep with
+it: the closed-form one along the last link's angle φ [rad] (:mod:`.closed_form_search`), the
+traced one along the curve's local parameter s [rad] (:mod:`.traced_self_motion`). Each stage
+samples every bracket uniformly (:data:`SECTION_POINTS` points, one batch evaluation for all
+brackets) and keeps ± one spacing around its best sample, shrinking the bracket by
+(SECTION_POINTS − 1)/2 per stage (golden section: 1.618 per evaluation, so ~20 sequential
+evaluations instead of 4 for a tolerance of 1e-6 of a bracket of 0.02). Like golden section it
+converges to the maximum of a bracket on which the function is unimodal.
 """
 
 from __future__ import annotations

@@ -13,8 +13,8 @@ few. With B = H⁻¹ Jᵀ, b = B u, w = J_H⁺ u = B M u (eq. 6), every criterio
   the momentum of bodies k…n−1 (spatial inertias Iᵢ), xᵀ (∂H/∂θₖ) y
   = −(Sₖ × Vₖ(x)) · Pₖ(y) − (Sₖ × Vₖ(y)) · Pₖ(x) (bodies k… turn rigidly with θₖ).
 
-Per criterion (h1, K_e, v₀ as in :class:`.indices.ImpactConditions`; α = H⁻¹ K_D w,
-β = H⁻¹ K_D b, γ = M J β, β' = β − B γ):
+Per criterion (its module in :mod:`.criteria`; h1, K_e, v₀ as in
+:class:`.indices.ImpactConditions`; α = H⁻¹ K_D w, β = H⁻¹ K_D b, γ = M J β, β' = β − B γ):
 
 - a_x/h1: uᵀ ∂J α + (M u)ᵀ ∂J β' − γᵀ ∂J w − αᵀ ∂H b − β'ᵀ ∂H w;
 - uᵀ M⁻¹ u: 2 uᵀ ∂J b − bᵀ ∂H b (effective mass, c_x);
@@ -28,12 +28,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..measures.impact_1d import peak_penetration_batch
+from ..measures.task_batch import TaskBatch
 from ..model.serial_chain import ChainState, SerialChain
-from .task_batch import TaskBatch
-
-#: Relative step of the central differences of the peak penetration in a_x and c_x.
-PEAK_STEP = 1e-6
+from .criteria.base import Criterion, GradientTerms
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -102,68 +99,17 @@ def criterion_gradient(
     chain: SerialChain,
     state: ChainState,
     task: TaskBatch,
-    criterion: str,
+    criterion: Criterion,
     h1: float,
     wall_stiffness: float,
     v0: float,
 ) -> np.ndarray:
-    """∂f/∂θ (n×N) of the criterion f = :meth:`.TaskBatch.criterion` (the same h1, K_e [N/m],
-    v₀ [m/s]) at the configurations of ``state`` and ``task`` (built from the same θ)."""
-    u = np.broadcast_to(task.u[:, None], task.Mu.shape)
-    b, w, Mu = task.b, task.w, task.Mu
-    e_list: list[np.ndarray] = []  # pairs of eᵀ ∂J x
-    x_list: list[np.ndarray] = []
-    p_list: list[np.ndarray] = []  # pairs of −pᵀ ∂H r
-    r_list: list[np.ndarray] = []
+    """∂f/∂θ (n×N) of the criterion f = ``criterion.value`` (the same h1, K_e [N/m], v₀ [m/s])
+    at the configurations of ``state`` and ``task`` (built from the same θ): the criterion's
+    terms (:meth:`.criteria.base.Criterion.gradient`) through the joint twists and inertias."""
+    terms = GradientTerms(task, np.broadcast_to(task.u[:, None], task.Mu.shape))
     with np.errstate(divide="ignore", invalid="ignore"):
-        if criterion in ("a_x", "peak_penetration"):
-            scale = h1
-            if criterion == "peak_penetration":
-                a = np.maximum(h1 * task.a_x, 0.0)
-                c = wall_stiffness * task.minv_uu
-                da, dc = a * PEAK_STEP + 1e-300, c * PEAK_STEP
-                peak = peak_penetration_batch
-                d_a = (peak(a + da, c, v0) - peak(a - da, c, v0)) / (2 * da)
-                d_c = (peak(a, c + dc, v0) - peak(a, c - dc, v0)) / (2 * dc)
-                scale = np.where(h1 * task.a_x > 0.0, d_a * h1, 0.0)
-                _mass_terms(e_list, x_list, p_list, r_list, u, b, d_c * wall_stiffness)
-            kd = task.kd[:, None]
-            alpha = np.einsum("ijn,jn->in", task.H_inv, kd * w)
-            beta = np.einsum("ijn,jn->in", task.H_inv, kd * b)
-            gamma = np.einsum("abn,bn->an", task.M, np.einsum("ain,in->an", task.J, beta))
-            beta2 = beta - np.einsum("ian,an->in", task.B, gamma)
-            e_list += [scale * u, scale * Mu, -scale * gamma]
-            x_list += [alpha, beta2, w]
-            p_list += [scale * alpha, scale * beta2]
-            r_list += [b, w]
-        elif criterion == "effective_mass":
-            _mass_terms(e_list, x_list, p_list, r_list, u, b, -1.0 / task.minv_uu**2)
-        elif criterion == "k_x_over_m_x":
-            kt, ml = task.kt_uu, task.m_locked
-            xt = task.K_T_u
-            r = np.einsum("ain,an->in", task.J, xt) / task.kd[:, None]
-            e_list += [(-2.0 / ml) * xt, (2.0 * kt / ml**2) * Mu]
-            x_list += [r, w]
-            p_list += [(kt / ml**2) * w]
-            r_list += [w]
-        else:
-            raise ValueError(f"unknown criterion {criterion!r}")
-        grad = jacobian_forms(chain, state, np.stack(e_list, 1), np.stack(x_list, 1)).sum(1)
-        grad -= inertia_forms(chain, state, np.stack(p_list, 1), np.stack(r_list, 1)).sum(1)
+        criterion.gradient(terms, h1, wall_stiffness, v0)
+        grad = jacobian_forms(chain, state, np.stack(terms.e, 1), np.stack(terms.x, 1)).sum(1)
+        grad -= inertia_forms(chain, state, np.stack(terms.p, 1), np.stack(terms.r, 1)).sum(1)
     return grad
-
-
-def _mass_terms(
-    e_list: list[np.ndarray],
-    x_list: list[np.ndarray],
-    p_list: list[np.ndarray],
-    r_list: list[np.ndarray],
-    u: np.ndarray,
-    b: np.ndarray,
-    weight: np.ndarray,
-) -> None:
-    """Append weight × ∂(uᵀ M⁻¹ u) = weight × (2 uᵀ ∂J b − bᵀ ∂H b)."""
-    e_list.append(2.0 * weight * u)
-    x_list.append(b)
-    p_list.append(weight * b)
-    r_list.append(b)
