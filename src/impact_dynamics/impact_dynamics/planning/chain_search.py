@@ -25,6 +25,7 @@ import pinocchio as pin
 from ..law.operational import SingularConfigurationError
 from ..measures.indices import PAPER_CONDITIONS, ImpactConditions, IndicesBatch, indices_batch
 from ..measures.task_indices import ImpactIndices, impact_indices
+from ..model.arm import symmetric_from_upper
 from .criteria import CRITERIA
 from .criterion_batch import signed_criterion
 from .impact_plan import LocalOptimum, NullSpacePlan, linear_outcome, with_sweep
@@ -147,8 +148,7 @@ def _matrices(planner: ImpactPlanner, q: np.ndarray) -> tuple[np.ndarray, np.nda
     """H [kg m²] and the task rows of J [m/rad] at q from Pinocchio."""
     model = planner.arm.model
     data = model.createData()
-    H = pin.crba(model, data, q)
-    H = np.triu(H) + np.triu(H, 1).T
+    H = symmetric_from_upper(pin.crba(model, data, q))
     J6 = pin.computeFrameJacobian(model, data, q, planner.arm.tip_frame_id, pin.LOCAL_WORLD_ALIGNED)
     return H, J6[list(planner.chain.task_axes)].copy()
 
@@ -159,8 +159,7 @@ def _indices(
     """Indices at q from Pinocchio's H⁻¹ and J; also the tip position and rotation."""
     model, frame = planner.arm.model, planner.arm.tip_frame_id
     data = model.createData()
-    H_inv = pin.computeMinverse(model, data, q)
-    H_inv = np.triu(H_inv) + np.triu(H_inv, 1).T
+    H_inv = symmetric_from_upper(pin.computeMinverse(model, data, q))
     J6 = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
     placement = data.oMf[frame]
     rows = list(planner.chain.task_axes)
