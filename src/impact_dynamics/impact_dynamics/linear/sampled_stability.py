@@ -41,29 +41,41 @@ class StabilityLimit:
         return self.h1_limit / h1 if h1 > 0.0 else math.inf
 
 
-def _radii(model: SampledImpactModel, h1: np.ndarray, contact: bool) -> np.ndarray:
-    """ρ of the held loop's one-period map for each value of h1 (the rest of ``model`` kept).
+class _HeldLoop:
+    """The held loop of ``model`` with h1 left free: what every ρ evaluation of one limit
+    shares (made once: the projector P, D's two parts and, in contact, the one matrix
+    exponential).
 
     The held law's generator does not contain D (only the reset τ = −D θ̇ does), so one
     matrix exponential serves every h1; D is linear in h1 (D = h1 P K_D + h2 (I − P) K_D).
     Free flight needs none: with no wall the held torque just adds T H⁻¹ τ to θ̇, so the map of
     θ̇ is I − T H⁻¹ D.
     """
-    n = model.n
-    kd = np.asarray(model.kd)
-    op = operational_inertia(model.J, model.H_inv)
-    P = model.J.T @ op.J_H_pinv.T
-    D_net, D_null = P * kd[None, :], (np.eye(n) - P) * kd[None, :]
-    D = h1[:, None, None] * D_net[None] + model.h2 * D_null[None]
-    T = model.period
-    if not contact:
-        F = np.eye(n)[None] - T * (model.H_inv[None] @ D)
+
+    def __init__(self, model: SampledImpactModel) -> None:
+        n = model.n
+        kd = np.asarray(model.kd)
+        op = operational_inertia(model.J, model.H_inv)
+        P = model.J.T @ op.J_H_pinv.T
+        self._model = model
+        self._D_net, self._D_null = P * kd[None, :], (np.eye(n) - P) * kd[None, :]
+        self._E: np.ndarray | None = None
+
+    def radii(self, h1: np.ndarray, contact: bool) -> np.ndarray:
+        """ρ of the one-period map for each value of h1 (the rest of the model kept)."""
+        model = self._model
+        n, T = model.n, model.period
+        D = h1[:, None, None] * self._D_net[None] + model.h2 * self._D_null[None]
+        if not contact:
+            F = np.eye(n)[None] - T * (model.H_inv[None] @ D)
+            return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
+        if self._E is None:
+            self._E = expm(model.generator(True) * T)
+        E = self._E
+        F = E[None, : n + 1, : n + 1] - E[None, : n + 1, n + 1 :] @ np.concatenate(
+            (np.zeros((h1.size, n, 1)), D), axis=2
+        )
         return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
-    E = expm(model.generator(True) * T)
-    F = E[None, : n + 1, : n + 1] - E[None, : n + 1, n + 1 :] @ np.concatenate(
-        (np.zeros((h1.size, n, 1)), D), axis=2
-    )
-    return np.max(np.abs(np.linalg.eigvals(F)), axis=1)
 
 
 #: Grid of the stability scan and points per bisection stage.
@@ -71,20 +83,18 @@ _SCAN_POINTS = 48
 _SECTION_POINTS = 24
 
 
-def _first_unstable(
-    model: SampledImpactModel, contact: bool, h1_max: float, tolerance: float
-) -> float:
+def _first_unstable(loop: _HeldLoop, contact: bool, h1_max: float, tolerance: float) -> float:
     """The smallest h1 on a geometric grid from 1e-3 to ``h1_max`` with ρ > 1, refined by
     sectioning the bracket below it (:data:`_SECTION_POINTS` per stage) to ``tolerance``."""
     grid = np.geomspace(1e-3, h1_max, _SCAN_POINTS)
-    bad = np.flatnonzero(_radii(model, grid, contact) > UNSTABLE_RADIUS)
+    bad = np.flatnonzero(loop.radii(grid, contact) > UNSTABLE_RADIUS)
     if bad.size == 0:
         return math.inf
     k = int(bad[0])
     lo, hi = (0.0 if k == 0 else float(grid[k - 1])), float(grid[k])
     while hi - lo > tolerance * hi:
         points = np.linspace(lo, hi, _SECTION_POINTS + 2)[1:-1]
-        unstable = np.flatnonzero(_radii(model, points, contact) > UNSTABLE_RADIUS)
+        unstable = np.flatnonzero(loop.radii(points, contact) > UNSTABLE_RADIUS)
         if unstable.size == 0:
             lo = float(points[-1])
         else:
@@ -103,9 +113,10 @@ def stable_h1_limit(
     """
     if not model.held:
         return StabilityLimit(math.inf, math.inf, model.spectral_radius(True), model.h1)
+    loop = _HeldLoop(model)
     return StabilityLimit(
-        h1_limit=_first_unstable(model, True, h1_max, tolerance),
-        h1_limit_free=_first_unstable(model, False, h1_max, tolerance),
+        h1_limit=_first_unstable(loop, True, h1_max, tolerance),
+        h1_limit_free=_first_unstable(loop, False, h1_max, tolerance),
         radius=model.spectral_radius(True),
         h1=model.h1,
     )
