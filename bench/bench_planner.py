@@ -97,9 +97,16 @@ def service_latencies(
         return r
 
     def call(r: PlanImpact.Request) -> tuple[float, PlanImpact.Response]:
+        # spin_once until the answer, not spin_until_future_complete: rclpy 7.1.6's (the
+        # latest Jazzy wheel) adds a done callback to the future on every spin, and the tasks
+        # they become pile up in the executor (ros2/rclpy#1374, #1702): measured, each call
+        # took about 45 us longer than the one before it, a refused request's round trip
+        # 0.9 -> 29 ms over 600 calls, against a flat 0.5 ms this way
         start = time.perf_counter()
         future = client.call_async(r)
-        executor.spin_until_future_complete(future, timeout_sec=30.0)
+        deadline = start + 30.0
+        while not future.done() and time.perf_counter() < deadline:
+            executor.spin_once(timeout_sec=max(deadline - time.perf_counter(), 1e-3))
         if not future.done():
             raise RuntimeError("planner did not answer within 30 s")
         return (time.perf_counter() - start) * 1e3, future.result()
