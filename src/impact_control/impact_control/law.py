@@ -41,6 +41,7 @@ from impact_dynamics.law.gate import ContactGate
 from impact_dynamics.law.held_command import closed_gate_command, held_command
 from impact_dynamics.law.operational import SINGULAR_CONDITION
 from impact_dynamics.law.saturation import SaturatedTorque, saturate_net_first
+from impact_dynamics.model.arm import mirror_upper
 
 __all__ = ["ACTIVATIONS", "ContactGate", "ControlOutput", "ImpactControlLaw", "check_gains"]
 
@@ -145,7 +146,6 @@ class ImpactControlLaw:
         if arm.m not in (2, 3):
             raise ValueError(f"the law needs a 2-D or 3-D task, the arm has {arm.m} axes")
         self.arm = arm
-        self._lower = np.tril_indices(arm.n, -1)
         self.gravity_compensation = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         # the float closed form where the maths allows it (a 2-D task, no gravity torque)
         self._closed_form = arm.m == 2 and not self.gravity_compensation
@@ -248,9 +248,7 @@ class ImpactControlLaw:
         damping cycle, its saturation, the open gate's command (gravity torque G(θ) included)
         and the closed gate's (G(θ) alone)."""
         model, data = self._model, self._data
-        H_inv = pin.computeMinverse(model, data, q)  # upper triangle filled
-        lower = self._lower
-        H_inv[lower] = H_inv.T[lower]
+        H_inv = mirror_upper(pin.computeMinverse(model, data, q))  # upper triangle filled
         J6 = pin.computeFrameJacobian(model, data, q, self._frame, pin.LOCAL_WORLD_ALIGNED)
         cycle = damping_cycle(
             J6[self._row_index],

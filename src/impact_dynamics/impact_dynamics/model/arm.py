@@ -24,14 +24,21 @@ DEFAULT_MAX_JOINT_SPEED = 50.0
 PLANAR_AXES: tuple[int, ...] = (0, 1)
 
 
-def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
-    """A new symmetric matrix from the upper triangle of ``upper`` (what Pinocchio's ``crba``
-    and ``computeMinverse`` fill): the upper entries copied, the lower mirrored, bit for bit
-    what ``triu(A) + triu(A, 1).T`` gives, in one fancy-index store (2.5 against 14 µs, n = 3)."""
-    matrix = np.array(upper, dtype=float)
+def mirror_upper(matrix: np.ndarray) -> np.ndarray:
+    """``matrix`` (n×n, float) made symmetric in place from its upper triangle (what
+    Pinocchio's ``crba`` and ``computeMinverse`` fill) and returned: bit for bit what
+    ``triu(A) + triu(A, 1).T`` gives, in one fancy-index store (2.5 against 14 µs, n = 3).
+    Pass a copy where the array is Pinocchio's own ``data`` (the controller's 1 kHz cycle
+    mirrors its scratch result without one)."""
     lower = _lower_indices(matrix.shape[0])
     matrix[lower] = matrix.T[lower]
     return matrix
+
+
+def symmetric_from_upper(upper: np.ndarray) -> np.ndarray:
+    """A new symmetric matrix from the upper triangle of ``upper`` (:func:`mirror_upper` of a
+    copy)."""
+    return mirror_upper(np.array(upper, dtype=float))
 
 
 _LOWER: dict[int, tuple[np.ndarray, np.ndarray]] = {}
