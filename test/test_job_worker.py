@@ -17,8 +17,11 @@ from visualization_msgs.msg import MarkerArray
 
 from impact_bringup.graph.client import ImpactWindow, RecordedMessage
 from impact_bringup.job.config import JobConfig
+from impact_bringup.job.impact_run import ImpactRun
+from impact_bringup.job.rendering import FigureRenders, render_experiment, report_figures
 from impact_bringup.job.scene_recording import raw_window, window_scene
 from impact_bringup.job.worker import JobWorker, serve, setup_message
+from impact_bringup.metrics import ImpactMetrics
 from impact_bringup.prediction import ImpactPredictor, with_causes
 from impact_dynamics import unit_direction
 from impact_dynamics.model.robots import load_robot
@@ -162,3 +165,39 @@ def test_the_worker_makes_the_scene_the_job_process_makes() -> None:
             deserialize_message(b, kind) for _, b in want
         ], name
     assert len(scene.tf) == len(scene.markers) > len(window.messages["/joint_states"]) // 2
+
+
+def _gain_runs(count: int) -> list[ImpactRun]:
+    """Fig. 6-like runs (h1 swept; what its figure reads)."""
+    runs = []
+    for i in range(count):
+        metrics = ImpactMetrics(5e-4 - 2e-5 * i, 0.01, 50.0 - i, 0.02, True, 40)
+        runs.append(
+            ImpactRun(
+                name=f"fig6_h1_{i}", experiment="fig6", q=[1.0, -1.0, -1.0], h1=float(i),
+                h2=1.0, start_time=0.0, metrics=metrics,
+                predicted={"peak_penetration": 5.1e-4 - 2e-5 * i},
+                indices={}, predicted_linear={"peak_penetration": 5e-4 - 2e-5 * i},
+            )
+        )  # fmt: skip
+    return runs
+
+
+def test_figures_drawn_in_the_worker_are_the_job_process_figures(tmp_path) -> None:
+    """A figure drawn by the figures' worker is the one the report draws itself, byte for
+    byte; the report takes it instead of drawing it again, and draws one the worker lost."""
+    predictor, runs = _predictor("paper_3r"), _gain_runs(4)
+    here = render_experiment(None, "fig6", runs, tmp_path / "here", (1.0, 0.5), (-1.0, 0.0))
+    renders = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "worker")
+    renders.submit("fig6", runs)
+    (count, (drawn,)), = renders.collect().values()  # fmt: skip
+    assert count == 4 and drawn.read_bytes() == here[0].read_bytes()
+    drawn.unlink()  # the report takes the worker's figure: it does not draw it again
+    assert report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), drawn.parent) == [drawn]
+    assert not drawn.exists()
+
+    lost = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost")
+    lost._worker._process.kill()  # the worker gone: the report draws the figure itself
+    lost.submit("fig6", runs)
+    (path,) = report_figures({"fig6": runs}, lost, None, (1, 0.5), (-1, 0), tmp_path / "lost")
+    assert path.read_bytes() == here[0].read_bytes()

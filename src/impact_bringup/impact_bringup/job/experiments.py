@@ -361,6 +361,7 @@ def run_experiments(
         results[name] = [run for run in runs if run is not None]
         seconds[name] = time.monotonic() - started
     runner.write_scenes()  # the last impacts' 3-D scenes: their counts complete the runs
+    runner.figures.start(results)  # drawn in a worker while the report draws the others
     return results, seconds
 
 

@@ -161,33 +161,48 @@ def figure_budget(results: dict[str, list[ImpactRun]], path: Path) -> Path:
     return _save(fig, path)
 
 
+#: The experiments that have figures of their own, in the order the figures are listed.
+FIGURE_EXPERIMENTS = ("fig4", "fig5", "fig6", "fig78")
+
+
+def experiment_figures(name: str, runs: Sequence[ImpactRun], out: Path) -> list[Path]:
+    """The PNG figures of one experiment's runs (none for an experiment without figures, or
+    without runs); returns the paths written."""
+    if not runs or name not in FIGURE_EXPERIMENTS:
+        return []
+    out.mkdir(parents=True, exist_ok=True)
+    if name == "fig4":
+        return [figure4(runs, out / "fig4_tip_motion_vs_h1.png")]
+    if name == "fig5":
+        return [figure5(runs, out / "fig5_penetration_vs_h2.png")]
+    if name == "fig6":
+        return [figure6(runs, out / "fig6_penetration_vs_h1.png")]
+    return [
+        figure_index(
+            runs,
+            "k_x_over_m_x",
+            out / "fig7_penetration_vs_kx_over_mx.png",
+            "Fig. 7: peak penetration vs k_x/m_x over the self-motion",
+        ),
+        figure_index(
+            runs,
+            "a_x",
+            out / "fig8_penetration_vs_ax.png",
+            "Fig. 8: peak penetration vs a_x over the self-motion",
+        ),
+    ]
+
+
+def budget_figure(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:
+    """The error-budget figure of every run that has a budget (none without one)."""
+    if not any(r.error_budget for runs in results.values() for r in runs):
+        return []
+    out.mkdir(parents=True, exist_ok=True)
+    return [figure_budget(results, out / "error_budget_1d.png")]
+
+
 def write_figures(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:
     """Every figure this run has data for; returns the paths written."""
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    if results.get("fig4"):
-        written.append(figure4(results["fig4"], out / "fig4_tip_motion_vs_h1.png"))
-    if results.get("fig5"):
-        written.append(figure5(results["fig5"], out / "fig5_penetration_vs_h2.png"))
-    if results.get("fig6"):
-        written.append(figure6(results["fig6"], out / "fig6_penetration_vs_h1.png"))
-    if results.get("fig78"):
-        written.append(
-            figure_index(
-                results["fig78"],
-                "k_x_over_m_x",
-                out / "fig7_penetration_vs_kx_over_mx.png",
-                "Fig. 7: peak penetration vs k_x/m_x over the self-motion",
-            )
-        )
-        written.append(
-            figure_index(
-                results["fig78"],
-                "a_x",
-                out / "fig8_penetration_vs_ax.png",
-                "Fig. 8: peak penetration vs a_x over the self-motion",
-            )
-        )
-    if any(r.error_budget for runs in results.values() for r in runs):
-        written.append(figure_budget(results, out / "error_budget_1d.png"))
-    return written
+    written = [p for name in FIGURE_EXPERIMENTS for p in experiment_figures(
+        name, results.get(name) or [], out)]  # fmt: skip
+    return written + budget_figure(results, out)

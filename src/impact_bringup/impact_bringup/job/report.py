@@ -14,10 +14,10 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from impact_bringup.job.animation import write_fig4_animation
 from impact_bringup.job.budget import budget_summary, budget_table, stability_summary
-from impact_bringup.job.figures import write_figures
+from impact_bringup.job.config import job_arm
 from impact_bringup.job.impact_run import ImpactRun, SkippedImpact
+from impact_bringup.job.rendering import report_figures
 from impact_bringup.job.run import INCOMPLETE, JobOutcome
 from impact_dynamics.model.robots import ROBOTS
 
@@ -111,10 +111,15 @@ def report(outcome: JobOutcome, docs: Path | None = None) -> int:
     """Write the figures and ``summary.json`` of ``outcome`` into its run folder (and, for a
     complete run, ``docs``), print the table, claims and error budget; return its exit code."""
     run_dir, results = outcome.run_dir, outcome.results
-    figures = write_figures(results, run_dir / "figures") if results else []
-    animation = write_fig4_animation(results, outcome.config, run_dir / "figures")
-    if animation is not None:
-        figures.append(animation)
+    config = outcome.config
+    figures = report_figures(  # Fig. 4's in a worker meanwhile (job.rendering)
+        results,
+        outcome.renders,
+        lambda: job_arm(config.robot),
+        config.wall_point,
+        config.wall_normal,
+        run_dir / "figures",
+    )
     summary = write_summary(outcome)
     if outcome.complete:
         (run_dir / INCOMPLETE).unlink()

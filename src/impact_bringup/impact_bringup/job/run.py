@@ -38,6 +38,7 @@ from impact_bringup.job.experiments import (
     run_experiments,
 )
 from impact_bringup.job.recording import McapRecorder
+from impact_bringup.job.rendering import FigureRenders
 from impact_bringup.job.scene_recording import SCENE_TOPICS
 from impact_common.background import Spinner, wait_for
 from impact_common.domains import lease_domain
@@ -65,6 +66,8 @@ class JobOutcome:
         error: what stopped the run, None when it finished.
         claims: the paper's claims evaluated on ``results`` (empty when nothing ran).
         started: ``time.monotonic()`` at the start of the run.
+        renders: the figures being drawn in a worker (:mod:`impact_bringup.job.rendering`;
+            the report draws the others, takes these and closes it), None without one.
     """
 
     config: JobConfig
@@ -77,6 +80,7 @@ class JobOutcome:
     error: str | None = None
     claims: list[dict[str, Any]] = field(default_factory=list)
     started: float = field(default_factory=time.monotonic)
+    renders: FigureRenders | None = None
 
     @property
     def complete(self) -> bool:
@@ -327,6 +331,7 @@ def run_job(
     finally:
         if runner is not None:
             runner.close()
+            outcome.renders = runner.figures
         if recorder is not None:
             recorder.close()
         suite.stop()

@@ -23,6 +23,7 @@ from impact_bringup.graph.client import ImpactWindow, SuiteClient, SuiteError
 from impact_bringup.job.config import JobConfig, job_arm
 from impact_bringup.job.impact_run import ImpactRun, SkippedImpact, csv_header, window_rows
 from impact_bringup.job.recording import McapRecorder, write_csv
+from impact_bringup.job.rendering import FigureRenders
 from impact_bringup.job.scene_recording import raw_window, write_window_scene
 from impact_bringup.job.worker import JobWorker
 from impact_bringup.metrics import impact_metrics
@@ -37,6 +38,8 @@ from impact_sim.reset import validate_reset
 #: window at the approach speed (the gap ≤ fraction × v₀ × duration), so that the impact itself
 #: is recorded; the paper's tests start with the tip on the wall (gap 0).
 MAX_APPROACH_FRACTION = 0.25
+#: No value yet (a parameter this runner has not set).
+_UNSET = object()
 
 
 class ExperimentRunner:
@@ -81,6 +84,17 @@ class ExperimentRunner:
         #: the linear predictions and the recording's 3-D scenes, computed in a process of
         #: their own while the impacts run (``beside=False``: in this one, after each impact)
         self.worker = JobWorker(self.predict, in_process=not beside)
+        #: Fig. 4's figures, drawn in a process of their own while the report draws the
+        #: others (:mod:`impact_bringup.job.rendering`; the report closes it)
+        self.figures = FigureRenders(
+            self.predict,
+            config.wall_point,
+            config.wall_normal,
+            csv_dir.parent / "figures",
+            in_process=not beside,
+        )
+        #: the controller's parameters as last set by this runner (only changes are sent)
+        self._controller: dict[str, Any] = {}
         #: impacts whose scene is still being made: (run, its future), in order
         self._scenes: list[tuple[ImpactRun, Any]] = []
         self.baseline_posture = np.asarray(config.test_q, dtype=float)
@@ -148,7 +162,7 @@ class ExperimentRunner:
         Raises:
             SuiteError: the loop never closed.
         """
-        self.client.set_controller(h1=1.0, h2=1.0)
+        self.set_controller(h1=1.0, h2=1.0)
         q = self.baseline()
         if self.why_not(q) is not None:  # another wall: warm up where an impact happens
             q = np.asarray(self.client.plan(self.plan_request()).configuration.position)
@@ -209,14 +223,14 @@ class ExperimentRunner:
         )
         gate = activation or cfg.activation
         if gate != cfg.activation:
-            self.client.set_controller(h1=float(h1), h2=float(h2), activation=gate)
+            self.set_controller(h1=float(h1), h2=float(h2), activation=gate)
         else:
-            self.client.set_controller(h1=float(h1), h2=float(h2))
+            self.set_controller(h1=float(h1), h2=float(h2))
         try:
             window = self.client.record_impact(self.reset_request(q, approach_speed), cfg.duration)
         finally:
             if gate != cfg.activation:
-                self.client.set_controller(activation=cfg.activation)
+                self.set_controller(activation=cfg.activation)
         contact = window.messages["/impact_sim/contact"]
         if contact and contact[-1].msg.timeout_steps != contact[0].msg.timeout_steps:
             missed = contact[-1].msg.timeout_steps - contact[0].msg.timeout_steps
@@ -310,11 +324,20 @@ class ExperimentRunner:
 
     def close(self) -> None:
         """Write every scene still being made (the impacts recorded are whole), then stop the
-        worker."""
+        worker (the figures' is the report's to close)."""
         try:
             self.write_scenes()
         finally:
             self.worker.close()
+
+    def set_controller(self, **values: Any) -> None:
+        """Set the controller's parameters (:meth:`SuiteClient.set_controller`), only those
+        that differ from what this runner set last (the job's graph is its own: a controller
+        that restarts ends the job)."""
+        changed = {k: v for k, v in values.items() if self._controller.get(k, _UNSET) != v}
+        if changed:
+            self.client.set_controller(**changed)
+            self._controller.update(changed)
 
     # --- shared by the experiments ----------------------------------------------------
     def baseline(self) -> np.ndarray:

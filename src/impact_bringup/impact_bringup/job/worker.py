@@ -10,6 +10,9 @@ Two pieces of each impact's work depend on nothing the job waits for:
   and the MarkerArrays, every 2 ms of sim time) depends on the recorded states only: submitted
   once the impact is recorded, written while the next impact runs.
 
+A second worker draws each experiment's figures (``figures``) once it has run
+(:mod:`impact_bringup.job.rendering`).
+
 Together about 80 ms of CPU per impact (``docs/performance.md``), which the job
 used to spend after each impact while the simulator and the controller idled. One worker
 process builds the same :class:`ImpactPredictor` and arm from the job's :class:`JobConfig`;
@@ -43,7 +46,7 @@ from impact_bringup.prediction import ImpactPredictor
 from impact_dynamics import ArmModel
 
 #: The kinds of work (:meth:`JobWorker.submit`'s first argument).
-KINDS = ("prediction", "scene")
+KINDS = ("prediction", "scene", "figures")
 
 
 def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
@@ -56,6 +59,10 @@ def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
         from impact_bringup.job.scene_recording import raw_window_scene
 
         return raw_window_scene(*args, predictor.arm)
+    if kind == "figures":  # a worker of its own (impact_bringup.job.rendering)
+        from impact_bringup.job.rendering import render_experiment
+
+        return [str(p) for p in render_experiment(predictor.arm, *args)]
     raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
 
 
@@ -146,8 +153,10 @@ class JobWorker:
 
     def submit(self, kind: str, *args: Any) -> Future[Any]:
         """Start a piece of work (:data:`KINDS`): ``("prediction", q, h1, h2, activation)``
-        (activation None: the job's) or ``("scene", raw, start_ns, end_ns)``
-        (:func:`~impact_bringup.job.scene_recording.raw_window`); :meth:`result` takes it."""
+        (activation None: the job's), ``("scene", raw, start_ns, end_ns)``
+        (:func:`~impact_bringup.job.scene_recording.raw_window`) or ``("figures", name, runs,
+        out, wall_point, wall_normal)`` (:func:`~impact_bringup.job.rendering.
+        render_experiment`); :meth:`result` takes it."""
         if kind not in KINDS:
             raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
         if kind == "prediction":
