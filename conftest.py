@@ -57,6 +57,7 @@ except ImportError:  # collected without the install space: nothing starts a gra
 LONGEST_FIRST = (
     "test_any_executor",
     "test_job_other_arms",
+    "test_job_panda_limits",
     "test_job_other_walls",
     "test_fault_job",
     "test_study",
@@ -234,7 +235,6 @@ def foxglove_read() -> Callable[..., tuple[list, dict]]:
     return read
 
 
-
 # --- the tests that run the main job ------------------------------------------------------
 
 
@@ -248,6 +248,28 @@ def job_command() -> Callable[..., list[str]]:
         return [sys.executable, "-m", "impact_bringup.job", "--output", str(output), *options]
 
     return command
+
+
+@pytest.fixture
+def reduced_arm_job(tmp_path, job_command) -> Callable[..., object]:
+    """``run(robot, domain_offset, *options)``: another arm's main job, reduced (2 sweep
+    points, 60 ms windows unless ``options`` say otherwise), on a domain of its own; its run
+    folder (a :class:`pathlib.Path`)."""
+    import subprocess
+
+    from impact_common.testing import domain_env
+
+    def run(robot: str, domain_offset: int, *options: str) -> object:
+        proc = subprocess.run(
+            job_command(tmp_path, "--robot", robot, "--sweep-points", "2", "--duration", "0.06",
+                        *options),
+            capture_output=True, text=True, timeout=600, env=domain_env(domain_offset),
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        (run_dir,) = list(tmp_path.iterdir())
+        return run_dir
+
+    return run
 
 
 @pytest.fixture(scope="session")

@@ -16,9 +16,11 @@ from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from impact_bringup.graph.client import ImpactWindow, RecordedMessage
+from impact_bringup.job import rendering
 from impact_bringup.job.config import JobConfig
+from impact_bringup.job.figures import render_experiment
 from impact_bringup.job.impact_run import ImpactRun
-from impact_bringup.job.rendering import FigureRenders, render_experiment, report_figures
+from impact_bringup.job.rendering import FigureRenders, report_figures
 from impact_bringup.job.scene_recording import raw_window, window_scene
 from impact_bringup.job.worker import JobWorker, serve, setup_message
 from impact_bringup.metrics import ImpactMetrics
@@ -183,21 +185,26 @@ def _gain_runs(count: int) -> list[ImpactRun]:
     return runs
 
 
-def test_figures_drawn_in_the_worker_are_the_job_process_figures(tmp_path) -> None:
+def test_figures_drawn_in_the_worker_are_the_job_process_figures(tmp_path, monkeypatch) -> None:
     """A figure drawn by the figures' worker is the one the report draws itself, byte for
-    byte; the report takes it instead of drawing it again, and draws one the worker lost."""
+    byte; the report takes it instead of drawing it again, and draws one whose worker was
+    lost; a job without the worker's experiment starts no worker."""
     predictor, runs = _predictor("paper_3r"), _gain_runs(4)
     here = render_experiment(None, "fig6", runs, tmp_path / "here", (1.0, 0.5), (-1.0, 0.0))
-    renders = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "worker")
-    renders.submit("fig6", runs)
+    assert FigureRenders(predictor, (1, 0.5), (-1, 0), tmp_path, ["fig6"])._worker is None
+    monkeypatch.setattr(rendering, "IN_WORKER", ("fig6",))  # Fig. 4's GIF needs real CSVs
+
+    renders = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "worker", ["fig6"])
+    renders.start({"fig6": runs})
     (count, (drawn,)), = renders.collect().values()  # fmt: skip
     assert count == 4 and drawn.read_bytes() == here[0].read_bytes()
     drawn.unlink()  # the report takes the worker's figure: it does not draw it again
-    assert report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), drawn.parent) == [drawn]
+    out = drawn.parent
+    assert report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), out) == [drawn]
     assert not drawn.exists()
 
-    lost = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost")
-    lost._worker._process.kill()  # the worker gone: the report draws the figure itself
-    lost.submit("fig6", runs)
+    lost = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost", ["fig6"])
+    lost._worker._process.kill()  # the worker gone: the figure is drawn in this process
+    lost.start({"fig6": runs})
     (path,) = report_figures({"fig6": runs}, lost, None, (1, 0.5), (-1, 0), tmp_path / "lost")
     assert path.read_bytes() == here[0].read_bytes()

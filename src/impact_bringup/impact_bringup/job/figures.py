@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,6 +13,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 from impact_bringup.job.impact_run import ImpactRun
+
+if TYPE_CHECKING:
+    from impact_dynamics import ArmModel
 
 MM = 1e3
 
@@ -191,6 +195,25 @@ def experiment_figures(name: str, runs: Sequence[ImpactRun], out: Path) -> list[
             "Fig. 8: peak penetration vs a_x over the self-motion",
         ),
     ]
+
+
+def render_experiment(
+    arm: ArmModel | None,
+    name: str,
+    runs: Sequence[ImpactRun],
+    out: Path,
+    wall_point: Sequence[float],
+    wall_normal: Sequence[float],
+) -> list[Path]:
+    """Draw the figures of experiment ``name`` from its ``runs`` into ``out`` (Fig. 4 also
+    its GIF, for which ``arm`` is the job's arm); the files written."""
+    from impact_bringup.job.animation import FIG4_GIF, write_impact_animation
+
+    paths = experiment_figures(name, runs, Path(out))
+    if name == "fig4" and runs:
+        gif = write_impact_animation(runs, wall_point, wall_normal, Path(out) / FIG4_GIF, arm=arm)
+        paths += [gif] if gif is not None else []
+    return paths
 
 
 def budget_figure(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:

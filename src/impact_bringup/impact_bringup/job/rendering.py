@@ -18,31 +18,17 @@ from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
 
+from impact_bringup.job.figures import FIGURE_EXPERIMENTS, budget_figure, render_experiment
 from impact_bringup.job.impact_run import ImpactRun
-from impact_dynamics import ArmModel
+from impact_bringup.job.worker import JobWorker
 
 #: An experiment's figures as drawn: (how many runs they show, the files).
 Rendered = dict[str, tuple[int, list[Path]]]
 
 
-def render_experiment(
-    arm: ArmModel | None,
-    name: str,
-    runs: Sequence[ImpactRun],
-    out: Path,
-    wall_point: Sequence[float],
-    wall_normal: Sequence[float],
-) -> list[Path]:
-    """Draw the figures of experiment ``name`` from its ``runs`` into ``out`` (Fig. 4 also
-    its GIF, for which ``arm`` is the job's arm); the files written."""
-    from impact_bringup.job.animation import FIG4_GIF, write_impact_animation
-    from impact_bringup.job.figures import experiment_figures
-
-    paths = experiment_figures(name, runs, Path(out))
-    if name == "fig4" and runs:
-        gif = write_impact_animation(runs, wall_point, wall_normal, Path(out) / FIG4_GIF, arm=arm)
-        paths += [gif] if gif is not None else []
-    return paths
+#: The experiments whose figures the worker draws: Fig. 4's (its GIF, about 1.3 s, is the
+#: longest to draw; the report's share is about as long).
+IN_WORKER = ("fig4",)
 
 
 class FigureRenders:
@@ -53,7 +39,9 @@ class FigureRenders:
         predictor: the job's predictor (the worker builds the same arm from it).
         wall_point, wall_normal: the job's wall (the GIF draws it).
         out: the run's ``figures/`` folder.
-        in_process: draw here, at :meth:`submit` (no worker).
+        experiments: the experiments the job runs; without one of :data:`IN_WORKER` no worker
+            is started (a process's CPU for nothing to draw).
+        in_process: draw here, at :meth:`start` (no worker).
     """
 
     def __init__(
@@ -62,45 +50,41 @@ class FigureRenders:
         wall_point: Sequence[float],
         wall_normal: Sequence[float],
         out: Path,
+        experiments: Sequence[str] = IN_WORKER,
         *,
         in_process: bool = False,
     ) -> None:
-        from impact_bringup.job.figures import FIGURE_EXPERIMENTS
-        from impact_bringup.job.worker import JobWorker
-
-        self._experiments = FIGURE_EXPERIMENTS
         self._wall = ([float(v) for v in wall_point], [float(v) for v in wall_normal])
         self._out = Path(out)
-        self._worker = JobWorker(predictor, in_process=in_process)
         self._pending: list[tuple[str, int, Future[Any]]] = []
-        if self._worker.in_worker:  # its imports now, while the nodes start: nothing drawn
-            self._warm = self._worker.submit("figures", "fig4", [], str(self._out), *self._wall)
+        self._worker: JobWorker | None = None
+        if set(experiments) & set(IN_WORKER):
+            self._worker = JobWorker(predictor, in_process=in_process)
+        if self._worker is not None and self._worker.in_worker:
+            # its imports now, while the nodes start (nothing is drawn)
+            self._worker.submit("figures", IN_WORKER[0], [], str(self._out), *self._wall)
 
     def start(self, results: dict[str, list[ImpactRun]]) -> None:
-        """Start drawing the figures of ``results`` that go to the worker: Fig. 4's."""
-        self.submit("fig4", results.get("fig4") or [])
-
-    def submit(self, name: str, runs: Sequence[ImpactRun]) -> None:
-        """Start drawing experiment ``name``'s figures from its ``runs`` (nothing for an
-        experiment without figures or runs)."""
-        if name not in self._experiments or not runs:
-            return
-        future = self._worker.submit("figures", name, list(runs), str(self._out), *self._wall)
-        self._pending.append((name, len(runs), future))
+        """Start drawing the figures of ``results`` that go to the worker (:data:`IN_WORKER`;
+        nothing without a worker or without runs)."""
+        for name in IN_WORKER:
+            runs = results.get(name) or []
+            if self._worker is None or not runs:
+                continue
+            future = self._worker.submit("figures", name, list(runs), str(self._out), *self._wall)
+            self._pending.append((name, len(runs), future))
 
     def submitted(self) -> dict[str, int]:
         """The experiments given to the worker, and how many runs each."""
         return {name: count for name, count, _ in self._pending}
 
-    def collect(self, wait: bool = True) -> Rendered:
-        """The figures drawn, by experiment (``wait``: also those still being drawn; else only
-        those done). One whose drawing raised is left out: the report draws it again."""
+    def collect(self) -> Rendered:
+        """The figures the worker drew, by experiment, waiting for those being drawn. One
+        whose drawing raised is left out: the report draws it again."""
         rendered: Rendered = {}
         for name, count, future in self._pending:
-            if not (wait or future.done()):
-                continue
             try:
-                paths = self._worker.result(future)
+                paths = self._worker.result(future)  # type: ignore[union-attr]
             except Exception:  # drawn again by the report, where its error shows
                 continue
             rendered[name] = (count, [Path(p) for p in paths])
@@ -108,7 +92,8 @@ class FigureRenders:
 
     def close(self) -> None:
         """Stop the worker (figures not collected are dropped)."""
-        self._worker.close()
+        if self._worker is not None:
+            self._worker.close()
 
 
 def report_figures(
@@ -125,7 +110,6 @@ def report_figures(
     ``renders`` (None: every figure here) is closed.
 
     ``arm``: a callable giving the job's arm (called only when Fig. 4 is drawn here)."""
-    from impact_bringup.job.figures import FIGURE_EXPERIMENTS, budget_figure
 
     def here(name: str) -> list[Path]:
         runs = results.get(name) or []

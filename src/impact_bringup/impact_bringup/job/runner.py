@@ -91,6 +91,7 @@ class ExperimentRunner:
             config.wall_point,
             config.wall_normal,
             csv_dir.parent / "figures",
+            config.experiments,
             in_process=not beside,
         )
         #: the controller's parameters as last set by this runner (only changes are sent)

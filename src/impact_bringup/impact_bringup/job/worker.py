@@ -60,7 +60,7 @@ def _do(predictor: ImpactPredictor, kind: str, args: tuple) -> Any:
 
         return raw_window_scene(*args, predictor.arm)
     if kind == "figures":  # a worker of its own (impact_bringup.job.rendering)
-        from impact_bringup.job.rendering import render_experiment
+        from impact_bringup.job.figures import render_experiment
 
         return [str(p) for p in render_experiment(predictor.arm, *args)]
     raise ValueError(f"unknown kind of work {kind!r} (known: {', '.join(KINDS)})")
