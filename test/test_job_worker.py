@@ -186,25 +186,29 @@ def _gain_runs(count: int) -> list[ImpactRun]:
 
 
 def test_figures_drawn_in_the_worker_are_the_job_process_figures(tmp_path, monkeypatch) -> None:
-    """A figure drawn by the figures' worker is the one the report draws itself, byte for
-    byte; the report takes it instead of drawing it again, and draws one whose worker was
-    lost; a job without the worker's experiment starts no worker."""
+    """A figure drawn by the job's worker is the one the report draws itself, byte for byte;
+    the report takes it instead of drawing it again (and then stops the worker), and draws one
+    whose worker was lost."""
     predictor, runs = _predictor("paper_3r"), _gain_runs(4)
     here = render_experiment(None, "fig6", runs, tmp_path / "here", (1.0, 0.5), (-1.0, 0.0))
-    assert FigureRenders(predictor, (1, 0.5), (-1, 0), tmp_path, ["fig6"])._worker is None
     monkeypatch.setattr(rendering, "IN_WORKER", ("fig6",))  # Fig. 4's GIF needs real CSVs
 
-    renders = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "worker", ["fig6"])
+    worker = JobWorker(predictor)
+    renders = FigureRenders(worker, (1.0, 0.5), (-1.0, 0.0), tmp_path / "worker", ["fig6"])
+    assert not renders.started
     renders.start({"fig6": runs})
+    assert renders.started and worker.in_worker
     (count, (drawn,)), = renders.collect().values()  # fmt: skip
     assert count == 4 and drawn.read_bytes() == here[0].read_bytes()
     drawn.unlink()  # the report takes the worker's figure: it does not draw it again
     out = drawn.parent
     assert report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), out) == [drawn]
-    assert not drawn.exists()
+    assert not drawn.exists() and not worker.in_worker  # the report stopped the worker
 
-    lost = FigureRenders(predictor, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost", ["fig6"])
-    lost._worker._process.kill()  # the worker gone: the figure is drawn in this process
-    lost.start({"fig6": runs})
-    (path,) = report_figures({"fig6": runs}, lost, None, (1, 0.5), (-1, 0), tmp_path / "lost")
+    lost = JobWorker(predictor)
+    renders = FigureRenders(lost, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost", ["fig6"])
+    lost._process.kill()  # the worker gone: the figure is drawn in this process
+    renders.start({"fig6": runs})
+    (path,) = report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), tmp_path / "lost")
     assert path.read_bytes() == here[0].read_bytes()
+    lost.close()

@@ -2,13 +2,14 @@
 
 Drawing the figures (matplotlib: the PNGs of Figs. 4–8, the error budget and the Fig. 4 GIF)
 took about 3 s of one core after the last impact, while the other core idled. Fig. 4's (its GIF
-about 1.3 s of them) depend on Fig. 4's runs only: :class:`FigureRenders` sends them to a
-:class:`~impact_bringup.job.worker.JobWorker` of its own, started with the job (its imports
-done while the nodes start), and the report draws the others meanwhile (:func:`report_figures`).
-(Drawing each experiment's figures while the next ones run was tried: the impacts use both
-cores, and the job took as long.) A figure whose drawing failed, or an interrupted job's, is
-drawn by the report in the job's process, as every figure was before; either way the same code
-draws it from the same runs.
+about 1.3 s of them) depend on Fig. 4's runs only: :class:`FigureRenders` gives them to the
+job's worker (:class:`~impact_bringup.job.worker.JobWorker`, idle once the last impact's
+prediction and scene are taken; it imports matplotlib at the job's start, while the nodes
+start), and the report draws the others meanwhile (:func:`report_figures`). (Drawing each
+experiment's figures while the next ones ran was tried: the impacts use both cores, and the job
+took as long. A worker process of the figures' own cost every job its start-up, about 1.5 s of
+CPU.) A figure whose drawing failed, or an interrupted job's, is drawn by the report in the
+job's process, as every figure was before; either way the same code draws it from the same runs.
 """
 
 from __future__ import annotations
@@ -32,44 +33,45 @@ IN_WORKER = ("fig4",)
 
 
 class FigureRenders:
-    """Figures drawn in a worker of their own while the report draws the others (the module
-    docstring).
+    """Figures drawn in the job's worker while the report draws the others (the module
+    docstring). The worker is closed by :meth:`close` once figures were given to it (by the
+    runner otherwise: :attr:`started`).
 
     Args:
-        predictor: the job's predictor (the worker builds the same arm from it).
+        worker: the job's worker.
         wall_point, wall_normal: the job's wall (the GIF draws it).
         out: the run's ``figures/`` folder.
-        experiments: the experiments the job runs; without one of :data:`IN_WORKER` no worker
-            is started (a process's CPU for nothing to draw).
-        in_process: draw here, at :meth:`start` (no worker).
+        experiments: the experiments the job runs; with one of :data:`IN_WORKER` the worker
+            imports what drawing needs now.
     """
 
     def __init__(
         self,
-        predictor: Any,
+        worker: JobWorker,
         wall_point: Sequence[float],
         wall_normal: Sequence[float],
         out: Path,
         experiments: Sequence[str] = IN_WORKER,
-        *,
-        in_process: bool = False,
     ) -> None:
         self._wall = ([float(v) for v in wall_point], [float(v) for v in wall_normal])
         self._out = Path(out)
         self._pending: list[tuple[str, int, Future[Any]]] = []
-        self._worker: JobWorker | None = None
-        if set(experiments) & set(IN_WORKER):
-            self._worker = JobWorker(predictor, in_process=in_process)
-        if self._worker is not None and self._worker.in_worker:
+        self._worker = worker
+        if worker.in_worker and set(experiments) & set(IN_WORKER):
             # its imports now, while the nodes start (nothing is drawn)
-            self._worker.submit("figures", IN_WORKER[0], [], str(self._out), *self._wall)
+            worker.submit("figures", IN_WORKER[0], [], str(self._out), *self._wall)
+
+    @property
+    def started(self) -> bool:
+        """True once figures were given to the worker (then :meth:`close` closes it)."""
+        return bool(self._pending)
 
     def start(self, results: dict[str, list[ImpactRun]]) -> None:
         """Start drawing the figures of ``results`` that go to the worker (:data:`IN_WORKER`;
         nothing without a worker or without runs)."""
         for name in IN_WORKER:
             runs = results.get(name) or []
-            if self._worker is None or not runs:
+            if not (self._worker.in_worker and runs):
                 continue
             future = self._worker.submit("figures", name, list(runs), str(self._out), *self._wall)
             self._pending.append((name, len(runs), future))
@@ -84,15 +86,16 @@ class FigureRenders:
         rendered: Rendered = {}
         for name, count, future in self._pending:
             try:
-                paths = self._worker.result(future)  # type: ignore[union-attr]
+                paths = self._worker.result(future)
             except Exception:  # drawn again by the report, where its error shows
                 continue
             rendered[name] = (count, [Path(p) for p in paths])
         return rendered
 
     def close(self) -> None:
-        """Stop the worker (figures not collected are dropped)."""
-        if self._worker is not None:
+        """Stop the worker, when figures were given to it (figures not collected are
+        dropped)."""
+        if self.started:
             self._worker.close()
 
 

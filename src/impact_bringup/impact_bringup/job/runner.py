@@ -84,15 +84,14 @@ class ExperimentRunner:
         #: the linear predictions and the recording's 3-D scenes, computed in a process of
         #: their own while the impacts run (``beside=False``: in this one, after each impact)
         self.worker = JobWorker(self.predict, in_process=not beside)
-        #: Fig. 4's figures, drawn in a process of their own while the report draws the
-        #: others (:mod:`impact_bringup.job.rendering`; the report closes it)
+        #: Fig. 4's figures, drawn in the worker while the report draws the others
+        #: (:mod:`impact_bringup.job.rendering`; it closes the worker then)
         self.figures = FigureRenders(
-            self.predict,
+            self.worker,
             config.wall_point,
             config.wall_normal,
             csv_dir.parent / "figures",
             config.experiments,
-            in_process=not beside,
         )
         #: the controller's parameters as last set by this runner (only changes are sent)
         self._controller: dict[str, Any] = {}
@@ -325,11 +324,12 @@ class ExperimentRunner:
 
     def close(self) -> None:
         """Write every scene still being made (the impacts recorded are whole), then stop the
-        worker (the figures' is the report's to close)."""
+        worker (unless it draws figures: the report stops it then)."""
         try:
             self.write_scenes()
         finally:
-            self.worker.close()
+            if not self.figures.started:
+                self.worker.close()
 
     def set_controller(self, **values: Any) -> None:
         """Set the controller's parameters (:meth:`SuiteClient.set_controller`), only those
