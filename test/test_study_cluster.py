@@ -117,7 +117,7 @@ def test_a_lost_scheduler_is_one_line_and_its_command_resumes_the_study(
     port, out = _free_port(), tmp_path / "out"
     command = [sys.executable, "-m", "impact_bringup.study", *ARGS,
                "--address", f"tcp://127.0.0.1:{port}", "--out", str(out)]  # fmt: skip
-    with _cluster(port, nanny=False) as procs:
+    with _cluster(port) as procs:
         study = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                  text=True)  # fmt: skip
         results, deadline = out / "results.csv", time.monotonic() + 120.0
@@ -144,7 +144,7 @@ def test_a_lost_scheduler_is_one_line_and_its_command_resumes_the_study(
     oracle = _rows(local.decode())
     assert all(kept[case] == oracle[case] for case in kept)  # the rows kept, unchanged
 
-    with _cluster(port, nanny=False):
+    with _cluster(port):
         resumed = subprocess.run(match[3], shell=True, capture_output=True, text=True,
                                  timeout=300, check=False)  # fmt: skip
     assert resumed.returncode == 0, resumed.stderr
