@@ -202,13 +202,17 @@ def test_figures_drawn_in_the_worker_are_the_job_process_figures(tmp_path, monke
     assert count == 4 and drawn.read_bytes() == here[0].read_bytes()
     drawn.unlink()  # the report takes the worker's figure: it does not draw it again
     out = drawn.parent
-    assert report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), out) == [drawn]
+    assert report_figures(
+        {"fig6": runs}, renders, lambda: predictor.arm, (1, 0.5), (-1, 0), out
+    ) == [drawn]
     assert not drawn.exists() and not worker.in_worker  # the report stopped the worker
 
     lost = JobWorker(predictor)
     renders = FigureRenders(lost, (1.0, 0.5), (-1.0, 0.0), tmp_path / "lost", ["fig6"])
     lost._process.kill()  # the worker gone: the figure is drawn in this process
     renders.start({"fig6": runs})
-    (path,) = report_figures({"fig6": runs}, renders, None, (1, 0.5), (-1, 0), tmp_path / "lost")
+    (path,) = report_figures(
+        {"fig6": runs}, renders, lambda: predictor.arm, (1, 0.5), (-1, 0), tmp_path / "lost"
+    )
     assert path.read_bytes() == here[0].read_bytes()
     lost.close()

@@ -26,7 +26,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 from PIL import Image
 
-from impact_bringup.job.config import JobConfig, job_arm
 from impact_bringup.job.impact_run import ImpactRun
 from impact_dynamics import ArmModel
 
@@ -233,16 +232,3 @@ def _axis_name(direction: np.ndarray) -> str:
 
 #: File name of the Fig. 4 animation in a run's ``figures/`` (and in ``docs/figures``).
 FIG4_GIF = "fig4_impacts.gif"
-
-
-def write_fig4_animation(
-    results: dict[str, list[ImpactRun]], config: JobConfig, out: Path
-) -> Path | None:
-    """The GIF of this run's Fig. 4 impacts in ``out`` (None when the run has none)."""
-    runs = results.get("fig4") or []
-    if not runs:
-        return None
-    arm = job_arm(config.robot)
-    return write_impact_animation(
-        runs, config.wall_point, config.wall_normal, out / FIG4_GIF, arm=arm
-    )

@@ -222,10 +222,3 @@ def budget_figure(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:
         return []
     out.mkdir(parents=True, exist_ok=True)
     return [figure_budget(results, out / "error_budget_1d.png")]
-
-
-def write_figures(results: dict[str, list[ImpactRun]], out: Path) -> list[Path]:
-    """Every figure this run has data for; returns the paths written."""
-    written = [p for name in FIGURE_EXPERIMENTS for p in experiment_figures(
-        name, results.get(name) or [], out)]  # fmt: skip
-    return written + budget_figure(results, out)

@@ -14,7 +14,7 @@ job's process, as every figure was before; either way the same code draws it fro
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Future
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ from typing import Any
 from impact_bringup.job.figures import FIGURE_EXPERIMENTS, budget_figure, render_experiment
 from impact_bringup.job.impact_run import ImpactRun
 from impact_bringup.job.worker import JobWorker
+from impact_dynamics import ArmModel
 
 #: An experiment's figures as drawn: (how many runs they show, the files).
 Rendered = dict[str, tuple[int, list[Path]]]
@@ -102,7 +103,7 @@ class FigureRenders:
 def report_figures(
     results: dict[str, list[ImpactRun]],
     renders: FigureRenders | None,
-    arm: Any,
+    arm: Callable[[], ArmModel],
     wall_point: Sequence[float],
     wall_normal: Sequence[float],
     out: Path,
@@ -112,7 +113,7 @@ def report_figures(
     the order of :data:`~impact_bringup.job.figures.FIGURE_EXPERIMENTS`, then the GIF.
     ``renders`` (None: every figure here) is closed.
 
-    ``arm``: a callable giving the job's arm (called only when Fig. 4 is drawn here)."""
+    ``arm``: gives the job's arm (called only when Fig. 4 is drawn here)."""
 
     def here(name: str) -> list[Path]:
         runs = results.get(name) or []
