@@ -8,8 +8,10 @@ from the test or job, stop with SIGINT (then SIGTERM, SIGKILL), and never leave 
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -26,6 +28,19 @@ def executable_path(package: str, executable: str) -> Path:
     if not os.access(path, os.X_OK):
         raise FileNotFoundError(f"no executable {executable!r} in package {package!r} ({path})")
     return path
+
+
+#: util-linux's ``setpriv --pdeathsig TERM``, put before a process started from the main thread:
+#: the kernel sends it SIGTERM when its parent dies, however it dies (``start_new_session``
+#: keeps it out of the parent's process group, so nothing else would reach it; measured: a
+#: test process that segfaulted left its realtime simulator running at 50 % of a core). The
+#: signal goes when the *thread* that started the process ends, so one started from any other
+#: thread (a study's worker) has none. Empty where ``setpriv`` is missing (not Linux).
+PDEATHSIG: tuple[str, ...] = (
+    (shutil.which("setpriv") or "setpriv", "--pdeathsig", "TERM", "--")
+    if shutil.which("setpriv")
+    else ()
+)
 
 
 class NodeProcess:
@@ -63,12 +78,14 @@ class NodeProcess:
         self.process: subprocess.Popen[bytes] | None = None
 
     def start(self) -> NodeProcess:
-        """Start the process (a new session, so a Ctrl-C to the parent reaches it once)."""
+        """Start the process (a new session, so a Ctrl-C to the parent reaches it once; from
+        the main thread, with the parent-death signal of :data:`PDEATHSIG`)."""
         if self._log_path:
             self._log_path.parent.mkdir(parents=True, exist_ok=True)
             self._log_file = open(self._log_path, "wb")  # noqa: SIM115 - closed in stop()
+        main_thread = threading.current_thread() is threading.main_thread()
         self.process = subprocess.Popen(
-            self.command,
+            [*(PDEATHSIG if main_thread else ()), *self.command],
             env=self._env,
             stdout=self._log_file,
             stderr=subprocess.STDOUT if self._log_file else None,

@@ -23,7 +23,7 @@ from impact_common.params import (
     one_of,
     positive,
 )
-from impact_common.processes import NodeProcess, executable_path
+from impact_common.processes import PDEATHSIG, NodeProcess, executable_path
 from impact_common.testing import wait_for
 
 NAMES = ("joint1", "joint2", "joint3")
@@ -111,6 +111,48 @@ def test_executables_resolve_like_ros2_run_and_stop_cleanly(tmp_path):
     assert proc.running()
     assert proc.stop() == 0  # SIGINT once up → the node's clean shutdown path, exit 0
     assert not proc.running()
+
+
+PARENT = """
+import sys, time
+from impact_common.processes import NodeProcess
+from impact_common.testing import wait_for
+proc = NodeProcess("impact_planner", "impact_planner", log_path=sys.argv[1]).start()
+assert wait_for(lambda: "serving /plan_impact" in open(sys.argv[1]).read(), timeout=60)
+print(proc.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """The process ``pid`` exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not PDEATHSIG, reason="no setpriv: no parent-death signal on this system")
+def test_a_node_process_ends_when_its_parent_is_killed(tmp_path):
+    """A parent killed without stopping its node (SIGKILL, as a segfault ends it): the node
+    gets SIGTERM from the kernel and ends; it is not left running in its own session."""
+    import signal
+    import subprocess
+    import sys
+
+    log = tmp_path / "planner.log"
+    with subprocess.Popen(
+        [sys.executable, "-c", PARENT, str(log)], stdout=subprocess.PIPE, text=True
+    ) as parent:
+        try:
+            child = int(parent.stdout.readline())
+            assert _alive(child)
+            parent.send_signal(signal.SIGKILL)
+            parent.wait(timeout=10)
+            assert wait_for(lambda: not _alive(child), timeout=20), "the node outlived its parent"
+        finally:
+            parent.kill()
 
 
 def _all_tables():
