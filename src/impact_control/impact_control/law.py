@@ -35,7 +35,7 @@ import pinocchio as pin
 
 from impact_dynamics import ArmModel, paper
 from impact_dynamics.conditions import ACTIVATIONS
-from impact_dynamics.law.closed_form_2d import DampingCycle, damping_cycle_2d
+from impact_dynamics.law.closed_form_2d import DampingCycle, closed_form_law, damping_cycle_2d
 from impact_dynamics.law.damping_nd import damping_cycle
 from impact_dynamics.law.gate import ContactGate
 from impact_dynamics.law.held_command import closed_gate_command, held_command
@@ -148,7 +148,7 @@ class ImpactControlLaw:
         self.arm = arm
         self.gravity_compensation = bool(np.any(np.asarray(arm.model.gravity.linear) != 0.0))
         # the float closed form where the maths allows it (a 2-D task, no gravity torque)
-        self._closed_form = arm.m == 2 and not self.gravity_compensation
+        self._closed_form = closed_form_law(arm.m, self.gravity_compensation)
         self.n = arm.n
         self._zero = (0.0,) * arm.n
         self.max_condition = float(max_condition)

@@ -50,6 +50,15 @@ class DampingCycle(NamedTuple):
     damped: bool
 
 
+def closed_form_law(m: int, gravity_compensation: bool) -> bool:
+    """Whether the controller computes the law by :func:`damping_cycle_2d` (True: a task of
+    m = 2 axes and no gravity torque to compensate) or by the numpy
+    :func:`.damping_nd.damping_cycle`: the one rule of the controller
+    (``impact_control.law``) and of the path model that predicts it
+    (:mod:`..linear.path_impact`), so the prediction runs the controller's own arithmetic."""
+    return m == 2 and not gravity_compensation
+
+
 def damped_free_mass(u_minv_u: float, lam_max: float, max_condition: float) -> float:
     """1/(uᵀ M⁻¹ u) [kg], with uᵀ M⁻¹ u [1/kg] floored at λ_max(M⁻¹)/max_condition, the floor
     of the damped pseudoinverse (:func:`.operational.damping_lambda2`), so a direction the arm

@@ -11,7 +11,8 @@ the prediction worse; they have to be kept together.
 
 Here the held period is the unit of linearisation. At each sample t_k = k T the state
 (θ_k, θ̇_k) is known and the command is the controller's: the damping of eqs. 16–20 at θ_k
-(:func:`..law.damping_nd.damping_cycle`) saturated net-first
+(:func:`..law.damping_nd.damping_cycle`, or :func:`..law.closed_form_2d.damping_cycle_2d` where
+the controller uses it: :func:`..law.closed_form_2d.closed_form_law`) saturated net-first
 (:func:`..law.saturation.saturate_net_first`, the controller's function), held over
 [t_k, t_k + T). Over that period eq. 21 with the wall force is linearised about (θ_k, θ̇_k):
 
@@ -57,6 +58,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..conditions import ImpactConditions
+from ..law.closed_form_2d import DampingCycle, closed_form_law, damping_cycle_2d
 from ..law.damping_nd import damping_cycle
 from ..law.gate import ContactGate
 from ..law.held_command import closed_gate_command, held_command
@@ -177,9 +179,18 @@ class PathImpactModel:
         if not active:
             return np.asarray(closed_gate_command(self.arm.n, c.torque_limit, gravity)), False
         kin = self.arm.kinematics(q) if kin is None else kin
-        cycle = damping_cycle(kin.J, kin.H_inv, np.asarray(c.kd), dq, c.h1, c.h2, self.u)
-        sat, command = held_command(cycle.net, cycle.null, c.torque_limit, gravity)
+        sat, command = held_command(*self._cycle(kin, dq)[:2], c.torque_limit, gravity)
         return np.asarray(command), sat is not None and sat.saturated
+
+    def _cycle(self, kin: Kinematics, dq: np.ndarray) -> DampingCycle:
+        """Eqs. 16–20 at (θ, θ̇) as the controller computes them: the float closed form for a
+        2-D task without gravity, numpy otherwise (:func:`..law.closed_form_2d.closed_form_law`,
+        the controller's rule)."""
+        c, u = self.conditions, self.u
+        if closed_form_law(self.arm.m, self._has_gravity):
+            J, H_inv = kin.J.tolist(), kin.H_inv.tolist()
+            return damping_cycle_2d(J, H_inv, c.kd, dq.tolist(), c.h1, c.h2, (float(u[0]), float(u[1])))
+        return damping_cycle(kin.J, kin.H_inv, np.asarray(c.kd), dq, c.h1, c.h2, u)
 
     def _gravity_torque(self, q: np.ndarray) -> list[float] | None:
         """G(θ) [N m] of the arm's gravity, None without gravity."""
