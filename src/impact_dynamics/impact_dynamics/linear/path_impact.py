@@ -188,8 +188,8 @@ class PathImpactModel:
         the controller's rule)."""
         c, u = self.conditions, self.u
         if closed_form_law(self.arm.m, self._has_gravity):
-            J, H_inv = kin.J.tolist(), kin.H_inv.tolist()
-            return damping_cycle_2d(J, H_inv, c.kd, dq.tolist(), c.h1, c.h2, (float(u[0]), float(u[1])))
+            J, H_inv, axis = kin.J.tolist(), kin.H_inv.tolist(), (float(u[0]), float(u[1]))
+            return damping_cycle_2d(J, H_inv, c.kd, dq.tolist(), c.h1, c.h2, axis)
         return damping_cycle(kin.J, kin.H_inv, np.asarray(c.kd), dq, c.h1, c.h2, u)
 
     def _gravity_torque(self, q: np.ndarray) -> list[float] | None:
