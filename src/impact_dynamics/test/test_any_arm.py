@@ -390,3 +390,62 @@ def test_closed_form_3x3_inverse_and_condition_match_numpy() -> None:
             assert lam_max == pytest.approx(1.0, rel=1e-7)
             damped = np.linalg.inv(A + (1e-8 * np.eye(3) if condition > 1e8 else 0.0))
             np.testing.assert_allclose(M, damped, rtol=1e-6 if scale > 1e-9 else 1e-3)
+
+
+def _same(a: object, b: object) -> bool:
+    """Field for field, to the bit (NaN equal to NaN): two plans, or any of their values."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(
+            _same(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        )
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        a, b = np.asarray(a), np.asarray(b)
+        return a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a):
+        return math.isnan(b)
+    return a == b
+
+
+@pytest.mark.parametrize(
+    ("robot", "mechanism", "point", "normals"),
+    [
+        ("panda", "searched", PANDA_POINT, (TABLE_NORMAL, (0.0, 0.6, 0.8))),
+        ("planar_4r", "searched", (1.5, 0.4), ((-1.0, 0.0), (-0.8, -0.6))),
+        ("paper_3r", "traced", (1.5, 0.5), ((-1.0, 0.0), (-0.8, -0.6))),
+    ],
+)
+def test_plans_sharing_a_point_memo_are_the_plans_made_without(
+    robots: dict, robot: str, mechanism: str, point: tuple, normals: tuple
+) -> None:
+    """A study case's plans at one point with a PointMemo: each criterion's plan, and a plan
+    for another wall at the same point, is the plan made without the memo, to the bit; the
+    memo served what they share (the starts on the point, or the traced curves; and a_x's
+    screening, which peak_penetration climbs first) and nothing of another wall's search."""
+    from impact_dynamics.planning.chain_search import PointMemo
+
+    loaded = robots[robot]
+    planner = impact_planner(
+        loaded.arm,
+        np.asarray(loaded.description.kd),
+        nominal=np.asarray(loaded.description.nominal_q),
+        mechanism=mechanism,
+        starts=64,
+    )
+    first, other = normals
+    requests = [(first, "a_x"), (first, "peak_penetration"), (other, "peak_penetration")]
+    memo = PointMemo()
+    hits = []
+    for normal, criterion in requests:
+        shared = planner.plan(point, normal, criterion=criterion, memo=memo)
+        alone = planner.plan(point, normal, criterion=criterion)
+        assert _same(shared, alone), (normal, criterion)
+        hits.append(memo.hits)
+    if mechanism == "searched":
+        # peak_penetration takes a_x's starts and screening; the other wall the starts only
+        assert hits == [0, 2, 3]
+    else:  # the traced curves do not depend on the wall or the criterion
+        assert hits == [0, 1, 2]

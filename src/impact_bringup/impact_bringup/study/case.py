@@ -39,6 +39,7 @@ from impact_dynamics import paper
 from impact_dynamics.conditions import ImpactConditions
 from impact_dynamics.linear.safe_speed import effective_mass_speed, max_approach_speed
 from impact_dynamics.model.robots import load_robot
+from impact_dynamics.planning.chain_search import PointMemo
 from impact_dynamics.planning.contact_configuration import onto_contact_point
 from impact_dynamics.planning.null_space import DEFAULT_STARTS
 from impact_dynamics.planning.plan_request import PlanningError
@@ -197,11 +198,13 @@ class CaseRunner:
             return {**row, "status": "skipped", "reason": f"no wall there: {exc}"}
         predictor = ImpactPredictor(self.arm, n, self.conditions, spec.duration)
         results: dict[str, dict[str, Any]] = {}
+        memo = PointMemo()  # the criteria's plans share the starts on p and their screening
         for criterion in spec.criteria:
             try:
                 plan = self.planner.plan_for(
-                    p, n, self.conditions, criterion=criterion, body_mass=spec.body_mass
-                )
+                    p, n, self.conditions, criterion=criterion, body_mass=spec.body_mass,
+                    memo=memo,
+                )  # fmt: skip
             except PlanningError as exc:
                 results[f"plan_{criterion}"] = {"reason": f"no plan: {exc}"}
                 continue

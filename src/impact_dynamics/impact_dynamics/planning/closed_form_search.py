@@ -61,6 +61,7 @@ from .plan_request import PlanningError, PlanRequest, check_sampled_settings, cr
 from .section_search import SECTION_POINTS, section_maximise
 
 if TYPE_CHECKING:
+    from .chain_search import PointMemo
     from .planner import ImpactPlanner
 
 #: Default number of grid samples per branch over a full turn of φ.
@@ -133,6 +134,7 @@ def explore_closed_form(
     *,
     h2: float = 1.0,
     control_period: float = 1e-3,
+    memo: PointMemo | None = None,
 ) -> ImpactPlan:
     """The grid and its refinement (see the module) for a request of
     :meth:`.planner.ImpactPlanner.plan`.
@@ -140,6 +142,8 @@ def explore_closed_form(
     Args:
         h2: null damping scale ≥ 0 (eq. 19), for the linear model and the stability limit.
         control_period: the controller's period T ≥ 0 [s] (0: the continuous law), ditto.
+        memo: unused: every criterion ranks the grid's samples itself, and the whole search
+            costs milliseconds (the searched mechanisms keep their starts in it).
 
     Raises:
         PlanningError: bad h2 / control_period, unreachable point, or no valid configuration.

@@ -39,7 +39,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..measures.indices import ImpactConditions
-from .chain_search import finished_plan, on_point, score
+from .chain_search import PointMemo, finished_plan, on_point, score
 from .criterion_batch import signed_criterion_and_gradient
 from .impact_plan import LocalOptimum, NullSpacePlan
 from .linear_refinement import SampledModel
@@ -117,6 +117,7 @@ def explore_searched(
     starts: int | None = None,
     h2: float = 1.0,
     control_period: float = 1e-3,
+    memo: PointMemo | None = None,
 ) -> NullSpacePlan:
     """The many-start search (see the module) for a request of
     :meth:`.planner.ImpactPlanner.plan`; with ``return_sweep`` the sweep holds the starts
@@ -126,6 +127,8 @@ def explore_searched(
         starts: random starts of this call (default: the planner's).
         h2, control_period: the null damping scale (eq. 19) and the controller's period
             [s] of the answer's linear model and stability limit.
+        memo: the caller's :class:`.chain_search.PointMemo` of this contact point: the starts
+            on it and steps 1–3's screening are computed once for the plans that share them.
 
     Raises:
         PlanningError: no start reaches the point inside the limits, or all are singular,
@@ -134,25 +137,25 @@ def explore_searched(
     check_sampled_settings(h2, control_period)
     point, u, criterion = request.point, request.u, request.criterion
     conditions = request.conditions
-    samples = on_point(planner, point, planner.starts if starts is None else int(starts))
-    search = screening = search_space(planner, point, u, criterion, conditions)
-    screened_on = CRITERIA[criterion].screened_on
-    if screened_on is not None:
-        screening = search_space(planner, point, u, screened_on, conditions)
-    q, f = screening.ascend(samples, stages(planner, samples.shape[0]))
-    if q.shape[0] == 0:
-        raise PlanningError(
-            "no valid configuration reaches contact_point: every one found is singular"
-        )
-    q = q[: planner.polish]
-    q = np.concatenate((q, screening.flipped(q)))
-    q, f = screening.free_joint_grid(q, screening.score(q))
-    best = diverse_best(q, f, planner.polish)
+    count = planner.starts if starts is None else int(starts)
+    samples = on_point(planner, point, count, memo)
+    screened_on = CRITERIA[criterion].screened_on or criterion
+    screening = search_space(planner, point, u, screened_on, conditions)
+
+    def screen() -> tuple[np.ndarray, np.ndarray]:
+        return _screened(planner, screening, samples)
+
+    if memo is None:
+        q, f = screen()
+    else:
+        key = ("screened", screened_on, point.tobytes(), u.tobytes(), conditions, count)
+        q, f = memo.kept(planner, key, screen)
     steps = 4 * planner.iterations
-    if screening is not search:
-        q, f = screening.polished(q[best], steps)
-        best = np.arange(q.shape[0])
-    q, f = search.polished(q[best], steps, CONTINUED)
+    search = screening
+    if screened_on != criterion:
+        search = search_space(planner, point, u, criterion, conditions)
+        q, f = screening.polished(q, steps)
+    q, f = search.polished(q, steps, CONTINUED)
     distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
     optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion].sense * f[i])) for i in distinct]
     sampled = {"h2": h2, "control_period": control_period}
@@ -168,3 +171,24 @@ def explore_searched(
     return finished_plan(
         planner, request, optima, samples, samples.shape[0], return_sweep, **sampled
     )
+
+
+def _screened(
+    planner: ImpactPlanner, screening: NullSpaceSearch, samples: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2–3 of the module up to the polish: the ``polish`` best distinct screened rows
+    (their flipped twins and the free joint's grid among them) (K×n) [rad] and their scores.
+
+    Raises:
+        PlanningError: every start is singular.
+    """
+    q, f = screening.ascend(samples, stages(planner, samples.shape[0]))
+    if q.shape[0] == 0:
+        raise PlanningError(
+            "no valid configuration reaches contact_point: every one found is singular"
+        )
+    q = q[: planner.polish]
+    q = np.concatenate((q, screening.flipped(q)))
+    q, f = screening.free_joint_grid(q, screening.score(q))
+    best = diverse_best(q, f, planner.polish)
+    return q[best], f[best]

@@ -48,6 +48,7 @@ from .plan_request import (
 
 if TYPE_CHECKING:
     from ..model.arm import ArmModel
+    from .chain_search import PointMemo
 
 #: A mechanism: the exploration of the self-motion for a checked request of
 #: :meth:`ImpactPlanner.plan` (the planner, the request, ``return_sweep``, and the options
@@ -204,11 +205,15 @@ class ImpactPlanner:
         body_mass: float = math.inf,
         return_sweep: bool = False,
         starts: int | None = None,
+        memo: PointMemo | None = None,
     ) -> ImpactPlan:
         """:meth:`plan` for an impact's conditions record (the job's, the study's:
         :class:`~impact_dynamics.conditions.ImpactConditions`): its wall and approach, its law
         (h1, h2, K_D), control period, gate and onset phase, torque limits and F_max [N] (NaN:
         none). K_D left out (None) is the planner's; the record's gravity must be the arm's.
+        ``memo``: a :class:`.chain_search.PointMemo` the caller keeps for its plans at this
+        contact point (each criterion's, say): what they share is computed once, and each
+        plan is the one it would be without it.
 
         Raises:
             PlanningError: as :meth:`plan`; a record whose gravity is not the arm's.
@@ -235,9 +240,11 @@ class ImpactPlanner:
         planner = self
         if any(getattr(self, key) != value for key, value in controller.items()):
             planner = self.with_settings(**controller)  # the record's controller
-        options = {"h2": c.h2, "control_period": c.control_period}
+        options: dict[str, Any] = {"h2": c.h2, "control_period": c.control_period}
         if starts is not None:
             options["starts"] = starts
+        if memo is not None:
+            options["memo"] = memo
         conditions = c.with_values(kd=planner.kd)
         return planner._planned(point, u, criterion, conditions, body_mass, return_sweep, options)
 
@@ -249,7 +256,7 @@ class ImpactPlanner:
         conditions: ImpactConditions,
         body_mass: float,
         return_sweep: bool,
-        options: dict[str, float | None],
+        options: dict[str, Any],
     ) -> ImpactPlan:
         """The plan of a checked request (the point, u, the criterion, the conditions with
         F_max): the mechanism's answer, with its safe speed for a force limit."""
@@ -272,7 +279,7 @@ class ImpactPlanner:
         force_limit: float,
         body_mass: float,
         return_sweep: bool,
-        options: dict[str, float | None],
+        options: dict[str, Any],
     ) -> ImpactPlan:
         """``plan`` with its safe speed for ``force_limit`` [N]; for ``max_approach_speed`` the
         self-motion searched again at that speed (a saturated arm's ranking depends on it), the

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .chain_search import finished_plan, on_point, score
+from .chain_search import PointMemo, finished_plan, on_point, score
 from .impact_plan import LocalOptimum, NullSpacePlan
 from .linear_refinement import SampledModel
 from .null_space_search import TIP_TOLERANCE, diverse_best
@@ -66,14 +66,21 @@ MAX_ROUNDS = 16
 
 
 def curves(
-    planner: ImpactPlanner, point: np.ndarray, starts: int | None = None
+    planner: ImpactPlanner,
+    point: np.ndarray,
+    starts: int | None = None,
+    memo: PointMemo | None = None,
 ) -> tuple[list[SelfMotionCurve], int]:
     """Every curve of the self-motion of ``point`` (d) [m] that a start reaches, each once
-    (steps 1–2 of the module), and how many starts reached the point.
+    (steps 1–2 of the module), and how many starts reached the point (kept in ``memo``: the
+    curves do not depend on the criterion).
 
     Raises:
         PlanningError: no start reaches the point inside the limits.
     """
+    if memo is not None:
+        key = ("curves", np.asarray(point, dtype=float).tobytes(), starts)
+        return memo.kept(planner, key, lambda: curves(planner, point, starts))
     lower, upper = planner.limits
     uncovered = on_point(planner, point, planner.starts if starts is None else int(starts))
     reached = uncovered.shape[0]
@@ -122,6 +129,7 @@ def explore_traced(
     starts: int | None = None,
     h2: float = 1.0,
     control_period: float = 1e-3,
+    memo: PointMemo | None = None,
 ) -> NullSpacePlan:
     """Trace, evaluate, refine (see the module) for a request of
     :meth:`.planner.ImpactPlanner.plan`; with ``return_sweep`` the sweep holds every sample of
@@ -131,13 +139,15 @@ def explore_traced(
         starts: starts of this call (default: the planner's).
         h2, control_period: the null damping scale (eq. 19) and the controller's period
             [s] of the linear model (``peak_penetration``) and the stability limit.
+        memo: the caller's :class:`.chain_search.PointMemo` of this contact point: its curves
+            are traced once for the plans that share them.
 
     Raises:
         PlanningError: no start reaches the point inside the limits, every sample is
             singular, or a bad h2 / control_period.
     """
     check_sampled_settings(h2, control_period)
-    traced, reached = curves(planner, request.point, starts)
+    traced, reached = curves(planner, request.point, starts, memo)
     samples = np.concatenate([c.q for c in traced])
     sampled = {"h2": h2, "control_period": control_period}
     f_samples = curve_score(planner, samples, request, **sampled)
