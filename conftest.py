@@ -112,6 +112,13 @@ def spinner_factory() -> Iterator[Callable[[object], object]]:
     yield make
     for spinner in made:
         spinner.stop()
+    # the nodes they served, destroyed now (their spinners stopped, their context not yet
+    # shut down), not left to the garbage collector: it may finalise them from any later
+    # test's thread (a serial-phase run segfaulted once collecting in a spin thread)
+    for spinner in made:
+        for node in spinner.executor.get_nodes():
+            node.destroy_node()
+        spinner.executor.shutdown(timeout_sec=5.0)
 
 
 def _lockstep_nodes(
