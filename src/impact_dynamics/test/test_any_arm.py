@@ -424,7 +424,8 @@ def test_plans_sharing_a_point_memo_are_the_plans_made_without(
     """A study case's plans at one point with a PointMemo: each criterion's plan, and a plan
     for another wall at the same point, is the plan made without the memo, to the bit; the
     memo served what they share (the starts on the point, or the traced curves; and a_x's
-    screening, which peak_penetration climbs first) and nothing of another wall's search."""
+    screening and first polish, which peak_penetration climbs first) and nothing of another
+    wall's search."""
     from impact_dynamics.planning.chain_search import PointMemo
 
     loaded = robots[robot]
@@ -445,7 +446,8 @@ def test_plans_sharing_a_point_memo_are_the_plans_made_without(
         assert _same(shared, alone), (normal, criterion)
         hits.append(memo.hits)
     if mechanism == "searched":
-        # peak_penetration takes a_x's starts and screening; the other wall the starts only
-        assert hits == [0, 2, 3]
+        # peak_penetration takes a_x's starts, screening and first Newton steps; the other
+        # wall the starts only
+        assert hits == [0, 3, 4]
     else:  # the traced curves do not depend on the wall or the criterion
         assert hits == [0, 1, 2]

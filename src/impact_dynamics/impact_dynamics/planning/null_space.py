@@ -128,7 +128,9 @@ def explore_searched(
         h2, control_period: the null damping scale (eq. 19) and the controller's period
             [s] of the answer's linear model and stability limit.
         memo: the caller's :class:`.chain_search.PointMemo` of this contact point: the starts
-            on it and steps 1–3's screening are computed once for the plans that share them.
+            on it, steps 2–3's screening and the first Newton steps of its polish are
+            computed once for the plans that share them (a_x and peak_penetration, which
+            climbs a_x first).
 
     Raises:
         PlanningError: no start reaches the point inside the limits, or all are singular,
@@ -145,17 +147,21 @@ def explore_searched(
     def screen() -> tuple[np.ndarray, np.ndarray]:
         return _screened(planner, screening, samples)
 
+    steps = 4 * planner.iterations
     if memo is None:
         q, f = screen()
-    else:
-        key = ("screened", screened_on, point.tobytes(), u.tobytes(), conditions, count)
-        q, f = memo.kept(planner, key, screen)
-    steps = 4 * planner.iterations
+        start = None
+    else:  # both kept: the screened rows, and their first Newton steps on the same criterion
+        key = (screened_on, point.tobytes(), u.tobytes(), conditions, count)
+        q, f = memo.kept(planner, ("screened", *key), screen)
+        rows = q
+        start = memo.kept(planner, ("newton", *key), lambda: screening.newton(rows, steps))
     search = screening
     if screened_on != criterion:
         search = search_space(planner, point, u, criterion, conditions)
-        q, f = screening.polished(q, steps)
-    q, f = search.polished(q, steps, CONTINUED)
+        q, f = screening.polished(q, steps, start=start)
+        start = None
+    q, f = search.polished(q, steps, CONTINUED, start=start)
     distinct = diverse_best(q, f, f.size, DISTINCT_OPTIMUM)
     optima = [LocalOptimum(q[i].copy(), float(CRITERIA[criterion].sense * f[i])) for i in distinct]
     sampled = {"h2": h2, "control_period": control_period}

@@ -280,21 +280,32 @@ class NullSpaceSearch:
         order = np.argsort(-state.f, kind="stable")
         return state.q[order], state.f[order]
 
+    def newton(self, q: np.ndarray, iterations: int) -> Newton:
+        """Up to ``iterations`` Newton steps of every row of q (on S(p)): the ascent's state
+        (the first part of :meth:`polished`)."""
+        state = Newton.start(self, np.array(q, dtype=float))
+        for _ in range(iterations):
+            if not state.step(self):
+                break
+        return state
+
     def polished(
-        self, q: np.ndarray, iterations: int, continued: int = 0
+        self, q: np.ndarray, iterations: int, continued: int = 0, *, start: Newton | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Up to ``iterations`` Newton steps of every row of q (on S(p)), then up to
         ``iterations`` more for those of the ``continued`` best distinct rows
         (:func:`diverse_best`) not converged yet; the rows (best first) and their criterion.
+        ``start``: :meth:`newton` of these q and ``iterations``, when the caller has it (it is
+        not changed).
 
         On a narrow ridge near a singular configuration the steps, halved when refused, need
         more than the first ``iterations`` to climb along it; the rows already converged cost
         nothing more.
         """
-        state = Newton.start(self, np.array(q, dtype=float))
-        for _ in range(iterations):
-            if not state.step(self):
-                break
+        if start is None:
+            state = self.newton(q, iterations)
+        else:
+            state = start.keep(np.arange(start.q.shape[0]))  # a copy to go on from
         top = diverse_best(state.q, state.f, continued) if continued else np.empty(0, int)
         top = top[~state.done[top]]
         if top.size:
