@@ -426,7 +426,7 @@ def test_plans_sharing_a_point_memo_are_the_plans_made_without(
     memo served what they share (the starts on the point, or the traced curves; and a_x's
     screening and first polish, which peak_penetration climbs first) and nothing of another
     wall's search."""
-    from impact_dynamics.planning.chain_search import PointMemo
+    from impact_dynamics.planning.point_memo import PointMemo
 
     loaded = robots[robot]
     planner = impact_planner(

@@ -39,11 +39,11 @@ from impact_dynamics import paper
 from impact_dynamics.conditions import ImpactConditions
 from impact_dynamics.linear.safe_speed import effective_mass_speed, max_approach_speed
 from impact_dynamics.model.robots import load_robot
-from impact_dynamics.planning.chain_search import PointMemo
 from impact_dynamics.planning.contact_configuration import onto_contact_point
 from impact_dynamics.planning.null_space import DEFAULT_STARTS
 from impact_dynamics.planning.plan_request import PlanningError
 from impact_dynamics.planning.planner_choice import impact_planner
+from impact_dynamics.planning.point_memo import PointMemo
 from impact_sim.contact import Wall
 from impact_sim.stepper import Stepper
 

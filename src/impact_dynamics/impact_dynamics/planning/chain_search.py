@@ -15,11 +15,9 @@ linear model's impact and the stability limit of the sampled loop there
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable
 from dataclasses import replace
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -34,6 +32,7 @@ from .impact_plan import LocalOptimum, NullSpacePlan, linear_outcome, with_sweep
 from .null_space_search import IK_ITERATIONS, TIP_TOLERANCE
 from .null_space_search import project as project_chain
 from .plan_request import PlanningError, PlanRequest
+from .point_memo import PointMemo
 
 if TYPE_CHECKING:
     from .planner import ImpactPlanner
@@ -97,52 +96,6 @@ def start_configurations(planner: ImpactPlanner, count: int) -> np.ndarray:
     if planner.nominal is not None:
         q = np.vstack((np.asarray(planner.nominal), q))
     return q
-
-
-_Kept = TypeVar("_Kept")
-
-
-class PointMemo:
-    """What the plans of one contact point share, kept by their caller while it plans there (a
-    study case plans each of its criteria at one point): the starts brought onto the point
-    (:func:`on_point`) and the searched mechanism's screening of them
-    (:func:`.null_space.explore_searched`: peak_penetration climbs a_x first, as a_x does).
-
-    Each result is kept under everything it is computed from (the planner, the point, the
-    impact direction, the conditions, the number of starts), and computed by the same pure
-    functions, so a plan made with a memo is identical to one made without; the kept arrays
-    are read-only. One memo per point and thread; not shared between threads.
-    """
-
-    def __init__(self) -> None:
-        self._kept: dict[tuple[object, ...], tuple[object, object]] = {}
-        self.hits = 0
-
-    def kept(
-        self, planner: ImpactPlanner, key: tuple[object, ...], make: Callable[[], _Kept]
-    ) -> _Kept:
-        """The value of ``make()`` for ``key`` of ``planner``, computed on the first call."""
-        full = (id(planner), *key)
-        if full in self._kept:
-            self.hits += 1
-            return self._kept[full][1]  # type: ignore[return-value]
-        value = make()
-        _read_only(value)
-        self._kept[full] = (planner, value)  # the planner held: its id is not reused meanwhile
-        return value
-
-
-def _read_only(value: object) -> None:
-    """Make every array in ``value`` (an array, a tuple or list of values, a dataclass)
-    read-only: a kept result is shared by the plans that take it."""
-    if isinstance(value, np.ndarray):
-        value.flags.writeable = False
-    elif isinstance(value, tuple | list):
-        for item in value:
-            _read_only(item)
-    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-        for f in dataclasses.fields(value):
-            _read_only(getattr(value, f.name))
 
 
 def on_point(

@@ -61,8 +61,8 @@ from .plan_request import PlanningError, PlanRequest, check_sampled_settings, cr
 from .section_search import SECTION_POINTS, section_maximise
 
 if TYPE_CHECKING:
-    from .chain_search import PointMemo
     from .planner import ImpactPlanner
+    from .point_memo import PointMemo
 
 #: Default number of grid samples per branch over a full turn of φ.
 DEFAULT_SAMPLES = 720

@@ -39,12 +39,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..measures.indices import ImpactConditions
-from .chain_search import PointMemo, finished_plan, on_point, score
+from .chain_search import finished_plan, on_point, score
 from .criterion_batch import signed_criterion_and_gradient
 from .impact_plan import LocalOptimum, NullSpacePlan
 from .linear_refinement import SampledModel
 from .null_space_search import DISTINCT_OPTIMUM, NullSpaceSearch, diverse_best
 from .plan_request import CRITERIA, PlanningError, PlanRequest, check_sampled_settings
+from .point_memo import PointMemo
 
 if TYPE_CHECKING:
     from .planner import ImpactPlanner
@@ -127,7 +128,7 @@ def explore_searched(
         starts: random starts of this call (default: the planner's).
         h2, control_period: the null damping scale (eq. 19) and the controller's period
             [s] of the answer's linear model and stability limit.
-        memo: the caller's :class:`.chain_search.PointMemo` of this contact point: the starts
+        memo: the caller's :class:`.point_memo.PointMemo` of this contact point: the starts
             on it, steps 2–3's screening and the first Newton steps of its polish are
             computed once for the plans that share them (a_x and peak_penetration, which
             climbs a_x first).

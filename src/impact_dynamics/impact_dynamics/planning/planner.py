@@ -48,7 +48,7 @@ from .plan_request import (
 
 if TYPE_CHECKING:
     from ..model.arm import ArmModel
-    from .chain_search import PointMemo
+    from .point_memo import PointMemo
 
 #: A mechanism: the exploration of the self-motion for a checked request of
 #: :meth:`ImpactPlanner.plan` (the planner, the request, ``return_sweep``, and the options
@@ -211,7 +211,7 @@ class ImpactPlanner:
         :class:`~impact_dynamics.conditions.ImpactConditions`): its wall and approach, its law
         (h1, h2, K_D), control period, gate and onset phase, torque limits and F_max [N] (NaN:
         none). K_D left out (None) is the planner's; the record's gravity must be the arm's.
-        ``memo``: a :class:`.chain_search.PointMemo` the caller keeps for its plans at this
+        ``memo``: a :class:`.point_memo.PointMemo` the caller keeps for its plans at this
         contact point (each criterion's, say): what they share is computed once, and each
         plan is the one it would be without it.
 

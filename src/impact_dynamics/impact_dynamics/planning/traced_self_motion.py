@@ -32,11 +32,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .chain_search import PointMemo, finished_plan, on_point, score
+from .chain_search import finished_plan, on_point, score
 from .impact_plan import LocalOptimum, NullSpacePlan
 from .linear_refinement import SampledModel
 from .null_space_search import TIP_TOLERANCE, diverse_best
 from .plan_request import CRITERIA, PlanningError, PlanRequest, check_sampled_settings
+from .point_memo import PointMemo
 from .section_search import SECTION_POINTS, section_maximise
 from .self_motion_curves import (
     SelfMotionCurve,
@@ -139,7 +140,7 @@ def explore_traced(
         starts: starts of this call (default: the planner's).
         h2, control_period: the null damping scale (eq. 19) and the controller's period
             [s] of the linear model (``peak_penetration``) and the stability limit.
-        memo: the caller's :class:`.chain_search.PointMemo` of this contact point: its curves
+        memo: the caller's :class:`.point_memo.PointMemo` of this contact point: its curves
             are traced once for the plans that share them.
 
     Raises:
