@@ -36,11 +36,8 @@ def executable_path(package: str, executable: str) -> Path:
 #: test process that segfaulted left its realtime simulator running at 50 % of a core). The
 #: signal goes when the *thread* that started the process ends, so one started from any other
 #: thread (a study's worker) has none. Empty where ``setpriv`` is missing (not Linux).
-PDEATHSIG: tuple[str, ...] = (
-    (shutil.which("setpriv") or "setpriv", "--pdeathsig", "TERM", "--")
-    if shutil.which("setpriv")
-    else ()
-)
+_SETPRIV = shutil.which("setpriv")
+PDEATHSIG: tuple[str, ...] = (_SETPRIV, "--pdeathsig", "TERM", "--") if _SETPRIV else ()
 
 
 class NodeProcess:

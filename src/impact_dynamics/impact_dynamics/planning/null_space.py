@@ -141,22 +141,17 @@ def explore_searched(
     point, u, criterion = request.point, request.u, request.criterion
     conditions = request.conditions
     count = planner.starts if starts is None else int(starts)
+    # the starts on the point, the screened rows and their first Newton steps on the screening
+    # criterion, through the caller's memo (one of this plan's own without): what a_x and
+    # peak_penetration share
+    memo = PointMemo() if memo is None else memo
     samples = on_point(planner, point, count, memo)
     screened_on = CRITERIA[criterion].screened_on or criterion
     screening = search_space(planner, point, u, screened_on, conditions)
-
-    def screen() -> tuple[np.ndarray, np.ndarray]:
-        return _screened(planner, screening, samples)
-
     steps = 4 * planner.iterations
-    if memo is None:
-        q, f = screen()
-        start = None
-    else:  # both kept: the screened rows, and their first Newton steps on the same criterion
-        key = (screened_on, point.tobytes(), u.tobytes(), conditions, count)
-        q, f = memo.kept(planner, ("screened", *key), screen)
-        rows = q
-        start = memo.kept(planner, ("newton", *key), lambda: screening.newton(rows, steps))
+    key = (screened_on, point.tobytes(), u.tobytes(), conditions, count)
+    q, f = memo.kept(planner, ("screened", *key), lambda: _screened(planner, screening, samples))
+    start = memo.kept(planner, ("newton", *key), lambda: screening.newton(q, steps))
     search = screening
     if screened_on != criterion:
         search = search_space(planner, point, u, criterion, conditions)
